@@ -1,0 +1,131 @@
+"""The reward-model callback: PEBBLE's feedback schedule on top of SB3's SAC loop.
+
+This module is the one place where the whole data flow of preference learning can be read:
+
+    env (TeamEnv) -> replay buffer -> queries -> teacher -> reward model -> relabel -> SAC
+
+Schedule (paper, appendix A, Algorithm 1; B-Pref's PEBBLE):
+
+1. ``learning_starts`` random seed steps (SB3's own warm-up);
+2. ``unsupervised_steps`` of SAC on the k-NN state-entropy reward (PEBBLE's pre-training);
+3. the first feedback session (uniform queries), relabeling of the whole buffer, a reset of the
+   critic, its target and its optimiser (the actor is kept), and ``reset_critic_updates``
+   gradient steps;
+4. then one feedback session every ``feedback_freq`` steps until ``max_labels`` are spent.
+
+Sessions run in ``_on_rollout_end``, after SB3 stored the step's transitions and before it
+trains, so every new label is used by the very next gradient step.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_teampref.envs.team_env import HUMAN_SOURCE_ORACLE
+from sb3_teampref.feedback.query_samplers import UniformSampler
+from sb3_teampref.rewards.state_entropy import StateEntropyReward
+
+if TYPE_CHECKING:
+    from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
+
+__all__ = ["RewardModelCallback"]
+
+
+class RewardModelCallback(BaseCallback):
+    """Runs the feedback sessions of a :class:`~sb3_teampref.TeamPbrlSAC`.
+
+    ``TeamPbrlSAC.learn()`` attaches it in front of the user's callbacks. All schedule
+    counters live on the model, so a saved and reloaded model resumes the schedule.
+    """
+
+    model: TeamPbrlSAC
+
+    def _on_training_start(self) -> None:
+        model = self.model
+        n_envs = model.get_env().num_envs
+        for i in range(n_envs):
+            model.get_env().env_method("set_access_schedule", model._total_timesteps, model.num_timesteps, i, n_envs, indices=[i])
+        buffer = model.replay_buffer
+        buffer.reward_fn = model.reward_model.predict
+        if not model.feedback_started and model.unsupervised_steps > 0:
+            buffer.sample_reward_fn = StateEntropyReward(buffer, k=model.state_entropy_k)
+        self._oracle_steps = 0
+        self._steps = 0
+
+    def _on_step(self) -> bool:
+        infos = self.locals["infos"]
+        self._oracle_steps += sum(info.get("human_source") == HUMAN_SOURCE_ORACLE for info in infos)
+        self._steps += len(infos)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        model = self.model
+        t = model.num_timesteps
+        if not model.feedback_started:
+            if t >= model.learning_starts + model.unsupervised_steps:
+                if self.feedback_session(first=True):
+                    model.replay_buffer.sample_reward_fn = None  # pre-training ends
+                    model.reset_critic()
+                    model.train(gradient_steps=model.reset_critic_updates, batch_size=model.batch_size)
+        elif model.labels_left > 0 and t >= model.next_feedback_step:
+            self.feedback_session(first=False)
+        if self._steps:
+            self.logger.record("pref/oracle_share", self._oracle_steps / self._steps)
+
+    def feedback_session(self, first: bool) -> bool:
+        """One feedback session: query, label, train the reward model, relabel the buffer.
+
+        :param first: the first session always samples uniformly.
+        :return: whether a session took place (there may not be a full segment yet).
+        """
+        model, buffer, reward_model = self.model, self.model.replay_buffer, self.model.reward_model
+        n_queries = min(model.queries_per_session, model.labels_left)
+        sampler = UniformSampler() if first else model.query_sampler
+        starts, _, _ = buffer.valid_segment_starts(model.segment_length, model.query_window)
+        if n_queries <= 0 or len(starts) == 0:
+            return False
+
+        # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler
+        candidates = buffer.sample_segment_pairs(
+            n_queries * sampler.candidates_per_query, model.segment_length, model.query_rng, window=model.query_window
+        )
+        queries = candidates[sampler.select(candidates, n_queries, reward_model, model.query_rng)]
+        # 2. teacher: labels from the (simulated) human, stored at once
+        labels = model.teacher.label(queries)
+        model.preferences.add(queries, labels, session=model.feedback_sessions)
+        model.feedback_sessions += 1
+        model.labels_queried += n_queries
+        if model.preferences_path is not None:
+            model.preferences.save(model.preferences_path)
+        # 3. reward model: Bradley-Terry training on all labels so far
+        stats = reward_model.train_on(model.preferences, max_epochs=model.reward_epochs)
+        # 4. relabel: every transition in the buffer gets the new learned reward
+        buffer.relabel(reward_model.predict)
+        model.feedback_started = True
+        model.next_feedback_step = model.num_timesteps + model.feedback_freq
+
+        n = buffer.n_stored
+        predicted, true = buffer.rewards[:n].ravel(), buffer.true_rewards[:n].ravel()
+        corr = float(np.corrcoef(predicted, true)[0, 1]) if predicted.std() > 0 and true.std() > 0 else float("nan")
+        self.logger.record("pref/labels", len(model.preferences))
+        self.logger.record("pref/labels_queried", model.labels_queried)
+        self.logger.record("pref/sessions", model.feedback_sessions)
+        self.logger.record("pref/reward_loss", stats["loss"])
+        self.logger.record("pref/reward_accuracy", stats["accuracy"])
+        self.logger.record("pref/reward_epochs", stats["epochs"])
+        self.logger.record("pref/true_reward_corr", corr)
+        model.last_session_stats = {
+            **stats,
+            "true_reward_corr": corr,
+            "labels": len(model.preferences),
+            "timestep": model.num_timesteps,
+        }
+        if self.verbose >= 1:
+            print(
+                f"[pref] step {model.num_timesteps}: session {model.feedback_sessions}, {len(model.preferences)} labels, "
+                f"reward acc {stats['accuracy']:.3f} ({stats['epochs']} epochs), corr(r_hat, r) {corr:.3f}"
+            )
+        return True

@@ -1,0 +1,360 @@
+"""``TeamPbrlSAC``: SAC for the AI agent of a human-AI team, trained from preferences only.
+
+PEBBLE (Lee et al. 2021) adapted to human-AI teams as in the paper's Algorithm 1: the AI agent
+never sees the env reward; a reward model learned from a teacher's preferences between pairs of
+joint-behaviour segments replaces it. The feedback schedule lives in
+:class:`~sb3_teampref.algorithms.reward_model_callback.RewardModelCallback`, the transitions and
+their relabeling in :class:`~sb3_teampref.data.buffers.TeamReplayBuffer`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3 import SAC
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_teampref.algorithms.reward_model_callback import RewardModelCallback
+from sb3_teampref.data.buffers import TeamReplayBuffer
+from sb3_teampref.data.preferences import PreferenceDataset
+from sb3_teampref.envs.registry import DOMAINS, resolve_env_id
+from sb3_teampref.envs.team_env import ActionSplit
+from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sampler
+from sb3_teampref.feedback.teachers import Teacher, make_teacher
+from sb3_teampref.humans.policies import HumanPolicySpec
+from sb3_teampref.rewards.reward_model import RewardEnsemble
+
+__all__ = ["PBRL_DEFAULTS", "TeamPbrlSAC"]
+
+#: The paper's Table 6 PEBBLE schedule, per domain family.
+PBRL_DEFAULTS: dict[str, dict[str, int]] = {
+    "mujoco": {
+        "segment_length": 50,
+        "feedback_freq": 10_000,
+        "queries_per_session": 14,
+        "max_labels": 1400,
+        "unsupervised_steps": 5000,
+    },
+    "highway": {
+        "segment_length": 30,
+        "feedback_freq": 500,
+        "queries_per_session": 25,
+        "max_labels": 800,
+        "unsupervised_steps": 1000,
+    },
+}
+
+
+def _check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None:
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} integer, got {value!r}")
+
+
+class TeamPbrlSAC(SAC):
+    """SAC on a preference-learned reward for the AI agent of a human-AI team (PEBBLE).
+
+    :param env: a team env id (``"MAHalfCheetah"`` or ``"MAHalfCheetah-v0"``), a
+        :class:`~sb3_teampref.TeamEnv` (possibly wrapped) or a VecEnv of them.
+    :param policy: SAC policy (``"MlpPolicy"``); SAC's networks keep SB3's defaults.
+    :param human_policies: only when ``env`` is an id: the human policy or policies (Human
+        Flexibility: one drawn per episode). Default: the domain's first shipped oracle,
+        i.e. Specified Orchestration.
+    :param access_budget: only when ``env`` is an id: the access budget ``H_B`` in ``[0, 1]``,
+        the share of the ``learn()`` timesteps during which the human policy acts.
+    :param segment_length: steps per queried segment (Table 6: 50 MuJoCo, 30 Highway).
+    :param feedback_freq: env steps between feedback sessions, ``K`` (10 000 / 500).
+    :param queries_per_session: queries per session, ``M`` (14 / 25).
+    :param max_labels: total label budget (1 400 / 800).
+    :param unsupervised_steps: PEBBLE pre-training steps after the seed phase (5 000 / 1 000).
+    :param ensemble_size: reward-model ensemble members (3).
+    :param reward_learning_rate: reward-model Adam learning rate (3e-4).
+    :param reward_batch_size: labelled pairs per reward-model step (128).
+    :param reward_epochs: max reward-model epochs per session; training stops early once
+        training accuracy exceeds 0.97 (B-Pref's scripts: 50).
+    :param query_sampler: ``"uniform"``, ``"disagreement"`` or a
+        :class:`~sb3_teampref.feedback.query_samplers.QuerySampler`. The first session is
+        always uniform.
+    :param teacher: ``"oracle"`` or a :class:`~sb3_teampref.feedback.teachers.Teacher`.
+    :param query_window: queries come from the most recent ``query_window`` transitions
+        (default: 100 episodes, as B-Pref).
+    :param state_entropy_k: the k of the k-NN state entropy (5).
+    :param reset_critic_updates: gradient steps right after the critic reset (B-Pref: 100).
+    :param preferences_path: if set, the labelled dataset is written to this ``.npz`` after
+        every session, so no crash loses labels.
+    :param learning_starts: random seed steps (B-Pref: 1 000).
+    :param kwargs: every other SB3 ``SAC`` argument.
+    """
+
+    # Reuse SAC's policy aliases ("MlpPolicy", ...).
+    policy_aliases: ClassVar = SAC.policy_aliases
+    replay_buffer: TeamReplayBuffer
+
+    def __init__(
+        self,
+        env: str | gym.Env | VecEnv | None,
+        policy: str | type = "MlpPolicy",
+        *,
+        human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
+        access_budget: float | None = None,
+        segment_length: int | None = None,
+        feedback_freq: int | None = None,
+        queries_per_session: int | None = None,
+        max_labels: int | None = None,
+        unsupervised_steps: int | None = None,
+        ensemble_size: int = 3,
+        reward_learning_rate: float = 3e-4,
+        reward_batch_size: int = 128,
+        reward_epochs: int = 50,
+        query_sampler: str | QuerySampler = "disagreement",
+        teacher: str | Teacher = "oracle",
+        query_window: int | None = None,
+        state_entropy_k: int = 5,
+        reset_critic_updates: int = 100,
+        preferences_path: str | None = None,
+        learning_starts: int = 1000,
+        replay_buffer_class: type[TeamReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ):
+        if isinstance(env, str) and env in self.policy_aliases:
+            raise TypeError(f"TeamPbrlSAC takes the env first: TeamPbrlSAC(env, policy={env!r}), got env={env!r}")
+        # ---- validate everything cheap before any env or network is built
+        if access_budget is not None and (
+            isinstance(access_budget, bool) or not isinstance(access_budget, (int, float)) or not 0.0 <= access_budget <= 1.0
+        ):
+            raise ValueError(f"access_budget must be a number in [0, 1], got {access_budget!r}")
+        self.team_env_id: str | None = resolve_env_id(env) if isinstance(env, str) else None
+        if env is not None and not isinstance(env, str) and (human_policies is not None or access_budget is not None):
+            raise ValueError(
+                "human_policies and access_budget are TeamPbrlSAC arguments only when env is an id; "
+                "for an env instance, pass them to TeamEnv / gym.make instead"
+            )
+        family = DOMAINS[self.team_env_id].family if self.team_env_id in DOMAINS else "mujoco"
+        schedule = dict(PBRL_DEFAULTS[family])
+        given = dict(
+            segment_length=segment_length,
+            feedback_freq=feedback_freq,
+            queries_per_session=queries_per_session,
+            max_labels=max_labels,
+            unsupervised_steps=unsupervised_steps,
+        )
+        schedule.update({k: v for k, v in given.items() if v is not None})
+        for name in ("segment_length", "feedback_freq", "queries_per_session", "max_labels"):
+            _check_positive_int(name, schedule[name])
+        _check_positive_int("unsupervised_steps", schedule["unsupervised_steps"], allow_zero=True)
+        for name, value in (
+            ("ensemble_size", ensemble_size),
+            ("reward_batch_size", reward_batch_size),
+            ("reward_epochs", reward_epochs),
+        ):
+            _check_positive_int(name, value)
+        _check_positive_int("state_entropy_k", state_entropy_k)
+        _check_positive_int("reset_critic_updates", reset_critic_updates, allow_zero=True)
+        _check_positive_int("learning_starts", learning_starts, allow_zero=True)
+        if schedule["queries_per_session"] > schedule["max_labels"]:
+            raise ValueError(
+                f"queries_per_session={schedule['queries_per_session']} is more than the "
+                f"max_labels={schedule['max_labels']} labels left"
+            )
+        if replay_buffer_class is not None and not issubclass(replay_buffer_class, TeamReplayBuffer):
+            raise TypeError(f"replay_buffer_class must subclass TeamReplayBuffer, got {replay_buffer_class.__name__}")
+        sampler = make_query_sampler(query_sampler)
+        teacher_obj = make_teacher(teacher, seed=kwargs.get("seed"))
+
+        self.human_policies = human_policies
+        self.access_budget = access_budget
+        if self.team_env_id is not None:
+            env = self._make_team_env()
+        try:
+            action_split = self._check_env(env, schedule["segment_length"]) if env is not None else None
+        except Exception:
+            if self.team_env_id is not None:
+                env.close()
+            raise
+
+        for key, value in schedule.items():
+            setattr(self, key, int(value))
+        self.ensemble_size = int(ensemble_size)
+        self.reward_learning_rate = float(reward_learning_rate)
+        self.reward_batch_size = int(reward_batch_size)
+        self.reward_epochs = int(reward_epochs)
+        self.query_sampler = sampler
+        self.teacher = teacher_obj
+        self.query_window = query_window
+        self.state_entropy_k = int(state_entropy_k)
+        self.reset_critic_updates = int(reset_critic_updates)
+        self.preferences_path = preferences_path
+        self.action_split = action_split
+        # Schedule state: saved with the model, so learning resumes where it stopped.
+        self.feedback_started = False
+        self.feedback_sessions = 0
+        self.labels_queried = 0
+        self.next_feedback_step = 0
+        self.last_session_stats: dict[str, Any] = {}
+        self.preferences: PreferenceDataset | None = None
+        self.reward_model: RewardEnsemble | None = None
+
+        buffer_kwargs = dict(replay_buffer_kwargs or {})
+        if action_split is not None:
+            buffer_kwargs["action_split"] = action_split
+        super().__init__(
+            policy,
+            env,
+            learning_starts=learning_starts,
+            replay_buffer_class=replay_buffer_class or TeamReplayBuffer,
+            replay_buffer_kwargs=buffer_kwargs,
+            _init_setup_model=False,
+            **kwargs,
+        )
+        if _init_setup_model:
+            self._setup_model()
+
+    # ------------------------------------------------------------------ construction helpers
+    def _make_team_env(self, access_budget: float | None = None) -> gym.Env:
+        kwargs: dict[str, Any] = {}
+        if self.human_policies is not None:
+            kwargs["human_policies"] = self.human_policies
+        budget = self.access_budget if access_budget is None else access_budget
+        if budget is not None:
+            kwargs["access_budget"] = budget
+        return gym.make(self.team_env_id, **kwargs)
+
+    @staticmethod
+    def _check_env(env: gym.Env | VecEnv, segment_length: int) -> ActionSplit:
+        """The env's action split; clear errors for non-team envs and too long segments."""
+        if isinstance(env, VecEnv):
+            splits = env.get_attr("action_split")
+            spec = env.get_attr("spec")[0]
+        else:
+            try:
+                splits = [env.get_wrapper_attr("action_split")]
+            except AttributeError:
+                splits = [None]
+            spec = env.spec
+        if splits[0] is None:
+            raise TypeError(f"TeamPbrlSAC needs a TeamEnv (or a registered team env id), got {env}")
+        limit = getattr(spec, "max_episode_steps", None)
+        if limit is not None and segment_length > limit:
+            raise ValueError(f"segment_length={segment_length} is longer than the episode limit of {limit} steps")
+        return splits[0]
+
+    def _setup_model(self) -> None:
+        if self.action_split is None and self.env is not None:
+            self.action_split = self._check_env(self.env, self.segment_length)
+        self.replay_buffer_kwargs["action_split"] = self.action_split
+        super()._setup_model()
+        obs_dim = int(np.prod(self.observation_space.shape))
+        self.reward_model = RewardEnsemble(
+            obs_dim,
+            self.action_split.joint_dim,
+            ensemble_size=self.ensemble_size,
+            learning_rate=self.reward_learning_rate,
+            batch_size=self.reward_batch_size,
+            device=self.device,
+        )
+        if self.preferences is None:
+            self.preferences = PreferenceDataset(self.segment_length, obs_dim, self.action_split.joint_dim)
+        if not hasattr(self, "query_rng") or self.query_rng is None:
+            self.query_rng = np.random.default_rng(self.seed)
+
+    def set_random_seed(self, seed: int | None = None) -> None:
+        super().set_random_seed(seed)
+        if seed is not None:
+            self.query_rng = np.random.default_rng(seed)
+            if getattr(self, "teacher", None) is not None:
+                self.teacher.seed(seed)
+
+    # ------------------------------------------------------------------ PEBBLE pieces
+    @property
+    def labels_left(self) -> int:
+        """Labels that may still be queried."""
+        return self.max_labels - self.labels_queried
+
+    def reset_critic(self) -> None:
+        """Re-initialise the critic, its target and its optimiser; keep the actor (PEBBLE)."""
+        policy = self.policy
+        policy.critic = policy.make_critic(features_extractor=None)
+        policy.critic_target = policy.make_critic(features_extractor=None)
+        policy.critic_target.load_state_dict(policy.critic.state_dict())
+        policy.critic.optimizer = policy.optimizer_class(
+            policy.critic.parameters(), lr=self.lr_schedule(self._current_progress_remaining), **policy.optimizer_kwargs
+        )
+        policy.critic_target.set_training_mode(False)
+        self._create_aliases()
+
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "TeamPbrlSAC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> TeamPbrlSAC:
+        """SAC's ``learn()`` with the reward-model callback in front of the user's callbacks."""
+        user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
+        user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
+        reward_cb = RewardModelCallback(verbose=self.verbose)
+        return super().learn(
+            total_timesteps,
+            callback=CallbackList([reward_cb, *user]),
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    # ------------------------------------------------------------------ evaluation
+    def make_eval_env(self) -> gym.Env:
+        """An evaluation env: the same domain and human policies, always with full access."""
+        if self.team_env_id is None:
+            raise ValueError("This model was built on an env instance: pass your own evaluation env")
+        return self._make_team_env(access_budget=1.0)
+
+    def evaluate_team(self, n_eval_episodes: int = 10, deterministic: bool = True) -> tuple[float, float]:
+        """Mean and std of the true team return with the real human policy (full access)."""
+        env = self.make_eval_env()
+        try:
+            mean, std = evaluate_policy(self, env, n_eval_episodes=n_eval_episodes, deterministic=deterministic, warn=False)
+        finally:
+            env.close()
+        return float(mean), float(std)
+
+    # ------------------------------------------------------------------ save / load
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "reward_model"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts, variables = super()._get_torch_save_params()
+        return [*state_dicts, "reward_model", "reward_model.optimizer"], variables
+
+    @classmethod
+    def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False, force_reset=True, **kwargs):
+        """SB3's ``load``; without an ``env``, a model built from an id rebuilds its team env."""
+        model = super().load(
+            path,
+            env=env,
+            device=device,
+            custom_objects=custom_objects,
+            print_system_info=print_system_info,
+            force_reset=force_reset,
+            **kwargs,
+        )
+        if model.env is None and model.team_env_id is not None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                model.set_env(model._make_team_env(), force_reset=force_reset)
+        return model
+
+    def predict_reward(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
+        """Shortcut for ``model.reward_model.predict``."""
+        return self.reward_model.predict(obs, joint_actions)

@@ -1,0 +1,201 @@
+"""``TeamReplayBuffer``: SB3's ``ReplayBuffer`` plus the team's data and reward relabeling.
+
+Besides SB3's arrays it stores, per transition, the human's action (``human_actions``) and the
+true team reward (``true_rewards``, for the scripted teacher and diagnostics only). The SAC
+reward column ``rewards`` only ever holds the learned reward ``r_hat(s, a_joint)``:
+
+* :meth:`add` writes ``reward_fn(obs, joint_action)`` when a reward function is attached (0
+  before), never the env reward;
+* :meth:`relabel` rewrites every valid transition, including the wrapped part of a full ring
+  buffer (B-Pref's relabeling only covers ``[0, pos)``);
+* :meth:`sample_segment_pairs` cuts query segments that lie fully inside one episode.
+
+During PEBBLE's unsupervised pre-training, ``sample_reward_fn`` replaces the sampled rewards
+(with the state-entropy bonus) without touching the stored ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_teampref.data.preferences import SegmentPairs
+from sb3_teampref.envs.team_env import ActionSplit
+
+__all__ = ["RewardFn", "TeamReplayBuffer"]
+
+#: ``reward_fn(obs, joint_actions) -> rewards``, batch in, batch out (e.g. ``reward_model.predict``).
+RewardFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+class TeamReplayBuffer(ReplayBuffer):
+    """Replay buffer of a human-AI team.
+
+    :param buffer_size: max number of transitions (over all envs, as in SB3).
+    :param observation_space: the shared observation space.
+    :param action_space: the AI agent's action space (what SAC acts in).
+    :param device: torch device for sampled batches.
+    :param n_envs: number of parallel envs.
+    :param optimize_memory_usage: SB3's memory-saving variant.
+    :param handle_timeout_termination: SB3's timeout handling.
+    :param action_split: the human / AI split of the joint action.
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        device: Any = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        action_split: ActionSplit | None = None,
+    ):
+        if action_split is None:
+            raise ValueError("TeamReplayBuffer needs the team's action_split (TeamEnv.action_split)")
+        super().__init__(
+            buffer_size, observation_space, action_space, device, n_envs, optimize_memory_usage, handle_timeout_termination
+        )
+        self.action_split = action_split
+        self.human_actions = np.zeros((self.buffer_size, self.n_envs, len(action_split.human_dims)), dtype=np.float32)
+        self.true_rewards = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+        self.human_from_oracle = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self.reward_fn: RewardFn | None = None
+        self.sample_reward_fn: Callable[[ReplayBufferSamples], Any] | None = None
+
+    # ------------------------------------------------------------------ storage
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        pos = self.pos
+        human = np.stack([np.asarray(info["human_action"], dtype=np.float32) for info in infos])
+        self.human_actions[pos] = human
+        self.true_rewards[pos] = np.asarray(reward, dtype=np.float32)
+        self.human_from_oracle[pos] = [info.get("human_source") == "oracle" for info in infos]
+        # SAC never sees the true reward: the reward column holds r_hat only.
+        super().add(obs, next_obs, action, np.zeros(self.n_envs, dtype=np.float32), done, infos)
+        if self.reward_fn is not None:
+            joint = self.action_split.merge(self._unscale(self.actions[pos]), human)
+            self.rewards[pos] = self.reward_fn(self.observations[pos], joint)
+
+    def _unscale(self, scaled: np.ndarray) -> np.ndarray:
+        """SB3 stores SAC actions rescaled to [-1, 1]; map them back to env units."""
+        low, high = self.action_space.low, self.action_space.high
+        return low + 0.5 * (scaled + 1.0) * (high - low)
+
+    def joint_actions(self, positions: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """Joint actions (human + AI, in env units and the base env's order) of transitions."""
+        agent = self._unscale(self.actions[positions, env_indices])
+        return self.action_split.merge(agent, self.human_actions[positions, env_indices])
+
+    @property
+    def n_stored(self) -> int:
+        """Number of stored time steps per env."""
+        return self.buffer_size if self.full else self.pos
+
+    def _chronological_positions(self) -> np.ndarray:
+        """Buffer positions from oldest to newest valid transition."""
+        if not self.full:
+            return np.arange(self.pos)
+        order = (self.pos + np.arange(self.buffer_size)) % self.buffer_size
+        # With optimize_memory_usage the oldest slot holds the newest next_obs.
+        return order[1:] if self.optimize_memory_usage else order
+
+    # ------------------------------------------------------------------ relabeling
+    def relabel(self, reward_fn: RewardFn, batch_size: int = 16_384) -> int:
+        """Rewrite the reward of every valid transition with ``reward_fn``.
+
+        Covers the whole ring buffer once it is full, the wrapped part included.
+
+        :param reward_fn: ``(obs, joint_actions) -> rewards`` on batches.
+        :param batch_size: transitions per call of ``reward_fn``.
+        :return: number of relabeled transitions.
+        """
+        positions = np.arange(self.n_stored)
+        for start in range(0, len(positions), batch_size):
+            p = positions[start : start + batch_size]
+            obs = self.observations[p]  # (b, n_envs, obs)
+            joint = self.action_split.merge(self._unscale(self.actions[p]), self.human_actions[p])
+            self.rewards[p] = np.asarray(reward_fn(obs, joint), dtype=np.float32).reshape(len(p), self.n_envs)
+        return len(positions) * self.n_envs
+
+    # ------------------------------------------------------------------ segments
+    def valid_segment_starts(self, segment_length: int, window: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where a segment fits inside one episode: ``(start_k, env, chrono)``.
+
+        ``chrono`` lists buffer positions from oldest to newest; a segment starts at buffer
+        position ``chrono[start_k[i]]`` of env ``env[i]``.
+
+        A segment of ``L`` steps starting at chronological index ``k`` is valid when no episode
+        ends among steps ``k .. k+L-2`` (its last step may end the episode). Episodes shorter
+        than ``L`` contribute no segment.
+
+        :param segment_length: ``L``.
+        :param window: only consider the most recent ``window`` transitions (over all envs).
+        """
+        chrono = self._chronological_positions()
+        if window is not None:
+            chrono = chrono[-max(window // self.n_envs, 1) :]
+        n = len(chrono)
+        if n < segment_length:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), chrono
+        dones = self.dones[chrono].astype(np.int64)  # (n, n_envs)
+        csum = np.concatenate([np.zeros((1, self.n_envs), dtype=np.int64), np.cumsum(dones, axis=0)])
+        k = np.arange(n - segment_length + 1)
+        ends_inside = csum[k + segment_length - 1] - csum[k]  # dones among k .. k+L-2
+        start_k, env = np.nonzero(ends_inside == 0)
+        return start_k, env, chrono
+
+    def sample_segment_pairs(
+        self, n_pairs: int, segment_length: int, rng: np.random.Generator, window: int | None = None
+    ) -> SegmentPairs:
+        """Draw ``n_pairs`` pairs of segments, each segment uniformly among the valid starts.
+
+        :param n_pairs: number of pairs.
+        :param segment_length: steps per segment.
+        :param rng: random generator.
+        :param window: restrict to the most recent ``window`` transitions (B-Pref keeps the
+            last 100 episodes).
+        """
+        start_k, env, chrono = self.valid_segment_starts(segment_length, window)
+        if len(start_k) == 0:
+            raise RuntimeError(
+                f"No segment of {segment_length} steps fits inside one episode among the "
+                f"{self.n_stored * self.n_envs} stored transitions"
+            )
+        pick = rng.integers(len(start_k), size=(n_pairs, 2))
+        steps = chrono[start_k[pick][..., None] + np.arange(segment_length)]  # (n, 2, L) positions
+        envs = np.broadcast_to(env[pick][..., None], steps.shape)
+        return SegmentPairs(
+            observations=self.observations[steps, envs].astype(np.float32),
+            joint_actions=self.joint_actions(steps, envs).astype(np.float32),
+            true_rewards=self.true_rewards[steps, envs],
+            buffer_indices=np.stack([steps[..., 0], envs[..., 0]], axis=-1),
+        )
+
+    # ------------------------------------------------------------------ sampling
+    def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        samples = super()._get_samples(batch_inds, env)
+        if self.sample_reward_fn is not None:
+            samples = samples._replace(rewards=self.sample_reward_fn(samples))
+        return samples
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Reward hooks belong to the model, not to the pickled buffer.
+        state = self.__dict__.copy()
+        state["reward_fn"] = None
+        state["sample_reward_fn"] = None
+        return state

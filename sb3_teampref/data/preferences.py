@@ -1,0 +1,93 @@
+"""Segment pairs (queries) and the labelled preference dataset.
+
+A *segment* is ``segment_length`` consecutive transitions of one episode: observations, joint
+actions (human + AI) and the true team rewards, which only the teacher looks at. A *query* is
+a pair of segments; the teacher's *label* is the index of the preferred one (0 or 1), 0.5 for
+"equally good".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PreferenceDataset", "SegmentPairs"]
+
+
+@dataclass
+class SegmentPairs:
+    """A batch of segment pairs.
+
+    :param observations: ``(n_pairs, 2, segment_length, obs_dim)``.
+    :param joint_actions: ``(n_pairs, 2, segment_length, action_dim)``.
+    :param true_rewards: ``(n_pairs, 2, segment_length)``: for the scripted teacher only.
+    :param buffer_indices: ``(n_pairs, 2, 2)``: (buffer position of the first step, env index)
+        of each segment, so a person-facing teacher can replay them.
+    """
+
+    observations: np.ndarray
+    joint_actions: np.ndarray
+    true_rewards: np.ndarray
+    buffer_indices: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.observations)
+
+    def __getitem__(self, idx: np.ndarray | slice) -> SegmentPairs:
+        return SegmentPairs(self.observations[idx], self.joint_actions[idx], self.true_rewards[idx], self.buffer_indices[idx])
+
+    @property
+    def segment_length(self) -> int:
+        return self.observations.shape[2]
+
+
+class PreferenceDataset:
+    """The labelled preference dataset ``D_h``; ``len()`` is the number of labels.
+
+    Arrays grow as labels arrive; everything is plain numpy, so the dataset pickles into
+    ``model.save()`` and can be written on its own with :meth:`save` after every session.
+    """
+
+    def __init__(self, segment_length: int, obs_dim: int, action_dim: int):
+        self.segment_length, self.obs_dim, self.action_dim = int(segment_length), int(obs_dim), int(action_dim)
+        self.observations = np.zeros((0, 2, self.segment_length, self.obs_dim), dtype=np.float32)
+        self.joint_actions = np.zeros((0, 2, self.segment_length, self.action_dim), dtype=np.float32)
+        self.true_rewards = np.zeros((0, 2, self.segment_length), dtype=np.float32)
+        self.labels = np.zeros((0,), dtype=np.float32)
+        self.session = np.zeros((0,), dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    def add(self, queries: SegmentPairs, labels: np.ndarray, session: int) -> None:
+        """Append labelled queries; entries whose label is ``NaN`` (skipped) are dropped."""
+        labels = np.asarray(labels, dtype=np.float32)
+        if len(labels) != len(queries):
+            raise ValueError(f"{len(labels)} labels for {len(queries)} queries")
+        keep = ~np.isnan(labels)
+        self.observations = np.concatenate([self.observations, queries.observations[keep].astype(np.float32)])
+        self.joint_actions = np.concatenate([self.joint_actions, queries.joint_actions[keep].astype(np.float32)])
+        self.true_rewards = np.concatenate([self.true_rewards, queries.true_rewards[keep].astype(np.float32)])
+        self.labels = np.concatenate([self.labels, labels[keep]])
+        self.session = np.concatenate([self.session, np.full(int(keep.sum()), session, dtype=np.int64)])
+
+    def save(self, path: str) -> None:
+        """Write the labels to an ``.npz`` (they stand for a person's time: keep them)."""
+        np.savez_compressed(
+            path,
+            observations=self.observations,
+            joint_actions=self.joint_actions,
+            true_rewards=self.true_rewards,
+            labels=self.labels,
+            session=self.session,
+        )
+
+    @classmethod
+    def load(cls, path: str) -> PreferenceDataset:
+        """Read a dataset written by :meth:`save`."""
+        data = np.load(path)
+        ds = cls(data["observations"].shape[2], data["observations"].shape[3], data["joint_actions"].shape[3])
+        for key in ("observations", "joint_actions", "true_rewards", "labels", "session"):
+            setattr(ds, key, data[key])
+        return ds

@@ -1,0 +1,13 @@
+from sb3_teampref.envs.registry import DOMAINS, TeamDomain, make_team_env, register_domain, resolve_env_id, team_env_ids
+from sb3_teampref.envs.team_env import ActionSplit, TeamEnv
+
+__all__ = [
+    "DOMAINS",
+    "ActionSplit",
+    "TeamDomain",
+    "TeamEnv",
+    "make_team_env",
+    "register_domain",
+    "resolve_env_id",
+    "team_env_ids",
+]

@@ -1,0 +1,207 @@
+"""``TeamEnv``: a two-agent human-AI team on one continuous-control env.
+
+The human and the AI agent each control part of the joint action (paper, Table 4). The
+wrapper exposes only the AI agent's sub-box as its action space; on every step it asks the
+human for the other part, merges both into the joint action in the base env's order and
+steps the base env. The observation is the full base observation, shared by both agents.
+The reward is the true team reward: it is meant for the scripted teacher and for evaluation
+only; :class:`~sb3_teampref.TeamPbrlSAC` never trains on it.
+
+Two dimensions of the paper are settings of this wrapper:
+
+* **Human Flexibility** (section 4.2): with several human policies, one is drawn uniformly
+  at the start of every episode. With one policy and full access this is
+  **Specified Orchestration** (section 4.4).
+* **Access to the human policy** (section 4.3): an access budget ``H_B`` in ``[0, 1]`` is the
+  share of training timesteps, counted from the first step, during which the human's actions
+  come from the human policy. Afterwards uniform random actions from the human's sub-box stand
+  in. The budget is turned into a step count by :meth:`TeamEnv.set_access_schedule`, which
+  ``TeamPbrlSAC.learn()`` calls with the global timestep of each sub-env, so the switch is
+  exact to the step for any ``n_envs``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sb3_teampref.humans.policies import HumanPolicy, HumanPolicySpec, make_human_policy
+
+__all__ = ["HUMAN_SOURCE_ORACLE", "HUMAN_SOURCE_RANDOM", "ActionSplit", "TeamEnv"]
+
+HUMAN_SOURCE_ORACLE = "oracle"
+HUMAN_SOURCE_RANDOM = "random"
+
+
+@dataclass(frozen=True)
+class ActionSplit:
+    """Which joint-action dimensions belong to the human and which to the AI agent.
+
+    :param human_dims: indices of the human's action dimensions in the joint action.
+    :param agent_dims: indices of the AI agent's action dimensions in the joint action.
+    :param joint_dim: size of the joint action.
+    """
+
+    human_dims: tuple[int, ...]
+    agent_dims: tuple[int, ...]
+    joint_dim: int
+
+    @classmethod
+    def build(cls, human_dims: Sequence[int], agent_dims: Sequence[int], joint_dim: int) -> ActionSplit:
+        """Validate the index lists and return the split; errors name the bad indices."""
+        human, agent = [int(i) for i in human_dims], [int(i) for i in agent_dims]
+        if not human or not agent:
+            raise ValueError(f"Both agents need at least one action dimension, got human_dims={human}, agent_dims={agent}")
+        for name, dims in (("human_dims", human), ("agent_dims", agent)):
+            bad = [i for i in dims if not 0 <= i < joint_dim]
+            if bad:
+                raise ValueError(f"{name} {dims} has indices {bad} outside the joint action range [0, {joint_dim})")
+            if len(set(dims)) != len(dims):
+                raise ValueError(f"{name} {dims} repeats an index")
+        overlap = sorted(set(human) & set(agent))
+        if overlap:
+            raise ValueError(f"human_dims {human} and agent_dims {agent} overlap at {overlap}")
+        missing = sorted(set(range(joint_dim)) - set(human) - set(agent))
+        if missing:
+            raise ValueError(f"Joint action dimensions {missing} belong to neither human_dims {human} nor agent_dims {agent}")
+        return cls(tuple(human), tuple(agent), joint_dim)
+
+    def merge(self, agent_action: np.ndarray, human_action: np.ndarray) -> np.ndarray:
+        """Joint action(s) in the base env's order; works on single actions and batches."""
+        agent_action, human_action = np.asarray(agent_action), np.asarray(human_action)
+        joint = np.empty((*agent_action.shape[:-1], self.joint_dim), dtype=np.result_type(agent_action, human_action))
+        joint[..., list(self.agent_dims)] = agent_action
+        joint[..., list(self.human_dims)] = human_action
+        return joint
+
+    def split(self, joint_action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Inverse of :meth:`merge`: ``(agent_action, human_action)``."""
+        joint_action = np.asarray(joint_action)
+        return joint_action[..., list(self.agent_dims)], joint_action[..., list(self.human_dims)]
+
+
+def _sub_box(box: spaces.Box, dims: Sequence[int]) -> spaces.Box:
+    idx = list(dims)
+    return spaces.Box(low=box.low[idx], high=box.high[idx], dtype=box.dtype)
+
+
+class TeamEnv(gym.Wrapper):
+    """A human-AI team on a continuous-control env; its action space is the AI agent's.
+
+    :param env: the base env, with a ``Box`` action space (the joint action).
+    :param human_dims: indices of the joint action controlled by the human.
+    :param agent_dims: indices of the joint action controlled by the AI agent.
+    :param human_policies: one human policy (Specified Orchestration) or several (Human
+        Flexibility, one drawn uniformly per episode). Each is a callable
+        ``obs -> human_action``, a shipped oracle name, an ``.npz`` actor or an SB3 ``.zip``.
+    :param access_budget: the access budget ``H_B`` in ``[0, 1]``: the share of the training
+        timesteps during which human actions come from the human policy.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        human_dims: Sequence[int],
+        agent_dims: Sequence[int],
+        human_policies: HumanPolicySpec | Sequence[HumanPolicySpec],
+        access_budget: float = 1.0,
+    ):
+        if not isinstance(env.action_space, spaces.Box):
+            raise TypeError(f"TeamEnv needs a Box (continuous) action space, got {env.action_space}")
+        if isinstance(access_budget, bool) or not isinstance(access_budget, (int, float)) or not 0.0 <= access_budget <= 1.0:
+            raise ValueError(f"access_budget must be a number in [0, 1], got {access_budget!r}")
+        super().__init__(env)
+        joint_space: spaces.Box = env.action_space
+        self.action_split = ActionSplit.build(human_dims, agent_dims, int(np.prod(joint_space.shape)))
+        self.action_space = _sub_box(joint_space, self.action_split.agent_dims)
+        self.human_action_space = _sub_box(joint_space, self.action_split.human_dims)
+        self.access_budget = float(access_budget)
+
+        specs = [human_policies] if isinstance(human_policies, (str, bytes)) or callable(human_policies) else list(human_policies)
+        if not specs:
+            raise ValueError("human_policies is empty: give at least one human policy")
+        self.human_policies: list[HumanPolicy] = [make_human_policy(s, self.action_split.human_dims) for s in specs]
+        self._check_human_policies()
+
+        # Access schedule: global index of this sub-env's next step, and the budget in steps.
+        self._next_global_step = 0
+        self._global_stride = 1
+        self._access_steps: int | None = None
+        self.human_policy_index = 0
+
+    # ------------------------------------------------------------------ access budget
+    def set_access_schedule(self, total_timesteps: int, start_timestep: int = 0, env_index: int = 0, n_envs: int = 1) -> None:
+        """Fix the access budget in steps for a training run of ``total_timesteps`` steps.
+
+        The vectorised env steps its ``n_envs`` sub-envs in lockstep, so the ``k``-th step of
+        sub-env ``env_index`` is global step ``start_timestep + k * n_envs + env_index``. The
+        human policy acts for global steps ``0 .. round(H_B * total_timesteps) - 1``.
+
+        :param total_timesteps: the total training timesteps (SB3's ``_total_timesteps``).
+        :param start_timestep: the model's ``num_timesteps`` when this run starts.
+        :param env_index: this sub-env's index in the VecEnv.
+        :param n_envs: number of sub-envs in the VecEnv.
+        """
+        self._access_steps = round(self.access_budget * total_timesteps)
+        self._next_global_step = int(start_timestep) + int(env_index)
+        self._global_stride = int(n_envs)
+
+    @property
+    def access_steps(self) -> int | None:
+        """The access budget in global steps, once a schedule is set (``None`` before)."""
+        return self._access_steps
+
+    def _human_has_access(self) -> bool:
+        if self._access_steps is None:
+            # No training schedule (e.g. an evaluation env): the budget's extremes still hold.
+            return self.access_budget > 0.0
+        return self._next_global_step < self._access_steps
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        if seed is not None:
+            self.human_action_space.seed(int(self.np_random.integers(2**31)))
+        # Human Flexibility: one human policy per episode, drawn uniformly.
+        self.human_policy_index = int(self.np_random.integers(len(self.human_policies)))
+        self._last_obs = obs
+        info["human_policy_index"] = self.human_policy_index
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._human_has_access():
+            human_action = np.asarray(
+                self.human_policies[self.human_policy_index](self._last_obs), dtype=self.human_action_space.dtype
+            )
+            source = HUMAN_SOURCE_ORACLE
+        else:
+            human_action = self.human_action_space.sample()
+            source = HUMAN_SOURCE_RANDOM
+        self._next_global_step += self._global_stride
+        joint_action = self.action_split.merge(np.asarray(action, dtype=self.action_space.dtype), human_action)
+        obs, reward, terminated, truncated, info = self.env.step(joint_action)
+        self._last_obs = obs
+        info.update(
+            human_action=human_action,
+            joint_action=joint_action,
+            human_source=source,
+            human_policy_index=self.human_policy_index,
+        )
+        return obs, reward, terminated, truncated, info
+
+    def _check_human_policies(self) -> None:
+        obs = self.env.observation_space.sample()
+        expected = self.human_action_space.shape
+        for i, policy in enumerate(self.human_policies):
+            out = np.asarray(policy(obs))
+            if out.shape != expected:
+                raise ValueError(
+                    f"Human policy {i} ({policy!r}) returns actions of shape {out.shape}, "
+                    f"but the human controls {len(self.action_split.human_dims)} dimensions "
+                    f"{list(self.action_split.human_dims)}: expected shape {expected}"
+                )

@@ -1,0 +1,182 @@
+"""Human policies: the simulated human of a team.
+
+A human policy is any callable ``policy(obs) -> human_action`` that maps one base-env
+observation to the human's part of the joint action. The paper's oracle human (appendix C.4)
+is a full-body SAC expert's deterministic action restricted to the human's dimensions; it is
+shipped as a small numpy actor (:class:`MLPActorHuman`) because it runs once per env step.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "ORACLE_DIR",
+    "CallableHuman",
+    "HumanPolicy",
+    "HumanPolicySpec",
+    "MLPActorHuman",
+    "SB3PolicyHuman",
+    "export_sac_actor",
+    "make_human_policy",
+    "oracle_path",
+    "oracle_provenance",
+]
+
+ORACLE_DIR = Path(__file__).parent / "oracles"
+
+HumanPolicy = Callable[[np.ndarray], np.ndarray]
+#: What users may pass as a human policy: a shipped oracle name, an ``.npz`` actor, an SB3
+#: model ``.zip``, or any callable from observation to human action.
+HumanPolicySpec = str | Path | HumanPolicy
+
+
+def oracle_path(name: str) -> Path:
+    """Path of a shipped oracle actor, e.g. ``oracle_path("halfcheetah_seed0")``."""
+    path = ORACLE_DIR / f"{name}.npz"
+    if not path.exists():
+        shipped = sorted(p.stem for p in ORACLE_DIR.glob("*.npz"))
+        raise FileNotFoundError(f"No shipped oracle named {name!r}; shipped oracles: {shipped}")
+    return path
+
+
+def oracle_provenance(name: str) -> dict[str, Any]:
+    """The provenance record (command, seed, steps, evaluation return) of a shipped oracle."""
+    return json.loads((ORACLE_DIR / f"{name}.json").read_text())
+
+
+def export_sac_actor(model: Any, path: str | Path) -> None:
+    """Export the deterministic actor of an SB3 ``SAC`` model as a numpy ``.npz``.
+
+    Only the MLP weights of ``latent_pi`` and ``mu`` and the action bounds are kept
+    (a few hundred kB), so inference needs neither torch nor the critic.
+
+    :param model: a trained SB3 SAC model with an ``MlpPolicy``.
+    :param path: destination ``.npz`` file.
+    """
+    actor = model.policy.actor
+    linears = [m for m in actor.latent_pi if hasattr(m, "weight")] + [actor.mu]
+    arrays: dict[str, np.ndarray] = {}
+    for i, layer in enumerate(linears):
+        arrays[f"W{i}"] = layer.weight.detach().cpu().numpy().astype(np.float32)
+        arrays[f"b{i}"] = layer.bias.detach().cpu().numpy().astype(np.float32)
+    arrays["low"] = model.action_space.low.astype(np.float32)
+    arrays["high"] = model.action_space.high.astype(np.float32)
+    np.savez(path, **arrays)
+
+
+class MLPActorHuman:
+    """Deterministic SAC actor in numpy, restricted to some action dimensions.
+
+    Computes ``tanh(mu(relu(...relu(W0 obs))))``, rescaled to the action bounds, exactly as
+    SB3's ``SAC.predict(obs, deterministic=True)`` does for an ``MlpPolicy``.
+
+    :param path: ``.npz`` written by :func:`export_sac_actor`.
+    :param dims: indices of the joint action to return (``None``: all of them).
+    """
+
+    def __init__(self, path: str | Path, dims: Sequence[int] | None = None):
+        self.path = Path(path)
+        data = np.load(self.path)
+        n_layers = sum(1 for k in data.files if k.startswith("W"))
+        self.weights = [(data[f"W{i}"].T.copy(), data[f"b{i}"]) for i in range(n_layers)]
+        self.low, self.high = data["low"], data["high"]
+        self.obs_dim = self.weights[0][0].shape[0]
+        self.action_dim = self.weights[-1][0].shape[1]
+        self.dims = np.arange(self.action_dim) if dims is None else np.asarray(dims, dtype=np.int64)
+
+    def full_action(self, obs: np.ndarray) -> np.ndarray:
+        """The expert's full-body deterministic action for one observation or a batch."""
+        x = np.asarray(obs, dtype=np.float32)
+        for W, b in self.weights[:-1]:
+            x = np.maximum(x @ W + b, 0.0)
+        W, b = self.weights[-1]
+        squashed = np.tanh(x @ W + b)
+        return self.low + 0.5 * (squashed + 1.0) * (self.high - self.low)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.full_action(obs)[..., self.dims]
+
+    def __repr__(self) -> str:
+        return f"MLPActorHuman({self.path.name!r}, dims={self.dims.tolist()})"
+
+
+class SB3PolicyHuman:
+    """Any saved SB3 model used as a human, restricted to the human's dimensions.
+
+    :param path: a model ``.zip`` saved by any SB3 algorithm.
+    :param dims: indices to keep when the model acts on the whole joint action; ignored
+        when its action space already has the human's size.
+    :param human_dim: size of the human's sub-action.
+    """
+
+    def __init__(self, path: str | Path, dims: Sequence[int], human_dim: int):
+        from stable_baselines3.common.base_class import BaseAlgorithm
+        from stable_baselines3.common.save_util import load_from_zip_file
+
+        data, _, _ = load_from_zip_file(path, device="cpu", load_data=True)
+        algo_cls = _algo_class_for(data)
+        self.model: BaseAlgorithm = algo_cls.load(path, device="cpu")
+        self.path = Path(path)
+        n_out = int(np.prod(self.model.action_space.shape))
+        self.dims = None if n_out == human_dim else np.asarray(dims, dtype=np.int64)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        action, _ = self.model.predict(obs, deterministic=True)
+        return action if self.dims is None else action[..., self.dims]
+
+    def __repr__(self) -> str:
+        return f"SB3PolicyHuman({self.path.name!r})"
+
+
+def _algo_class_for(data: dict[str, Any]) -> type:
+    """Find the SB3 / sb3-contrib class that saved a model from its pickled policy class."""
+    import sb3_contrib
+    import stable_baselines3
+
+    policy_module = getattr(data.get("policy_class"), "__module__", "")
+    for package in (stable_baselines3, sb3_contrib):
+        for name in getattr(package, "__all__", []):
+            cls = getattr(package, name)
+            if isinstance(cls, type) and policy_module.startswith(cls.__module__.rsplit(".", 1)[0]):
+                return cls
+    raise ValueError(f"Cannot tell which SB3 algorithm saved this model (policy module {policy_module!r})")
+
+
+class CallableHuman:
+    """Wrap a user callable ``obs -> human_action`` (kept for a readable ``repr``)."""
+
+    def __init__(self, fn: HumanPolicy):
+        self.fn = fn
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self.fn(obs), dtype=np.float32)
+
+    def __repr__(self) -> str:
+        return f"CallableHuman({getattr(self.fn, '__name__', type(self.fn).__name__)})"
+
+
+def make_human_policy(spec: HumanPolicySpec, dims: Sequence[int]) -> HumanPolicy:
+    """Turn a user spec into a human policy callable.
+
+    :param spec: a shipped oracle name (``"halfcheetah_seed0"``), a path to an ``.npz``
+        actor or an SB3 model ``.zip``, or a callable from observation to human action.
+    :param dims: the human's action indices in the joint action.
+    """
+    if callable(spec):
+        return spec if isinstance(spec, (MLPActorHuman, SB3PolicyHuman, CallableHuman)) else CallableHuman(spec)
+    path = Path(spec)
+    if path.suffix == "" and not path.exists():
+        path = oracle_path(str(spec))
+    if not path.exists():
+        raise FileNotFoundError(f"Human policy file {str(spec)!r} does not exist")
+    if path.suffix == ".npz":
+        return MLPActorHuman(path, dims)
+    if path.suffix == ".zip":
+        return SB3PolicyHuman(path, dims, human_dim=len(dims))
+    raise ValueError(f"Unsupported human policy {str(spec)!r}: expected an .npz actor, an SB3 .zip, or a callable")

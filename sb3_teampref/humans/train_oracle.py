@@ -1,0 +1,130 @@
+"""Train a full-body SAC expert on a base env and export its actor as a human oracle.
+
+Appendix C.4 of the paper: the simulated human is a full-body SAC expert trained on the
+true reward, restricted to the human's action dimensions. This script trains that expert
+with RL Zoo's tuned SAC values, keeps resumable checkpoints, and exports the deterministic
+actor as a small ``.npz`` next to a provenance JSON (command, seed, steps, evaluation return).
+
+Usage::
+
+    python -m sb3_teampref.humans.train_oracle --env HalfCheetah-v5 --seed 0 \
+        --steps 300000 --out sb3_teampref/humans/oracles --workdir runs/oracle_halfcheetah_s0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback, StopTrainingOnRewardThreshold
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import Monitor
+
+from sb3_teampref.humans.policies import export_sac_actor
+
+__all__ = ["main"]
+
+# RL Zoo 2.9 hyperparams/sac.yml: MuJoCo envs use SB3 defaults with learning_starts=10000.
+# Swimmer additionally uses gamma=0.9999.
+ZOO_SAC = {
+    "HalfCheetah-v5": {"learning_starts": 10_000},
+    "Hopper-v5": {"learning_starts": 10_000},
+    "Walker2d-v5": {"learning_starts": 10_000},
+    "Ant-v5": {"learning_starts": 10_000},
+    "Swimmer-v5": {"learning_starts": 10_000, "gamma": 0.9999},
+}
+
+
+class _Checkpoint(BaseCallback):
+    """Save model and replay buffer every ``every`` steps so an interrupted run resumes."""
+
+    def __init__(self, every: int, workdir: Path):
+        super().__init__()
+        self.every = every
+        self.workdir = workdir
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every == 0:
+            self.model.save(self.workdir / "last.zip")
+            self.model.save_replay_buffer(self.workdir / "last_buffer.pkl")
+        return True
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="HalfCheetah-v5")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=300_000)
+    parser.add_argument("--stop-at", type=float, default=None, help="stop early once eval return reaches this")
+    parser.add_argument("--eval-freq", type=int, default=10_000)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--out", default=str(Path(__file__).parent / "oracles"))
+    parser.add_argument("--workdir", default=None)
+    parser.add_argument("--name", default=None, help="oracle file stem (default: <env>_seed<seed>)")
+    args = parser.parse_args(argv)
+
+    th.set_num_threads(args.threads)
+    name = args.name or f"{args.env.split('-')[0].lower()}_seed{args.seed}"
+    workdir = Path(args.workdir or f"runs/oracle_{name}")
+    workdir.mkdir(parents=True, exist_ok=True)
+    hyper = ZOO_SAC.get(args.env, {})
+
+    env = Monitor(gym.make(args.env))
+    eval_env = Monitor(gym.make(args.env))
+    if (workdir / "last.zip").exists():
+        model = SAC.load(workdir / "last.zip", env=env)
+        model.load_replay_buffer(workdir / "last_buffer.pkl")
+        print(f"resuming from step {model.num_timesteps}", flush=True)
+    else:
+        model = SAC("MlpPolicy", env, seed=args.seed, verbose=0, **hyper)
+    stop = StopTrainingOnRewardThreshold(args.stop_at, verbose=1) if args.stop_at is not None else None
+    eval_cb = EvalCallback(
+        eval_env,
+        n_eval_episodes=5,
+        eval_freq=args.eval_freq,
+        best_model_save_path=str(workdir),
+        log_path=str(workdir),
+        callback_on_new_best=stop,
+        verbose=1,
+    )
+    start = time.time()
+    remaining = args.steps - model.num_timesteps
+    if remaining > 0:
+        model.learn(remaining, callback=[eval_cb, _Checkpoint(args.eval_freq, workdir)], reset_num_timesteps=False)
+    wall = time.time() - start
+
+    best = SAC.load(workdir / "best_model.zip") if (workdir / "best_model.zip").exists() else model
+    returns, _ = evaluate_policy(
+        best, Monitor(gym.make(args.env)), n_eval_episodes=10, deterministic=True, return_episode_rewards=True
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    export_sac_actor(best, out / f"{name}.npz")
+    record = {
+        "env": args.env,
+        "seed": args.seed,
+        "steps_trained": int(model.num_timesteps),
+        "sac_hyperparameters": {"source": "rl_zoo3 2.9 hyperparams/sac.yml", **hyper},
+        "eval_return_mean": float(np.mean(returns)),
+        "eval_return_std": float(np.std(returns)),
+        "eval_episodes": 10,
+        "eval_returns": [float(r) for r in returns],
+        "command": "python -m sb3_teampref.humans.train_oracle " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "wall_seconds_this_run": round(wall, 1),
+        "torch_threads": args.threads,
+        "host_cpus": os.cpu_count(),
+    }
+    (out / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
+    print(json.dumps(record, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,176 @@
+"""The preference-learned reward model: PEBBLE's ensemble of MLPs (Lee et al. 2021).
+
+Each member maps ``concat(obs, joint_action)`` through 3 x [Linear(256) + LeakyReLU] to one
+``tanh`` output. The members are trained with the Bradley-Terry cross-entropy over the sums of
+predicted rewards on the two segments of a labelled pair; each member draws its own shuffle of
+the labels, and one Adam optimises all members (as B-Pref does). The members are stored as
+stacked weights so the whole ensemble runs as one batched matmul per layer, which is exactly
+equivalent to separate MLPs but several times faster on a CPU.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+import torch as th
+from torch import nn
+
+from sb3_teampref.data.preferences import PreferenceDataset
+
+__all__ = ["EnsembleLinear", "RewardEnsemble"]
+
+
+class EnsembleLinear(nn.Module):
+    """``n_members`` independent linear layers applied to ``(n_members, batch, in)`` inputs.
+
+    Each member is initialised like ``nn.Linear``.
+    """
+
+    def __init__(self, n_members: int, in_features: int, out_features: int):
+        super().__init__()
+        self.weight = nn.Parameter(th.empty(n_members, in_features, out_features))
+        self.bias = nn.Parameter(th.empty(n_members, 1, out_features))
+        # nn.Linear's default init (kaiming_uniform with a=sqrt(5)) is U(-1/sqrt(in), 1/sqrt(in)).
+        bound = 1.0 / math.sqrt(in_features)
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return th.baddbmm(self.bias, x, self.weight)
+
+
+class RewardEnsemble(nn.Module):
+    """Ensemble reward model ``r_hat(s, a_joint)`` trained from segment preferences.
+
+    :param obs_dim: size of the (flat) observation.
+    :param action_dim: size of the joint action (human + AI).
+    :param ensemble_size: number of members (PEBBLE: 3).
+    :param hidden_dim: width of each hidden layer (PEBBLE: 256).
+    :param n_hidden_layers: number of hidden layers (PEBBLE: 3).
+    :param learning_rate: Adam learning rate (PEBBLE: 3e-4).
+    :param batch_size: labelled pairs per gradient step (PEBBLE: 128).
+    :param device: torch device.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        ensemble_size: int = 3,
+        hidden_dim: int = 256,
+        n_hidden_layers: int = 3,
+        learning_rate: float = 3e-4,
+        batch_size: int = 128,
+        device: th.device | str = "cpu",
+    ):
+        super().__init__()
+        if ensemble_size < 1:
+            raise ValueError(f"ensemble_size must be >= 1, got {ensemble_size}")
+        self.obs_dim, self.action_dim = int(obs_dim), int(action_dim)
+        self.ensemble_size = int(ensemble_size)
+        self.batch_size = int(batch_size)
+        self.learning_rate = float(learning_rate)
+        sizes = [self.obs_dim + self.action_dim] + [hidden_dim] * n_hidden_layers
+        layers: list[nn.Module] = []
+        for n_in, n_out in itertools.pairwise(sizes):
+            layers += [EnsembleLinear(ensemble_size, n_in, n_out), nn.LeakyReLU()]
+        layers += [EnsembleLinear(ensemble_size, sizes[-1], 1), nn.Tanh()]
+        self.net = nn.Sequential(*layers)
+        self.device = th.device(device)
+        self.to(self.device)
+        self.optimizer = th.optim.Adam(self.parameters(), lr=self.learning_rate)
+
+    # ------------------------------------------------------------------ prediction
+    def forward(self, inputs: th.Tensor) -> th.Tensor:
+        """Per-member rewards: ``(ensemble, batch, obs+act) -> (ensemble, batch)``."""
+        return self.net(inputs).squeeze(-1)
+
+    def _members_np(self, obs: np.ndarray, joint_actions: np.ndarray, chunk: int = 65_536) -> np.ndarray:
+        x = np.concatenate([np.asarray(obs, dtype=np.float32), np.asarray(joint_actions, dtype=np.float32)], axis=-1)
+        lead = x.shape[:-1]
+        x = x.reshape(-1, x.shape[-1])
+        out = np.empty((self.ensemble_size, x.shape[0]), dtype=np.float32)
+        with th.no_grad():
+            for i in range(0, x.shape[0], chunk):
+                xb = th.as_tensor(x[i : i + chunk], device=self.device)
+                out[:, i : i + chunk] = self(xb.expand(self.ensemble_size, -1, -1)).cpu().numpy()
+        return out.reshape(self.ensemble_size, *lead)
+
+    def predict_members(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
+        """Every member's reward for a batch: shape ``(ensemble_size, *batch)``."""
+        return self._members_np(obs, joint_actions)
+
+    def predict(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
+        """The learned reward (ensemble mean) for a batch of ``(obs, joint_action)``.
+
+        :param obs: observations, shape ``(*batch, obs_dim)``.
+        :param joint_actions: joint actions (human + AI, in the base env's order),
+            shape ``(*batch, action_dim)``.
+        :return: rewards of shape ``batch``.
+        """
+        return self._members_np(obs, joint_actions).mean(axis=0)
+
+    def preference_probabilities(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
+        """Per-member ``P[segment 1 preferred]`` for segment pairs.
+
+        :param obs: shape ``(n_pairs, 2, segment_length, obs_dim)``.
+        :param joint_actions: shape ``(n_pairs, 2, segment_length, action_dim)``.
+        :return: shape ``(ensemble_size, n_pairs)``.
+        """
+        returns = self._members_np(obs, joint_actions).sum(axis=-1)  # (E, n, 2)
+        return 1.0 / (1.0 + np.exp(returns[..., 0] - returns[..., 1]))
+
+    # ------------------------------------------------------------------ training
+    def _pair_logits(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
+        """``(E, B, 2, L, d)`` segment pairs -> ``(E, B, 2)`` predicted segment returns."""
+        E, B, two, L, _ = obs.shape
+        x = th.cat([obs, acts], dim=-1).reshape(E, B * two * L, -1)
+        return self(x).reshape(E, B, two, L).sum(dim=-1)
+
+    def train_on(self, preferences: PreferenceDataset, max_epochs: int = 50, early_stop_accuracy: float = 0.97) -> dict[str, Any]:
+        """Train every member on the labelled pairs, PEBBLE style.
+
+        Each epoch, each member sees its own permutation of the labels in batches of
+        ``batch_size``. Training stops early once the mean training accuracy across members
+        exceeds ``early_stop_accuracy``.
+
+        :param preferences: the labelled dataset.
+        :param max_epochs: upper bound on epochs (B-Pref's ``reward_update``).
+        :param early_stop_accuracy: stop once training accuracy exceeds this.
+        :return: ``{"loss", "accuracy", "epochs"}`` of the last epoch.
+        """
+        n = len(preferences)
+        if n == 0:
+            raise ValueError("No labelled preferences to train the reward model on")
+        obs = th.as_tensor(preferences.observations, device=self.device)
+        acts = th.as_tensor(preferences.joint_actions, device=self.device)
+        labels = th.as_tensor(preferences.labels, device=self.device)
+        loss_value, accuracy, epochs_run = float("nan"), 0.0, 0
+        self.train()
+        for epoch in range(1, max_epochs + 1):
+            epochs_run = epoch
+            perms = th.stack([th.randperm(n, device=self.device) for _ in range(self.ensemble_size)])
+            total_loss, correct, counted = 0.0, 0.0, 0.0
+            for start in range(0, n, self.batch_size):
+                idx = perms[:, start : start + self.batch_size]  # (E, B)
+                y = labels[idx]  # (E, B), 0 = first segment preferred, 1 = second, 0.5 = equal
+                logits = self._pair_logits(obs[idx], acts[idx])
+                log_p = th.log_softmax(logits, dim=-1)
+                # Soft Bradley-Terry cross-entropy; summed over members as in B-Pref.
+                loss = -((1.0 - y) * log_p[..., 0] + y * log_p[..., 1]).mean(dim=1).sum()
+                self.optimizer.zero_grad()
+                loss.backward()
+                self.optimizer.step()
+                total_loss += loss.item() * idx.shape[1]
+                hard = y != 0.5
+                correct += ((logits[..., 1] > logits[..., 0]).float() == y)[hard].sum().item()
+                counted += hard.sum().item()
+            loss_value = total_loss / n / self.ensemble_size
+            accuracy = correct / max(counted, 1.0)
+            if accuracy > early_stop_accuracy:
+                break
+        self.eval()
+        return {"loss": loss_value, "accuracy": accuracy, "epochs": epochs_run}
