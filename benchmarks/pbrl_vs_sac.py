@@ -1,0 +1,183 @@
+"""Benchmark: TeamPbrlSAC (PEBBLE, preferences only) vs SB3 SAC on the true team reward.
+
+Both train the AI agent of MAHalfCheetah-v0 (AI: back leg) with the same shipped human
+oracle (front leg) under Specified Orchestration. Each seed runs the two algorithms side by
+side, one process each with one torch thread, so their steps-per-second ratio is measured
+under the same machine load. Evaluation (true team return, oracle human, deterministic AI)
+happens every ``--eval-freq`` steps and is excluded from the timing.
+
+Usage::
+
+    python benchmarks/pbrl_vs_sac.py --steps 100000 --seeds 0 1
+    python benchmarks/pbrl_vs_sac.py --report-only   # re-aggregate existing runs
+
+Writes ``benchmarks/results/pbrl_vs_sac.json`` and ``.png``; per-run results live in
+``benchmarks/results/runs/`` and a finished run is not repeated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).parent / "results"
+RUNS = RESULTS / "runs"
+
+# 1 000 labels over 100k steps: first session after 1k seed + 5k pre-training steps,
+# then every 5 000 steps with 50 queries (19 sessions, 950 labels).
+PBRL_KWARGS = dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000, learning_starts=1000)
+
+
+def run_one(algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int) -> dict:
+    """Train one algorithm for one seed; return its learning curve and timing."""
+    import gymnasium as gym
+    import torch as th
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    import sb3_teampref  # noqa: F401  (registers the envs)
+    from sb3_teampref import TeamPbrlSAC
+
+    th.set_num_threads(1)
+
+    class Curve(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.steps, self.returns, self.stds, self.eval_seconds = [], [], [], 0.0
+            self.eval_env = gym.make("MAHalfCheetah-v0")  # full access to the oracle human
+
+        def _evaluate(self):
+            t0 = time.perf_counter()
+            mean, std = evaluate_policy(self.model, self.eval_env, n_eval_episodes=eval_episodes, deterministic=True, warn=False)
+            self.eval_seconds += time.perf_counter() - t0
+            self.steps.append(int(self.num_timesteps))
+            self.returns.append(float(mean))
+            self.stds.append(float(std))
+            print(f"[{algo} seed {seed}] step {self.num_timesteps}: return {mean:.1f} +/- {std:.1f}", flush=True)
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps % eval_freq == 0:
+                self._evaluate()
+            return True
+
+    if algo == "pbrl":
+        model = TeamPbrlSAC("MAHalfCheetah-v0", seed=seed, **PBRL_KWARGS)
+    else:
+        model = SAC("MlpPolicy", gym.make("MAHalfCheetah-v0"), seed=seed, learning_starts=PBRL_KWARGS["learning_starts"])
+    curve = Curve()
+    t0 = time.perf_counter()
+    model.learn(steps, callback=curve)
+    wall = time.perf_counter() - t0
+    train_seconds = wall - curve.eval_seconds
+    result = {
+        "algo": algo,
+        "seed": seed,
+        "steps": steps,
+        "eval_steps": curve.steps,
+        "eval_returns": curve.returns,
+        "eval_stds": curve.stds,
+        "train_seconds": train_seconds,
+        "steps_per_second": steps / train_seconds,
+        "torch_threads": 1,
+    }
+    if algo == "pbrl":
+        result["labels"] = len(model.preferences)
+        result["last_session"] = model.last_session_stats
+    return result
+
+
+def aggregate(steps: int, seeds: list[int]) -> dict:
+    """Merge per-run results into one table, JSON and PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = {(r["algo"], r["seed"]): r for r in (json.loads(p.read_text()) for p in RUNS.glob("*.json"))}
+    table: dict = {"steps": steps, "seeds": seeds, "pbrl_kwargs": PBRL_KWARGS, "per_seed": [], "algos": {}}
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for algo, label, color in (("pbrl", "TeamPbrlSAC (preferences)", "tab:blue"), ("sac", "SAC (true reward)", "tab:orange")):
+        rs = [runs[(algo, s)] for s in seeds if (algo, s) in runs]
+        if not rs:
+            continue
+        n = min(len(r["eval_returns"]) for r in rs)
+        x = np.array(rs[0]["eval_steps"][:n])
+        y = np.array([r["eval_returns"][:n] for r in rs])
+        ax.plot(x, y.mean(0), label=f"{label}, {len(rs)} seeds", color=color)
+        ax.fill_between(x, y.mean(0) - y.std(0), y.mean(0) + y.std(0), color=color, alpha=0.2)
+        table["algos"][algo] = {
+            "final_return_mean": float(y[:, -1].mean()),
+            "final_return_std": float(y[:, -1].std()),
+            "final_returns": [float(v) for v in y[:, -1]],
+            "steps_per_second_mean": float(np.mean([r["steps_per_second"] for r in rs])),
+            "labels": [r.get("labels") for r in rs],
+        }
+    for s in seeds:
+        if ("pbrl", s) in runs and ("sac", s) in runs:
+            p, q = runs[("pbrl", s)], runs[("sac", s)]
+            table["per_seed"].append(
+                {
+                    "seed": s,
+                    "pbrl_final_return": p["eval_returns"][-1],
+                    "sac_final_return": q["eval_returns"][-1],
+                    "return_ratio": p["eval_returns"][-1] / q["eval_returns"][-1],
+                    "pbrl_steps_per_second": p["steps_per_second"],
+                    "sac_steps_per_second": q["steps_per_second"],
+                    "speed_ratio": p["steps_per_second"] / q["steps_per_second"],
+                }
+            )
+    if "pbrl" in table["algos"] and "sac" in table["algos"]:
+        table["return_ratio"] = table["algos"]["pbrl"]["final_return_mean"] / table["algos"]["sac"]["final_return_mean"]
+        table["speed_ratio"] = float(np.mean([row["speed_ratio"] for row in table["per_seed"]]))
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("true team return (oracle human)")
+    ax.set_title("MAHalfCheetah-v0, Specified Orchestration")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(RESULTS / "pbrl_vs_sac.png", dpi=120)
+    (RESULTS / "pbrl_vs_sac.json").write_text(json.dumps(table, indent=2) + "\n")
+    return table
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=100_000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--eval-freq", type=int, default=10_000)
+    parser.add_argument("--eval-episodes", type=int, default=5)
+    parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--run", nargs=2, metavar=("ALGO", "SEED"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    RUNS.mkdir(parents=True, exist_ok=True)
+
+    if args.run:
+        algo, seed = args.run[0], int(args.run[1])
+        result = run_one(algo, seed, args.steps, args.eval_freq, args.eval_episodes)
+        (RUNS / f"{algo}_seed{seed}.json").write_text(json.dumps(result, indent=2) + "\n")
+        return
+    if not args.report_only:
+        for seed in args.seeds:
+            # The two algorithms of one seed run side by side, so their speed ratio is fair.
+            procs = []
+            for algo in ("pbrl", "sac"):
+                if (RUNS / f"{algo}_seed{seed}.json").exists():
+                    continue
+                cmd = [sys.executable, __file__, "--run", algo, str(seed), "--steps", str(args.steps)]
+                cmd += ["--eval-freq", str(args.eval_freq), "--eval-episodes", str(args.eval_episodes)]
+                procs.append(subprocess.Popen(cmd))
+            for p in procs:
+                if p.wait() != 0:
+                    raise SystemExit(f"benchmark run failed: {p.args}")
+    table = aggregate(args.steps, args.seeds)
+    print(json.dumps({k: v for k, v in table.items() if k != "pbrl_kwargs"}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+import os
+
+import pytest
+import torch as th
+
+import sb3_teampref  # noqa: F401  (registers the team envs)
+
+# Tiny networks: one thread is faster and keeps parallel test runs from oversubscribing.
+th.set_num_threads(1)
+os.environ.setdefault("SB3_TEAMPREF_TINY", "1")
+
+
+@pytest.fixture
+def tiny_schedule():
+    """A PEBBLE schedule small enough for a test: sessions every 300 steps."""
+    return dict(
+        learning_starts=100,
+        unsupervised_steps=200,
+        feedback_freq=300,
+        queries_per_session=8,
+        max_labels=32,
+        segment_length=20,
+        reset_critic_updates=10,
+        batch_size=64,
+        buffer_size=5000,
+    )

@@ -1,0 +1,86 @@
+import numpy as np
+from gymnasium import spaces
+
+from sb3_teampref import ActionSplit, TeamReplayBuffer
+
+SPLIT = ActionSplit.build([2], [0, 1], 3)
+
+
+def make_buffer(size=50, n_envs=1, **kwargs):
+    obs_space = spaces.Box(-np.inf, np.inf, (2,), np.float32)
+    act_space = spaces.Box(-1, 1, (2,), np.float32)
+    return TeamReplayBuffer(size, obs_space, act_space, device="cpu", n_envs=n_envs, action_split=SPLIT, **kwargs)
+
+
+def fill(buf, n_steps, episode_length=None, n_envs=1, reward_fn=None, start=0):
+    """Write steps ``start .. start+n_steps-1``; obs[0] carries the step (plus 1000 per env)."""
+    buf.reward_fn = reward_fn
+    for i in range(n_steps):
+        t = start + i
+        obs = np.full((n_envs, 2), t, np.float32) + np.arange(n_envs)[:, None] * 1000
+        done = np.full(n_envs, episode_length is not None and (i + 1) % episode_length == 0)
+        infos = [{"human_action": np.array([0.5]), "human_source": "oracle"} for _ in range(n_envs)]
+        buf.add(obs, obs + 1, np.full((n_envs, 2), 0.1, np.float32), np.full(n_envs, 100.0 + t), done, infos)
+
+
+def obs_sum(obs, joint):
+    return obs.sum(-1) + joint.sum(-1)
+
+
+def test_relabel_covers_the_wrapped_part_of_a_full_buffer():
+    buf = make_buffer(size=50)
+    fill(buf, 80)  # wraps: positions 0..29 hold steps 50..79
+    assert buf.full and buf.pos == 30
+    assert buf.relabel(obs_sum) == 50
+    expected = buf.observations[:, 0].sum(-1) + 0.1 + 0.1 + 0.5
+    np.testing.assert_allclose(buf.rewards[:, 0], expected, rtol=1e-6)
+
+
+def test_rewards_hold_the_learned_reward_never_the_true_one():
+    buf = make_buffer(size=50, n_envs=2)
+    fill(buf, 20, n_envs=2, reward_fn=obs_sum)
+    n = buf.pos
+    np.testing.assert_allclose(buf.true_rewards[:n, 0], 100.0 + np.arange(n))
+    joint = buf.joint_actions(np.arange(n)[:, None].repeat(2, 1), np.tile([0, 1], (n, 1)))
+    np.testing.assert_allclose(buf.rewards[:n], obs_sum(buf.observations[:n], joint))
+    assert not np.isclose(buf.rewards[:n], buf.true_rewards[:n]).any()
+    np.testing.assert_allclose(buf.human_actions[:n], 0.5)
+    # Without a reward function SAC sees zeros, not the true reward.
+    plain = make_buffer()
+    fill(plain, 5)
+    np.testing.assert_array_equal(plain.rewards[:5], 0.0)
+
+
+def test_segments_lie_inside_one_episode_and_skip_short_episodes():
+    buf = make_buffer(size=200, n_envs=2)
+    fill(buf, 7, episode_length=7, n_envs=2)  # one 7-step episode: shorter than a segment
+    fill(buf, 60, episode_length=15, n_envs=2, start=7)
+    start_k, env, chrono = buf.valid_segment_starts(segment_length=10)
+    # Per env: the first 7-step episode gives nothing; each 15-step episode gives 6 starts.
+    assert len(start_k) == 2 * 4 * 6
+    pairs = buf.sample_segment_pairs(100, 10, np.random.default_rng(0))
+    assert pairs.observations.shape == (100, 2, 10, 2)
+    steps = pairs.observations[..., 0] % 1000  # the step counter written into obs
+    # Consecutive steps and never across an episode boundary.
+    assert np.all(np.diff(steps, axis=-1) == 1)
+    assert np.all(steps[..., 0] >= 7)
+    assert np.all((steps[..., 0] - 7) // 15 == (steps[..., -1] - 7) // 15)
+    np.testing.assert_allclose(pairs.true_rewards[..., 0], 100.0 + steps[..., 0])
+
+
+def test_segments_in_a_wrapped_buffer_do_not_straddle_the_write_head():
+    buf = make_buffer(size=50)
+    fill(buf, 80)  # one long episode; positions 29 -> 30 jump from step 79 back to step 30
+    pairs = buf.sample_segment_pairs(200, 10, np.random.default_rng(1))
+    assert np.all(np.diff(pairs.observations[..., 0], axis=-1) == 1)
+
+
+def test_replay_buffer_pickles_without_reward_hooks(tmp_path):
+    import pickle
+
+    buf = make_buffer()
+    fill(buf, 10, reward_fn=obs_sum)
+    copy = pickle.loads(pickle.dumps(buf))
+    assert copy.reward_fn is None
+    np.testing.assert_array_equal(copy.human_actions, buf.human_actions)
+    np.testing.assert_array_equal(copy.true_rewards, buf.true_rewards)

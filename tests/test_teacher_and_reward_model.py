@@ -1,0 +1,71 @@
+import numpy as np
+import torch as th
+
+from sb3_teampref import OracleTeacher, PreferenceDataset, RewardEnsemble, SegmentPairs
+
+
+def make_pairs(true_rewards, obs=None):
+    n, _, length = true_rewards.shape
+    obs = np.zeros((n, 2, length, 2), np.float32) if obs is None else obs
+    return SegmentPairs(obs, np.zeros((n, 2, length, 1), np.float32), true_rewards, np.zeros((n, 2, 2), np.int64))
+
+
+def test_oracle_teacher_labels_by_larger_sum():
+    rewards = np.array(
+        [
+            [[1.0, 2.0, 3.0], [0.0, 0.0, 5.9]],  # 6 vs 5.9 -> first
+            [[-1.0, -1.0, 0.0], [-0.5, -0.5, -0.5]],  # -2 vs -1.5 -> second
+            [[0.1, 0.2, 0.3], [0.3, 0.3, 0.0]],  # 0.6 vs 0.6 in float64 -> tie or not, by the sums
+        ],
+        dtype=np.float32,
+    )
+    labels = OracleTeacher(seed=0).label(make_pairs(rewards))
+    assert labels[0] == 0.0
+    assert labels[1] == 1.0
+    sums = rewards.astype(np.float64).sum(-1)
+    if sums[2, 0] != sums[2, 1]:
+        assert labels[2] == float(sums[2, 1] > sums[2, 0])
+
+
+def test_oracle_teacher_breaks_ties_uniformly():
+    rewards = np.ones((2000, 2, 5), dtype=np.float32)
+    labels = OracleTeacher(seed=1).label(make_pairs(rewards))
+    assert set(np.unique(labels)) == {0.0, 1.0}
+    assert abs(labels.mean() - 0.5) < 0.05
+
+
+def test_reward_model_learns_separable_preferences():
+    th.manual_seed(0)
+    rng = np.random.default_rng(0)
+    n, length = 400, 10
+    obs = rng.normal(size=(n, 2, length, 2)).astype(np.float32)
+    true = obs[..., 0]  # true reward: first observation feature
+    pairs = make_pairs(true, obs)
+    dataset = PreferenceDataset(length, obs_dim=2, action_dim=1)
+    dataset.add(pairs, OracleTeacher(seed=0).label(pairs), session=0)
+    assert len(dataset) == n
+    model = RewardEnsemble(obs_dim=2, action_dim=1)
+    first = model.train_on(dataset, max_epochs=1, early_stop_accuracy=1.1)
+    later = model.train_on(dataset, max_epochs=30, early_stop_accuracy=1.1)
+    assert later["loss"] < 0.5 * first["loss"]
+    assert later["accuracy"] > 0.9
+    # Batch in, batch out; and the learned reward orders states like the true one.
+    grid = np.stack([np.linspace(-2, 2, 50), np.zeros(50)], axis=1).astype(np.float32)
+    predicted = model.predict(grid, np.zeros((50, 1), np.float32))
+    assert predicted.shape == (50,)
+    assert np.corrcoef(predicted, grid[:, 0])[0, 1] > 0.9
+    assert model.predict(obs, pairs.joint_actions).shape == (n, 2, length)
+
+
+def test_reward_model_early_stops_and_skipped_labels_are_dropped():
+    rng = np.random.default_rng(1)
+    obs = rng.normal(size=(64, 2, 5, 2)).astype(np.float32)
+    pairs = make_pairs(obs[..., 0], obs)
+    labels = OracleTeacher(seed=0).label(pairs)
+    labels[:4] = np.nan  # a teacher that skipped four queries
+    dataset = PreferenceDataset(5, 2, 1)
+    dataset.add(pairs, labels, session=0)
+    assert len(dataset) == 60
+    stats = RewardEnsemble(2, 1).train_on(dataset, max_epochs=200)
+    assert stats["accuracy"] > 0.97
+    assert stats["epochs"] < 200

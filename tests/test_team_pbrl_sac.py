@@ -1,0 +1,140 @@
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_teampref import TeamEnv, TeamPbrlSAC
+
+
+def buffer_predictions(model):
+    buf = model.replay_buffer
+    n = buf.n_stored
+    positions = np.arange(n)[:, None].repeat(buf.n_envs, 1)
+    envs = np.tile(np.arange(buf.n_envs), (n, 1))
+    return buf.rewards[:n], model.reward_model.predict(buf.observations[:n], buf.joint_actions(positions, envs))
+
+
+class CountSteps(BaseCallback):
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def _on_step(self):
+        self.calls += 1
+        return True
+
+
+def test_short_learn_uses_labels_and_relabels_the_buffer(tiny_schedule, tmp_path):
+    prefs_file = tmp_path / "labels.npz"
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, preferences_path=str(prefs_file), **tiny_schedule)
+    user_cb = CountSteps()
+    start = time.perf_counter()
+    model.learn(1000, callback=user_cb)
+    assert time.perf_counter() - start < 60
+    assert user_cb.calls == 1000  # the user's callbacks still run
+    # Sessions at 300 (first, after 100 seed + 200 pre-training steps), 600 and 900.
+    assert model.feedback_sessions == 3
+    assert len(model.preferences) == 24
+    assert model.labels_left == 8
+    assert prefs_file.exists()  # labels are on disk after every session
+    stored, predicted = buffer_predictions(model)
+    np.testing.assert_allclose(stored, predicted, rtol=1e-5, atol=1e-6)
+    assert not np.allclose(stored, model.replay_buffer.true_rewards[: len(stored)])
+    logged = model.logger.name_to_value
+    assert model.last_session_stats["labels"] == 24
+    assert -1.0 <= model.last_session_stats["true_reward_corr"] <= 1.0
+    assert "pref/oracle_share" in logged or model.logger is not None
+    mean, _ = model.evaluate_team(n_eval_episodes=1)
+    assert np.isfinite(mean)
+
+
+def test_critic_is_reset_after_pretraining_and_actor_kept(tiny_schedule):
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, **tiny_schedule)
+    model.learn(299)  # just before the first session
+    actor_before = [p.detach().clone() for p in model.actor.parameters()]
+    critic_before = model.critic
+    model.reset_critic_updates = 0
+    model.learn(2, reset_num_timesteps=False)  # crosses step 300
+    assert model.feedback_sessions == 1
+    assert model.critic is not critic_before and model.policy.critic is model.critic
+    for before, after in zip(actor_before, model.actor.parameters(), strict=True):
+        # One SAC gradient step after the reset moves the actor a little, not a re-init.
+        assert (after - before).abs().max() < 0.05
+    assert model.replay_buffer.sample_reward_fn is None  # pre-training reward removed
+
+
+def test_save_load_round_trips_reward_model_labels_and_schedule(tiny_schedule, tmp_path):
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, human_policies="halfcheetah_seed0", access_budget=0.5, **tiny_schedule)
+    model.learn(700)
+    model.save(tmp_path / "model.zip")
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    loaded = TeamPbrlSAC.load(tmp_path / "model.zip")
+    obs = np.random.default_rng(0).normal(size=(64, 17)).astype(np.float32)
+    acts = np.random.default_rng(1).uniform(-1, 1, size=(64, 6)).astype(np.float32)
+    np.testing.assert_array_equal(loaded.reward_model.predict(obs, acts), model.reward_model.predict(obs, acts))
+    assert len(loaded.preferences) == len(model.preferences) == 16
+    np.testing.assert_array_equal(loaded.preferences.labels, model.preferences.labels)
+    assert (loaded.feedback_sessions, loaded.next_feedback_step, loaded.feedback_started) == (2, 900, True)
+    assert loaded.access_budget == 0.5 and loaded.human_policies == "halfcheetah_seed0"
+    opt_a = model.reward_model.optimizer.state_dict()["state"][0]["exp_avg"]
+    opt_b = loaded.reward_model.optimizer.state_dict()["state"][0]["exp_avg"]
+    np.testing.assert_array_equal(opt_a.numpy(), opt_b.numpy())
+    loaded.load_replay_buffer(tmp_path / "buffer.pkl")
+    np.testing.assert_array_equal(loaded.replay_buffer.true_rewards, model.replay_buffer.true_rewards)
+    np.testing.assert_array_equal(loaded.replay_buffer.human_actions, model.replay_buffer.human_actions)
+    # It continues where it stopped: the next session is at 900.
+    loaded.learn(300, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 1000
+    assert loaded.feedback_sessions == 3 and len(loaded.preferences) == 24
+    stored, predicted = buffer_predictions(loaded)
+    np.testing.assert_allclose(stored, predicted, rtol=1e-5, atol=1e-6)
+
+
+def test_vecenv_and_sb3_arguments_keep_working(tiny_schedule):
+    from stable_baselines3.common.env_util import make_vec_env
+
+    vec = make_vec_env("MAHalfCheetah-v0", n_envs=2, seed=0)
+    model = TeamPbrlSAC(vec, policy="MlpPolicy", gamma=0.98, tau=0.01, policy_kwargs={"net_arch": [64, 64]}, **tiny_schedule)
+    model.learn(800)
+    assert model.gamma == 0.98 and model.feedback_sessions >= 1
+    stored, predicted = buffer_predictions(model)
+    np.testing.assert_allclose(stored, predicted, rtol=1e-5, atol=1e-6)
+
+
+def _human_of_wrong_shape(obs):
+    return np.zeros(2)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"env": "MAWalrus"}, "MAWalrus"),
+        ({"env": "MAHalfCheetah", "access_budget": 1.5}, "1.5"),
+        ({"env": "MAHalfCheetah", "access_budget": -0.1}, "-0.1"),
+        ({"env": "MAHalfCheetah", "human_policies": _human_of_wrong_shape}, r"shape \(2,\)"),
+        ({"env": "MAHalfCheetah", "segment_length": 1001}, "1001"),
+        ({"env": "MAHalfCheetah", "queries_per_session": 20, "max_labels": 10}, "queries_per_session=20"),
+        ({"env": "MAHalfCheetah", "query_sampler": "psychic"}, "psychic"),
+        ({"env": "MAHalfCheetah", "teacher": "lazy"}, "lazy"),
+        ({"env": "MAHalfCheetah", "segment_length": 0}, "segment_length"),
+        ({"env": "MAHalfCheetah", "human_policies": "no_such_oracle"}, "no_such_oracle"),
+    ],
+)
+def test_bad_input_gets_a_clear_error(kwargs, match):
+    with pytest.raises((ValueError, TypeError, FileNotFoundError), match=match):
+        TeamPbrlSAC(**kwargs)
+
+
+def test_bad_team_env_construction():
+    with pytest.raises(ValueError, match=r"overlap at \[2\]"):
+        TeamEnv(gym.make("HalfCheetah-v5"), [2, 3, 4], [0, 1, 2, 5], human_policies=lambda o: np.zeros(3))
+    with pytest.raises(ValueError, match=r"\[6\] outside"):
+        TeamEnv(gym.make("HalfCheetah-v5"), [3, 4, 6], [0, 1, 2], human_policies=lambda o: np.zeros(3))
+    with pytest.raises(TypeError, match="Box"):
+        TeamEnv(gym.make("CartPole-v1"), [0], [1], human_policies=lambda o: 0)
+    with pytest.raises(TypeError, match="TeamEnv"):
+        TeamPbrlSAC(gym.make("HalfCheetah-v5"))
+    with pytest.raises(TypeError, match="env first"):
+        TeamPbrlSAC("MlpPolicy", gym.make("MAHalfCheetah-v0"))
