@@ -55,8 +55,9 @@ def test_segments_lie_inside_one_episode_and_skip_short_episodes():
     buf = make_buffer(size=200, n_envs=2)
     fill(buf, 7, episode_length=7, n_envs=2)  # one 7-step episode: shorter than a segment
     fill(buf, 60, episode_length=15, n_envs=2, start=7)
-    start_k, env, chrono = buf.valid_segment_starts(segment_length=10)
+    start_k, env, _ = buf.valid_segment_starts(segment_length=10)
     # Per env: the first 7-step episode gives nothing; each 15-step episode gives 6 starts.
+    np.testing.assert_array_equal(np.bincount(env), [4 * 6, 4 * 6])
     assert len(start_k) == 2 * 4 * 6
     pairs = buf.sample_segment_pairs(100, 10, np.random.default_rng(0))
     assert pairs.observations.shape == (100, 2, 10, 2)

@@ -2,8 +2,10 @@ import time
 
 import gymnasium as gym
 import numpy as np
+import pandas as pd
 import pytest
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import configure
 
 from sb3_teampref import TeamEnv, TeamPbrlSAC
 
@@ -29,9 +31,10 @@ class CountSteps(BaseCallback):
 def test_short_learn_uses_labels_and_relabels_the_buffer(tiny_schedule, tmp_path):
     prefs_file = tmp_path / "labels.npz"
     model = TeamPbrlSAC("MAHalfCheetah", seed=0, preferences_path=str(prefs_file), **tiny_schedule)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
     user_cb = CountSteps()
     start = time.perf_counter()
-    model.learn(1000, callback=user_cb)
+    model.learn(1000, callback=user_cb, log_interval=1)  # logs are written when the episode ends
     assert time.perf_counter() - start < 60
     assert user_cb.calls == 1000  # the user's callbacks still run
     # Sessions at 300 (first, after 100 seed + 200 pre-training steps), 600 and 900.
@@ -42,10 +45,13 @@ def test_short_learn_uses_labels_and_relabels_the_buffer(tiny_schedule, tmp_path
     stored, predicted = buffer_predictions(model)
     np.testing.assert_allclose(stored, predicted, rtol=1e-5, atol=1e-6)
     assert not np.allclose(stored, model.replay_buffer.true_rewards[: len(stored)])
-    logged = model.logger.name_to_value
     assert model.last_session_stats["labels"] == 24
     assert -1.0 <= model.last_session_stats["true_reward_corr"] <= 1.0
-    assert "pref/oracle_share" in logged or model.logger is not None
+    log = pd.read_csv(tmp_path / "progress.csv")
+    row = log.iloc[-1]
+    assert row["pref/labels"] == 24
+    assert row["pref/oracle_share"] == 1.0  # full access: every human action from the oracle
+    assert {"pref/reward_loss", "pref/reward_accuracy", "pref/true_reward_corr"} <= set(log.columns)
     mean, _ = model.evaluate_team(n_eval_episodes=1)
     assert np.isfinite(mean)
 

@@ -51,7 +51,10 @@ def knn_state_entropy(states: th.Tensor, all_states: th.Tensor, k: int = 5, chun
 
 
 class StateEntropyReward:
-    """Replaces sampled SAC rewards by the normalised k-NN state entropy of ``next_obs``.
+    """Replaces sampled SAC rewards by the normalised k-NN state entropy of the sampled states.
+
+    As in B-Pref, the entropy is taken at the transition's own state ``s_t`` (not ``s_t+1``)
+    and divided by the running std (no mean subtraction).
 
     Set as ``TeamReplayBuffer.sample_reward_fn`` during unsupervised pre-training.
 
@@ -69,6 +72,6 @@ class StateEntropyReward:
         all_states = th.as_tensor(
             self.buffer.observations[:n].reshape(-1, self.buffer.obs_shape[0]), device=samples.observations.device
         )
-        entropy = knn_state_entropy(samples.next_observations.float(), all_states.float(), self.k)
+        entropy = knn_state_entropy(samples.observations.float(), all_states.float(), self.k)
         self.stats.update(entropy.cpu().numpy())
         return (entropy / max(self.stats.std, 1e-8)).reshape(-1, 1).to(samples.rewards.dtype)
