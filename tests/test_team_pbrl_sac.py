@@ -84,6 +84,9 @@ def test_save_load_round_trips_reward_model_labels_and_schedule(tiny_schedule, t
     np.testing.assert_array_equal(loaded.preferences.labels, model.preferences.labels)
     assert (loaded.feedback_sessions, loaded.next_feedback_step, loaded.feedback_started) == (2, 900, True)
     assert loaded.access_budget == 0.5 and loaded.human_policies == "halfcheetah_seed0"
+    # The query and teacher random streams continue rather than restart.
+    assert loaded.query_rng.bit_generator.state == model.query_rng.bit_generator.state
+    assert loaded.teacher.rng.bit_generator.state == model.teacher.rng.bit_generator.state
     opt_a = model.reward_model.optimizer.state_dict()["state"][0]["exp_avg"]
     opt_b = loaded.reward_model.optimizer.state_dict()["state"][0]["exp_avg"]
     np.testing.assert_array_equal(opt_a.numpy(), opt_b.numpy())

@@ -251,7 +251,11 @@ class TeamPbrlSAC(SAC):
         if self.action_split is None and self.env is not None:
             self.action_split = self._check_env(self.env, self.segment_length)
         self.replay_buffer_kwargs["action_split"] = self.action_split
+        # A loaded model keeps its query and teacher random streams (SB3 re-seeds on setup).
+        saved_rngs = (getattr(self, "query_rng", None), getattr(getattr(self, "teacher", None), "rng", None))
         super()._setup_model()
+        if saved_rngs[0] is not None:
+            self.query_rng, self.teacher.rng = saved_rngs
         obs_dim = int(np.prod(self.observation_space.shape))
         self.reward_model = RewardEnsemble(
             obs_dim,
@@ -263,7 +267,7 @@ class TeamPbrlSAC(SAC):
         )
         if self.preferences is None:
             self.preferences = PreferenceDataset(self.segment_length, obs_dim, self.action_split.joint_dim)
-        if not hasattr(self, "query_rng") or self.query_rng is None:
+        if getattr(self, "query_rng", None) is None:
             self.query_rng = np.random.default_rng(self.seed)
 
     def set_random_seed(self, seed: int | None = None) -> None:

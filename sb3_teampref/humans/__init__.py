@@ -1,25 +1,6 @@
-from sb3_teampref.humans.policies import (
-    ORACLE_DIR,
-    CallableHuman,
-    HumanPolicy,
-    HumanPolicySpec,
-    MLPActorHuman,
-    SB3PolicyHuman,
-    export_sac_actor,
-    make_human_policy,
-    oracle_path,
-    oracle_provenance,
-)
+"""Human policies of the team: the shipped oracles, SB3 model files and callables."""
 
-__all__ = [
-    "ORACLE_DIR",
-    "CallableHuman",
-    "HumanPolicy",
-    "HumanPolicySpec",
-    "MLPActorHuman",
-    "SB3PolicyHuman",
-    "export_sac_actor",
-    "make_human_policy",
-    "oracle_path",
-    "oracle_provenance",
-]
+from sb3_teampref.humans import policies
+from sb3_teampref.humans.policies import *  # noqa: F403
+
+__all__ = policies.__all__
