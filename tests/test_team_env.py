@@ -122,3 +122,17 @@ def test_sb3_model_file_as_human_policy(tmp_path):
     obs, _ = env.reset(seed=0)
     *_, info = env.step(env.action_space.sample())
     np.testing.assert_allclose(info["human_action"], expert.predict(obs, deterministic=True)[0][[3, 4, 5]], atol=1e-6)
+
+
+def test_shipped_oracle_really_runs_forward():
+    """A real 1000-step rollout of the full-body expert behind the human oracle."""
+    expert = MLPActorHuman(oracle_path("halfcheetah_seed0"))
+    env = gym.make("HalfCheetah-v5")
+    obs, _ = env.reset(seed=123)
+    total, done = 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(expert(obs))
+        total += reward
+        done = terminated or truncated
+    assert total >= 4000
+    assert oracle_provenance("halfcheetah_seed0")["eval_return_mean"] >= 4000

@@ -129,6 +129,8 @@ def _human_of_wrong_shape(obs):
         ({"env": "MAHalfCheetah", "teacher": "lazy"}, "lazy"),
         ({"env": "MAHalfCheetah", "segment_length": 0}, "segment_length"),
         ({"env": "MAHalfCheetah", "human_policies": "no_such_oracle"}, "no_such_oracle"),
+        ({"env": "MAHalfCheetah", "query_window": 0}, "query_window"),
+        ({"env": "MAHalfCheetah", "gama": 0.9}, "gama"),  # a typo in an SB3 argument
     ],
 )
 def test_bad_input_gets_a_clear_error(kwargs, match):

@@ -172,51 +172,54 @@ class TeamPbrlSAC(SAC):
 
         self.human_policies = human_policies
         self.access_budget = access_budget
+        if query_window is not None:
+            _check_positive_int("query_window", query_window)
         if self.team_env_id is not None:
             env = self._make_team_env()
         try:
             action_split = self._check_env(env, schedule["segment_length"]) if env is not None else None
+
+            for key, value in schedule.items():
+                setattr(self, key, int(value))
+            self.ensemble_size = int(ensemble_size)
+            self.reward_learning_rate = float(reward_learning_rate)
+            self.reward_batch_size = int(reward_batch_size)
+            self.reward_epochs = int(reward_epochs)
+            self.query_sampler = sampler
+            self.teacher = teacher_obj
+            self.query_window = query_window
+            self.state_entropy_k = int(state_entropy_k)
+            self.reset_critic_updates = int(reset_critic_updates)
+            self.preferences_path = preferences_path
+            self.action_split = action_split
+            # Schedule state: saved with the model, so learning resumes where it stopped.
+            self.feedback_started = False
+            self.feedback_sessions = 0
+            self.labels_queried = 0
+            self.next_feedback_step = 0
+            self.last_session_stats: dict[str, Any] = {}
+            self.preferences: PreferenceDataset | None = None
+            self.reward_model: RewardEnsemble | None = None
+
+            buffer_kwargs = dict(replay_buffer_kwargs or {})
+            if action_split is not None:
+                buffer_kwargs["action_split"] = action_split
+            super().__init__(
+                policy,
+                env,
+                learning_starts=learning_starts,
+                replay_buffer_class=replay_buffer_class or TeamReplayBuffer,
+                replay_buffer_kwargs=buffer_kwargs,
+                _init_setup_model=False,
+                **kwargs,
+            )
+            if _init_setup_model:
+                self._setup_model()
         except Exception:
+            # No half-built model: the env this constructor made is closed again.
             if self.team_env_id is not None:
                 env.close()
             raise
-
-        for key, value in schedule.items():
-            setattr(self, key, int(value))
-        self.ensemble_size = int(ensemble_size)
-        self.reward_learning_rate = float(reward_learning_rate)
-        self.reward_batch_size = int(reward_batch_size)
-        self.reward_epochs = int(reward_epochs)
-        self.query_sampler = sampler
-        self.teacher = teacher_obj
-        self.query_window = query_window
-        self.state_entropy_k = int(state_entropy_k)
-        self.reset_critic_updates = int(reset_critic_updates)
-        self.preferences_path = preferences_path
-        self.action_split = action_split
-        # Schedule state: saved with the model, so learning resumes where it stopped.
-        self.feedback_started = False
-        self.feedback_sessions = 0
-        self.labels_queried = 0
-        self.next_feedback_step = 0
-        self.last_session_stats: dict[str, Any] = {}
-        self.preferences: PreferenceDataset | None = None
-        self.reward_model: RewardEnsemble | None = None
-
-        buffer_kwargs = dict(replay_buffer_kwargs or {})
-        if action_split is not None:
-            buffer_kwargs["action_split"] = action_split
-        super().__init__(
-            policy,
-            env,
-            learning_starts=learning_starts,
-            replay_buffer_class=replay_buffer_class or TeamReplayBuffer,
-            replay_buffer_kwargs=buffer_kwargs,
-            _init_setup_model=False,
-            **kwargs,
-        )
-        if _init_setup_model:
-            self._setup_model()
 
     # ------------------------------------------------------------------ construction helpers
     def _make_team_env(self, access_budget: float | None = None) -> gym.Env:
