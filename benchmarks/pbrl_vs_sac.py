@@ -90,6 +90,7 @@ def run_one(algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int
     if algo == "pbrl":
         result["labels"] = len(model.preferences)
         result["last_session"] = model.last_session_stats
+        result["feedback_seconds"] = model.feedback_seconds  # queries + reward training + relabeling
     return result
 
 

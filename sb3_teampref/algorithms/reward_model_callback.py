@@ -19,6 +19,7 @@ trains, so every new label is used by the very next gradient step.
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -88,6 +89,7 @@ class RewardModelCallback(BaseCallback):
         if n_queries <= 0 or len(starts) == 0:
             return False
 
+        clock = time.perf_counter()
         # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler
         candidates = buffer.sample_segment_pairs(
             n_queries * sampler.candidates_per_query, model.segment_length, model.query_rng, window=model.query_window
@@ -100,10 +102,14 @@ class RewardModelCallback(BaseCallback):
         model.labels_queried += n_queries
         if model.preferences_path is not None:
             model.preferences.save(model.preferences_path)
+        query_seconds = time.perf_counter() - clock
         # 3. reward model: Bradley-Terry training on all labels so far
         stats = reward_model.train_on(model.preferences, max_epochs=model.reward_epochs)
+        train_seconds = time.perf_counter() - clock - query_seconds
         # 4. relabel: every transition in the buffer gets the new learned reward
         buffer.relabel(reward_model.predict)
+        relabel_seconds = time.perf_counter() - clock - query_seconds - train_seconds
+        model.feedback_seconds += time.perf_counter() - clock
         model.feedback_started = True
         model.next_feedback_step = model.num_timesteps + model.feedback_freq
 
@@ -117,11 +123,15 @@ class RewardModelCallback(BaseCallback):
         self.logger.record("pref/reward_accuracy", stats["accuracy"])
         self.logger.record("pref/reward_epochs", stats["epochs"])
         self.logger.record("pref/true_reward_corr", corr)
+        self.logger.record("pref/session_seconds", query_seconds + train_seconds + relabel_seconds)
         model.last_session_stats = {
             **stats,
             "true_reward_corr": corr,
             "labels": len(model.preferences),
             "timestep": model.num_timesteps,
+            "query_seconds": query_seconds,
+            "reward_train_seconds": train_seconds,
+            "relabel_seconds": relabel_seconds,
         }
         if self.verbose >= 1:
             print(

@@ -198,6 +198,7 @@ class TeamPbrlSAC(SAC):
             self.labels_queried = 0
             self.next_feedback_step = 0
             self.last_session_stats: dict[str, Any] = {}
+            self.feedback_seconds = 0.0  # wall time spent in feedback sessions
             self.preferences: PreferenceDataset | None = None
             self.reward_model: RewardEnsemble | None = None
 
