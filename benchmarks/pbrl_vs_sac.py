@@ -137,6 +137,12 @@ def aggregate(steps: int, seeds: list[int]) -> dict:
     if "pbrl" in table["algos"] and "sac" in table["algos"]:
         table["return_ratio"] = table["algos"]["pbrl"]["final_return_mean"] / table["algos"]["sac"]["final_return_mean"]
         table["speed_ratio"] = float(np.mean([row["speed_ratio"] for row in table["per_seed"]]))
+    from sb3_teampref.evaluation import team_sanity_band
+
+    band = team_sanity_band("MAHalfCheetah-v0", n_episodes=5)
+    table["sanity_band"] = band
+    ax.axhline(band["expert_ai"]["mean"], color="gray", ls="--", lw=1, label="expert's own AI half")
+    ax.axhline(band["random_ai"]["mean"], color="gray", ls=":", lw=1, label="random AI agent")
     ax.set_xlabel("env steps")
     ax.set_ylabel("true team return (oracle human)")
     ax.set_title("MAHalfCheetah-v0, Specified Orchestration")

@@ -136,3 +136,12 @@ def test_shipped_oracle_really_runs_forward():
         done = terminated or truncated
     assert total >= 4000
     assert oracle_provenance("halfcheetah_seed0")["eval_return_mean"] >= 4000
+
+
+def test_sanity_band_expert_half_matches_expert_and_beats_random():
+    from sb3_teampref.evaluation import team_sanity_band
+
+    band = team_sanity_band("MAHalfCheetah", n_episodes=1)
+    expert_return = oracle_provenance("halfcheetah_seed0")["eval_return_mean"]
+    assert abs(band["expert_ai"]["mean"] - expert_return) <= 0.1 * expert_return
+    assert band["random_ai"]["mean"] < 0.5 * band["expert_ai"]["mean"]

@@ -1,0 +1,76 @@
+"""Team sanity band: what a learned AI agent can be compared against.
+
+Two reference AI agents, both teamed with the domain's oracle human under full access:
+
+* a uniformly **random** AI agent: the floor, what the human achieves with no help;
+* the **expert's own half**: the AI agent plays the AI dimensions of the same full-body SAC
+  expert the human oracle comes from; the ceiling of Specified Orchestration.
+
+Usage::
+
+    python -m sb3_teampref.evaluation --env MAHalfCheetah-v0 --episodes 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+from sb3_teampref.envs.registry import DOMAINS, resolve_env_id
+from sb3_teampref.humans.policies import MLPActorHuman, oracle_path
+
+__all__ = ["rollout_team_return", "team_sanity_band"]
+
+
+def rollout_team_return(env: gym.Env, agent: Callable[[np.ndarray], np.ndarray], n_episodes: int, seed: int) -> list[float]:
+    """True team returns of ``agent`` (obs -> AI action) over ``n_episodes`` seeded episodes."""
+    returns = []
+    for episode in range(n_episodes):
+        obs, _ = env.reset(seed=seed + episode)
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(agent(obs))
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+    return returns
+
+
+def team_sanity_band(env_id: str, n_episodes: int = 5, seed: int = 100) -> dict[str, dict[str, float]]:
+    """Team return with a random AI agent and with the expert's own AI half.
+
+    :param env_id: a registered team env id (short or versioned).
+    :param n_episodes: episodes per reference agent.
+    :param seed: seed of the first episode.
+    :return: ``{"random_ai": {"mean", "std"}, "expert_ai": {"mean", "std"}}``.
+    """
+    env_id = resolve_env_id(env_id)
+    domain = DOMAINS[env_id]
+    expert = MLPActorHuman(oracle_path(domain.oracles[0]), dims=domain.agent_dims)
+    env = gym.make(env_id)
+    env.action_space.seed(seed)
+    band = {}
+    try:
+        for name, agent in (("random_ai", lambda obs: env.action_space.sample()), ("expert_ai", expert)):
+            returns = rollout_team_return(env, agent, n_episodes, seed)
+            band[name] = {"mean": float(np.mean(returns)), "std": float(np.std(returns))}
+    finally:
+        env.close()
+    return band
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="MAHalfCheetah-v0")
+    parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=100)
+    args = parser.parse_args(argv)
+    print(json.dumps(team_sanity_band(args.env, args.episodes, args.seed), indent=2))
+
+
+if __name__ == "__main__":
+    main()
