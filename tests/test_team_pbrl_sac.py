@@ -7,7 +7,7 @@ import pytest
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 
-from sb3_teampref import TeamEnv, TeamPbrlSAC
+from sb3_teampref import PreferenceDataset, TeamEnv, TeamPbrlSAC
 
 
 def buffer_predictions(model):
@@ -41,7 +41,10 @@ def test_short_learn_uses_labels_and_relabels_the_buffer(tiny_schedule, tmp_path
     assert model.feedback_sessions == 3
     assert len(model.preferences) == 24
     assert model.labels_left == 8
-    assert prefs_file.exists()  # labels are on disk after every session
+    on_disk = PreferenceDataset.load(str(prefs_file))  # labels are on disk after every session
+    assert len(on_disk) == 24
+    np.testing.assert_array_equal(on_disk.labels, model.preferences.labels)
+    np.testing.assert_array_equal(on_disk.observations, model.preferences.observations)
     stored, predicted = buffer_predictions(model)
     np.testing.assert_allclose(stored, predicted, rtol=1e-5, atol=1e-6)
     assert not np.allclose(stored, model.replay_buffer.true_rewards[: len(stored)])
@@ -149,3 +152,13 @@ def test_bad_team_env_construction():
         TeamPbrlSAC(gym.make("HalfCheetah-v5"))
     with pytest.raises(TypeError, match="env first"):
         TeamPbrlSAC("MlpPolicy", gym.make("MAHalfCheetah-v0"))
+
+
+def test_first_session_waits_until_a_segment_fits():
+    model = TeamPbrlSAC(
+        "MAHalfCheetah", seed=0, learning_starts=10, unsupervised_steps=0, segment_length=20, queries_per_session=2, max_labels=4
+    )
+    model.learn(19)  # only 19 transitions: no 20-step segment yet, the session is postponed
+    assert model.feedback_sessions == 0 and len(model.preferences) == 0
+    model.learn(1, reset_num_timesteps=False)
+    assert model.feedback_sessions == 1 and len(model.preferences) == 2

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_teampref.data.buffers import NoSegmentError
 from sb3_teampref.envs.team_env import HUMAN_SOURCE_ORACLE
 from sb3_teampref.feedback.query_samplers import UniformSampler
 from sb3_teampref.rewards.state_entropy import StateEntropyReward
@@ -85,15 +86,17 @@ class RewardModelCallback(BaseCallback):
         model, buffer, reward_model = self.model, self.model.replay_buffer, self.model.reward_model
         n_queries = min(model.queries_per_session, model.labels_left)
         sampler = UniformSampler() if first else model.query_sampler
-        starts, _, _ = buffer.valid_segment_starts(model.segment_length, model.query_window)
-        if n_queries <= 0 or len(starts) == 0:
+        if n_queries <= 0:
             return False
 
         clock = time.perf_counter()
         # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler
-        candidates = buffer.sample_segment_pairs(
-            n_queries * sampler.candidates_per_query, model.segment_length, model.query_rng, window=model.query_window
-        )
+        try:
+            candidates = buffer.sample_segment_pairs(
+                n_queries * sampler.candidates_per_query, model.segment_length, model.query_rng, window=model.query_window
+            )
+        except NoSegmentError:
+            return False  # no episode is long enough yet: try again after the next step
         queries = candidates[sampler.select(candidates, n_queries, reward_model, model.query_rng)]
         # 2. teacher: labels from the (simulated) human, stored at once
         labels = model.teacher.label(queries)

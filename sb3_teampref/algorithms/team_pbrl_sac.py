@@ -362,7 +362,3 @@ class TeamPbrlSAC(SAC):
                 warnings.simplefilter("ignore")
                 model.set_env(model._make_team_env(), force_reset=force_reset)
         return model
-
-    def predict_reward(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
-        """Shortcut for ``model.reward_model.predict``."""
-        return self.reward_model.predict(obs, joint_actions)

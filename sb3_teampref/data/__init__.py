@@ -1,4 +1,4 @@
-from sb3_teampref.data.buffers import RewardFn, TeamReplayBuffer
+from sb3_teampref.data.buffers import NoSegmentError, RewardFn, TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
 
-__all__ = ["PreferenceDataset", "RewardFn", "SegmentPairs", "TeamReplayBuffer"]
+__all__ = ["NoSegmentError", "PreferenceDataset", "RewardFn", "SegmentPairs", "TeamReplayBuffer"]

@@ -34,6 +34,10 @@ __all__ = ["RewardFn", "TeamReplayBuffer"]
 RewardFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
+class NoSegmentError(RuntimeError):
+    """No segment of the asked length fits inside one stored episode yet."""
+
+
 class TeamReplayBuffer(ReplayBuffer):
     """Replay buffer of a human-AI team.
 
@@ -169,10 +173,11 @@ class TeamReplayBuffer(ReplayBuffer):
         :param rng: random generator.
         :param window: restrict to the most recent ``window`` transitions (B-Pref keeps the
             last 100 episodes).
+        :raises NoSegmentError: when no segment fits inside one stored episode.
         """
         start_k, env, chrono = self.valid_segment_starts(segment_length, window)
         if len(start_k) == 0:
-            raise RuntimeError(
+            raise NoSegmentError(
                 f"No segment of {segment_length} steps fits inside one episode among the "
                 f"{self.n_stored * self.n_envs} stored transitions"
             )
