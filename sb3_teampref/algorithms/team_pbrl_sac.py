@@ -25,7 +25,7 @@ from sb3_teampref.algorithms.reward_model_callback import RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset
 from sb3_teampref.envs.registry import DOMAINS, resolve_env_id
-from sb3_teampref.envs.team_env import ActionSplit
+from sb3_teampref.envs.team_env import ActionSplit, check_access_budget
 from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sampler
 from sb3_teampref.feedback.teachers import Teacher, make_teacher
 from sb3_teampref.humans.policies import HumanPolicySpec
@@ -128,10 +128,8 @@ class TeamPbrlSAC(SAC):
         if isinstance(env, str) and env in self.policy_aliases:
             raise TypeError(f"TeamPbrlSAC takes the env first: TeamPbrlSAC(env, policy={env!r}), got env={env!r}")
         # ---- validate everything cheap before any env or network is built
-        if access_budget is not None and (
-            isinstance(access_budget, bool) or not isinstance(access_budget, (int, float)) or not 0.0 <= access_budget <= 1.0
-        ):
-            raise ValueError(f"access_budget must be a number in [0, 1], got {access_budget!r}")
+        if access_budget is not None:
+            check_access_budget(access_budget)
         self.team_env_id: str | None = resolve_env_id(env) if isinstance(env, str) else None
         if env is not None and not isinstance(env, str) and (human_policies is not None or access_budget is not None):
             raise ValueError(

@@ -92,18 +92,21 @@ class TeamReplayBuffer(ReplayBuffer):
         # SAC never sees the true reward: the reward column holds r_hat only.
         super().add(obs, next_obs, action, np.zeros(self.n_envs, dtype=np.float32), done, infos)
         if self.reward_fn is not None:
-            joint = self.action_split.merge(self._unscale(self.actions[pos]), human)
-            self.rewards[pos] = self.reward_fn(self.observations[pos], joint)
+            self.rewards[pos] = self.reward_fn(self.observations[pos], self.joint_actions(pos))
 
     def _unscale(self, scaled: np.ndarray) -> np.ndarray:
         """SB3 stores SAC actions rescaled to [-1, 1]; map them back to env units."""
         low, high = self.action_space.low, self.action_space.high
         return low + 0.5 * (scaled + 1.0) * (high - low)
 
-    def joint_actions(self, positions: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
-        """Joint actions (human + AI, in env units and the base env's order) of transitions."""
-        agent = self._unscale(self.actions[positions, env_indices])
-        return self.action_split.merge(agent, self.human_actions[positions, env_indices])
+    def joint_actions(self, positions: np.ndarray | int | slice, env_indices: np.ndarray | None = None) -> np.ndarray:
+        """Joint actions (human + AI, in env units and the base env's order) of transitions.
+
+        :param positions: buffer positions.
+        :param env_indices: env index of each position; ``None``: every env.
+        """
+        idx = positions if env_indices is None else (positions, env_indices)
+        return self.action_split.merge(self._unscale(self.actions[idx]), self.human_actions[idx])
 
     @property
     def n_stored(self) -> int:
@@ -132,8 +135,7 @@ class TeamReplayBuffer(ReplayBuffer):
         for start in range(0, len(positions), batch_size):
             p = positions[start : start + batch_size]
             obs = self.observations[p]  # (b, n_envs, obs)
-            joint = self.action_split.merge(self._unscale(self.actions[p]), self.human_actions[p])
-            self.rewards[p] = np.asarray(reward_fn(obs, joint), dtype=np.float32).reshape(len(p), self.n_envs)
+            self.rewards[p] = np.asarray(reward_fn(obs, self.joint_actions(p)), dtype=np.float32).reshape(len(p), self.n_envs)
         return len(positions) * self.n_envs
 
     # ------------------------------------------------------------------ segments

@@ -85,6 +85,12 @@ class ActionSplit:
         return joint_action[..., list(self.agent_dims)], joint_action[..., list(self.human_dims)]
 
 
+def check_access_budget(access_budget: Any) -> None:
+    """Raise a ``ValueError`` naming ``access_budget`` unless it is a number in [0, 1]."""
+    if isinstance(access_budget, bool) or not isinstance(access_budget, (int, float)) or not 0.0 <= access_budget <= 1.0:
+        raise ValueError(f"access_budget must be a number in [0, 1], got {access_budget!r}")
+
+
 def _sub_box(box: spaces.Box, dims: Sequence[int]) -> spaces.Box:
     idx = list(dims)
     return spaces.Box(low=box.low[idx], high=box.high[idx], dtype=box.dtype)
@@ -113,8 +119,7 @@ class TeamEnv(gym.Wrapper):
     ):
         if not isinstance(env.action_space, spaces.Box):
             raise TypeError(f"TeamEnv needs a Box (continuous) action space, got {env.action_space}")
-        if isinstance(access_budget, bool) or not isinstance(access_budget, (int, float)) or not 0.0 <= access_budget <= 1.0:
-            raise ValueError(f"access_budget must be a number in [0, 1], got {access_budget!r}")
+        check_access_budget(access_budget)
         super().__init__(env)
         joint_space: spaces.Box = env.action_space
         self.action_split = ActionSplit.build(human_dims, agent_dims, int(np.prod(joint_space.shape)))
