@@ -113,10 +113,11 @@ def test_shipped_oracle_loads_and_matches_provenance():
     assert {"command", "seed", "steps_trained", "eval_return_mean"} <= set(record)
 
 
-def test_sb3_model_file_as_human_policy(tmp_path):
-    from stable_baselines3 import SAC
+@pytest.mark.parametrize("algo", ["SAC", "PPO"])
+def test_sb3_model_file_as_human_policy(tmp_path, algo):
+    import stable_baselines3
 
-    expert = SAC("MlpPolicy", "HalfCheetah-v5", learning_starts=0, buffer_size=100, seed=0)
+    expert = getattr(stable_baselines3, algo)("MlpPolicy", "HalfCheetah-v5", seed=0, device="cpu")
     expert.save(tmp_path / "expert.zip")
     env = gym.make("MAHalfCheetah-v0", human_policies=str(tmp_path / "expert.zip"))
     obs, _ = env.reset(seed=0)

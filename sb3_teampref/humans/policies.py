@@ -107,45 +107,39 @@ class MLPActorHuman:
 
 
 class SB3PolicyHuman:
-    """Any saved SB3 model used as a human, restricted to the human's dimensions.
+    """Any saved SB3 model (SAC, TD3, PPO, sb3-contrib, ...) used as a human.
 
-    :param path: a model ``.zip`` saved by any SB3 algorithm.
+    Only the policy is rebuilt from the ``.zip`` (its class, spaces, ``policy_kwargs`` and
+    weights), so no algorithm class is needed; actions come from the policy's deterministic
+    ``predict``, in env units.
+
+    :param path: a model ``.zip`` saved by ``model.save()``.
     :param dims: indices to keep when the model acts on the whole joint action; ignored
         when its action space already has the human's size.
     :param human_dim: size of the human's sub-action.
     """
 
     def __init__(self, path: str | Path, dims: Sequence[int], human_dim: int):
-        from stable_baselines3.common.base_class import BaseAlgorithm
         from stable_baselines3.common.save_util import load_from_zip_file
 
-        data, _, _ = load_from_zip_file(path, device="cpu", load_data=True)
-        algo_cls = _algo_class_for(data)
-        self.model: BaseAlgorithm = algo_cls.load(path, device="cpu")
+        data, params, _ = load_from_zip_file(path, device="cpu")
+        if data is None or params is None or "policy" not in params:
+            raise ValueError(f"{str(path)!r} is not an SB3 model saved with model.save()")
+        self.policy = data["policy_class"](
+            data["observation_space"], data["action_space"], lambda _: 0.0, **data.get("policy_kwargs", {})
+        )
+        self.policy.load_state_dict(params["policy"])
+        self.policy.set_training_mode(False)
         self.path = Path(path)
-        n_out = int(np.prod(self.model.action_space.shape))
+        n_out = int(np.prod(data["action_space"].shape))
         self.dims = None if n_out == human_dim else np.asarray(dims, dtype=np.int64)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        action, _ = self.model.predict(obs, deterministic=True)
+        action, _ = self.policy.predict(obs, deterministic=True)
         return action if self.dims is None else action[..., self.dims]
 
     def __repr__(self) -> str:
         return f"SB3PolicyHuman({self.path.name!r})"
-
-
-def _algo_class_for(data: dict[str, Any]) -> type:
-    """Find the SB3 / sb3-contrib class that saved a model from its pickled policy class."""
-    import sb3_contrib
-    import stable_baselines3
-
-    policy_module = getattr(data.get("policy_class"), "__module__", "")
-    for package in (stable_baselines3, sb3_contrib):
-        for name in getattr(package, "__all__", []):
-            cls = getattr(package, name)
-            if isinstance(cls, type) and policy_module.startswith(cls.__module__.rsplit(".", 1)[0]):
-                return cls
-    raise ValueError(f"Cannot tell which SB3 algorithm saved this model (policy module {policy_module!r})")
 
 
 class CallableHuman:
