@@ -146,3 +146,17 @@ def test_sanity_band_expert_half_matches_expert_and_beats_random():
     expert_return = oracle_provenance("halfcheetah_seed0")["eval_return_mean"]
     assert abs(band["expert_ai"]["mean"] - expert_return) <= 0.1 * expert_return
     assert band["random_ai"]["mean"] < 0.5 * band["expert_ai"]["mean"]
+
+
+def test_shipped_cheetah_oracles_form_a_flexibility_set():
+    names = ["halfcheetah_seed0", "halfcheetah_seed1", "halfcheetah_seed2"]
+    env = gym.make("MAHalfCheetah-v0", human_policies=names)
+    env.reset(seed=0)
+    drawn = {env.reset()[1]["human_policy_index"] for _ in range(60)}
+    assert drawn == {0, 1, 2}
+    # The three humans act differently on the same states.
+    states = np.random.default_rng(0).normal(size=(200, 17)).astype(np.float32)
+    actions = [MLPActorHuman(oracle_path(n), dims=[3, 4, 5])(states) for n in names]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert np.abs(actions[i] - actions[j]).mean() > 0.1
