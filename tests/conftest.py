@@ -1,5 +1,3 @@
-import os
-
 import pytest
 import torch as th
 
@@ -7,7 +5,6 @@ import sb3_teampref  # noqa: F401  (registers the team envs)
 
 # Tiny networks: one thread is faster and keeps parallel test runs from oversubscribing.
 th.set_num_threads(1)
-os.environ.setdefault("SB3_TEAMPREF_TINY", "1")
 
 
 @pytest.fixture

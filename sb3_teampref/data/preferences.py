@@ -37,10 +37,6 @@ class SegmentPairs:
     def __getitem__(self, idx: np.ndarray | slice) -> SegmentPairs:
         return SegmentPairs(self.observations[idx], self.joint_actions[idx], self.true_rewards[idx], self.buffer_indices[idx])
 
-    @property
-    def segment_length(self) -> int:
-        return self.observations.shape[2]
-
 
 class PreferenceDataset:
     """The labelled preference dataset ``D_h``; ``len()`` is the number of labels.
