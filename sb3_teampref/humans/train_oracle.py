@@ -84,7 +84,10 @@ def main(argv: list[str] | None = None) -> None:
         model.load_replay_buffer(workdir / "last_buffer.pkl")
         print(f"resuming from step {model.num_timesteps}", flush=True)
     else:
-        model = SAC("MlpPolicy", env, seed=args.seed, verbose=0, **hyper)
+        # RL Zoo keeps SAC's 1M-transition buffer; a run shorter than that never fills it, so
+        # sizing the buffer to the run changes nothing but memory and checkpoint size.
+        buffer_size = min(1_000_000, args.steps)
+        model = SAC("MlpPolicy", env, seed=args.seed, verbose=0, buffer_size=buffer_size, **hyper)
     stop = StopTrainingOnRewardThreshold(args.stop_at, verbose=1) if args.stop_at is not None else None
     eval_cb = EvalCallback(
         eval_env,
