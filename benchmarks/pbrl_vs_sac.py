@@ -1,18 +1,20 @@
 """Benchmark: TeamPbrlSAC (PEBBLE, preferences only) vs SB3 SAC on the true team reward.
 
-Both train the AI agent of MAHalfCheetah-v0 (AI: back leg) with the same shipped human
-oracle (front leg) under Specified Orchestration. Each seed runs the two algorithms side by
-side, one process each with one torch thread, so their steps-per-second ratio is measured
-under the same machine load. Evaluation (true team return, oracle human, deterministic AI)
-happens every ``--eval-freq`` steps and is excluded from the timing.
+Both train the AI agent of one team env (default MAHalfCheetah-v0) with the same default
+human (Specified Orchestration). Each seed runs the two algorithms side by side, one process
+each with one torch thread, so their steps-per-second ratio is measured under the same
+machine load. Evaluation (true team return and, where the env reports ``is_success``, the
+success rate; default human, deterministic AI) happens every ``--eval-freq`` steps and is
+excluded from the timing.
 
 Usage::
 
-    python benchmarks/pbrl_vs_sac.py --steps 100000 --seeds 0 1
+    python benchmarks/pbrl_vs_sac.py --steps 100000 --seeds 0 1 2
+    python benchmarks/pbrl_vs_sac.py --env MAHighwayRight-v0 --steps 30000 --eval-freq 2000 --eval-episodes 10
     python benchmarks/pbrl_vs_sac.py --report-only   # re-aggregate existing runs
 
-Writes ``benchmarks/results/pbrl_vs_sac.json`` and ``.png``; per-run results live in
-``benchmarks/results/runs/`` and a finished run is not repeated.
+Writes ``benchmarks/results/pbrl_vs_sac_<env>.json`` and ``.png``; per-run results live in
+``benchmarks/results/runs/<env>/`` and a finished run is not repeated.
 """
 
 from __future__ import annotations
@@ -29,12 +31,23 @@ import numpy as np
 RESULTS = Path(__file__).parent / "results"
 RUNS = RESULTS / "runs"
 
-# 1 000 labels over 100k steps: first session after 1k seed + 5k pre-training steps,
-# then every 5 000 steps with 50 queries (19 sessions, 950 labels).
-PBRL_KWARGS = dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000, learning_starts=1000)
+# Per domain family. MuJoCo: 1 000 labels over 100k steps: first session after 1k seed + 5k
+# pre-training steps, then every 5 000 steps with 50 queries (19 sessions, 950 labels).
+# Highway: the paper's Table 6 schedule (TeamPbrlSAC's defaults): every 500 steps, 25
+# queries, 800 labels, 1 000 pre-training steps.
+PBRL_KWARGS = {
+    "mujoco": dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000, learning_starts=1000),
+    "highway": dict(learning_starts=1000),
+}
 
 
-def run_one(algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int) -> dict:
+def pbrl_kwargs(env_id: str) -> dict:
+    from sb3_teampref import DOMAINS
+
+    return PBRL_KWARGS[DOMAINS[env_id].family]
+
+
+def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int) -> dict:
     """Train one algorithm for one seed; return its learning curve and timing."""
     import gymnasium as gym
     import torch as th
@@ -50,16 +63,25 @@ def run_one(algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int
     class Curve(BaseCallback):
         def __init__(self):
             super().__init__()
-            self.steps, self.returns, self.stds, self.eval_seconds = [], [], [], 0.0
-            self.eval_env = gym.make("MAHalfCheetah-v0")  # full access to the oracle human
+            self.steps, self.returns, self.stds, self.successes, self.eval_seconds = [], [], [], [], 0.0
+            self.eval_env = gym.make(env_id)  # full access to the default human
 
         def _evaluate(self):
             t0 = time.perf_counter()
-            mean, std = evaluate_policy(self.model, self.eval_env, n_eval_episodes=eval_episodes, deterministic=True, warn=False)
+            ends = []
+
+            def record_success(local_vars, _globals):
+                if local_vars["done"] and "is_success" in local_vars["info"]:
+                    ends.append(bool(local_vars["info"]["is_success"]))
+
+            mean, std = evaluate_policy(
+                self.model, self.eval_env, n_eval_episodes=eval_episodes, deterministic=True, warn=False, callback=record_success
+            )
             self.eval_seconds += time.perf_counter() - t0
             self.steps.append(int(self.num_timesteps))
             self.returns.append(float(mean))
             self.stds.append(float(std))
+            self.successes.append(float(np.mean(ends)) if ends else None)
             print(f"[{algo} seed {seed}] step {self.num_timesteps}: return {mean:.1f} +/- {std:.1f}", flush=True)
 
         def _on_step(self) -> bool:
@@ -67,22 +89,25 @@ def run_one(algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int
                 self._evaluate()
             return True
 
+    kwargs = pbrl_kwargs(env_id)
     if algo == "pbrl":
-        model = TeamPbrlSAC("MAHalfCheetah-v0", seed=seed, **PBRL_KWARGS)
+        model = TeamPbrlSAC(env_id, seed=seed, **kwargs)
     else:
-        model = SAC("MlpPolicy", gym.make("MAHalfCheetah-v0"), seed=seed, learning_starts=PBRL_KWARGS["learning_starts"])
+        model = SAC("MlpPolicy", gym.make(env_id), seed=seed, learning_starts=kwargs["learning_starts"])
     curve = Curve()
     t0 = time.perf_counter()
     model.learn(steps, callback=curve)
     wall = time.perf_counter() - t0
     train_seconds = wall - curve.eval_seconds
     result = {
+        "env": env_id,
         "algo": algo,
         "seed": seed,
         "steps": steps,
         "eval_steps": curve.steps,
         "eval_returns": curve.returns,
         "eval_stds": curve.stds,
+        "eval_success_rates": curve.successes,
         "train_seconds": train_seconds,
         "steps_per_second": steps / train_seconds,
         "torch_threads": 1,
@@ -94,15 +119,17 @@ def run_one(algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int
     return result
 
 
-def aggregate(steps: int, seeds: list[int]) -> dict:
+def aggregate(env_id: str, steps: int, seeds: list[int]) -> dict:
     """Merge per-run results into one table, JSON and PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = {(r["algo"], r["seed"]): r for r in (json.loads(p.read_text()) for p in RUNS.glob("*.json"))}
-    table: dict = {"steps": steps, "seeds": seeds, "pbrl_kwargs": PBRL_KWARGS, "per_seed": [], "algos": {}}
+    from sb3_teampref import DOMAINS
+
+    runs = {(r["algo"], r["seed"]): r for r in (json.loads(p.read_text()) for p in (RUNS / env_id).glob("*.json"))}
+    table: dict = {"env": env_id, "steps": steps, "seeds": seeds, "pbrl_kwargs": pbrl_kwargs(env_id), "per_seed": [], "algos": {}}
     fig, ax = plt.subplots(figsize=(7, 4))
     for algo, label, color in (("pbrl", "TeamPbrlSAC (preferences)", "tab:blue"), ("sac", "SAC (true reward)", "tab:orange")):
         rs = [runs[(algo, s)] for s in seeds if (algo, s) in runs]
@@ -120,6 +147,10 @@ def aggregate(steps: int, seeds: list[int]) -> dict:
             "steps_per_second_mean": float(np.mean([r["steps_per_second"] for r in rs])),
             "labels": [r.get("labels") for r in rs],
         }
+        success = [r.get("eval_success_rates", [None] * n)[n - 1] for r in rs]
+        if all(v is not None for v in success):
+            table["algos"][algo]["final_success_rate_mean"] = float(np.mean(success))
+            table["algos"][algo]["final_success_rates"] = success
     for s in seeds:
         if ("pbrl", s) in runs and ("sac", s) in runs:
             p, q = runs[("pbrl", s)], runs[("sac", s)]
@@ -137,24 +168,26 @@ def aggregate(steps: int, seeds: list[int]) -> dict:
     if "pbrl" in table["algos"] and "sac" in table["algos"]:
         table["return_ratio"] = table["algos"]["pbrl"]["final_return_mean"] / table["algos"]["sac"]["final_return_mean"]
         table["speed_ratio"] = float(np.mean([row["speed_ratio"] for row in table["per_seed"]]))
-    from sb3_teampref.evaluation import team_sanity_band
+    if DOMAINS[env_id].family == "mujoco":
+        from sb3_teampref.evaluation import team_sanity_band
 
-    band = team_sanity_band("MAHalfCheetah-v0", n_episodes=5)
-    table["sanity_band"] = band
-    ax.axhline(band["expert_ai"]["mean"], color="gray", ls="--", lw=1, label="expert's own AI half")
-    ax.axhline(band["random_ai"]["mean"], color="gray", ls=":", lw=1, label="random AI agent")
+        band = team_sanity_band(env_id, n_episodes=5)
+        table["sanity_band"] = band
+        ax.axhline(band["expert_ai"]["mean"], color="gray", ls="--", lw=1, label="expert's own AI half")
+        ax.axhline(band["random_ai"]["mean"], color="gray", ls=":", lw=1, label="random AI agent")
     ax.set_xlabel("env steps")
-    ax.set_ylabel("true team return (oracle human)")
-    ax.set_title("MAHalfCheetah-v0, Specified Orchestration")
+    ax.set_ylabel("true team return (default human)")
+    ax.set_title(f"{env_id}, Specified Orchestration")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(RESULTS / "pbrl_vs_sac.png", dpi=120)
-    (RESULTS / "pbrl_vs_sac.json").write_text(json.dumps(table, indent=2) + "\n")
+    fig.savefig(RESULTS / f"pbrl_vs_sac_{env_id}.png", dpi=120)
+    (RESULTS / f"pbrl_vs_sac_{env_id}.json").write_text(json.dumps(table, indent=2) + "\n")
     return table
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="MAHalfCheetah-v0")
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--eval-freq", type=int, default=10_000)
@@ -162,27 +195,31 @@ def main() -> None:
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--run", nargs=2, metavar=("ALGO", "SEED"), help=argparse.SUPPRESS)
     args = parser.parse_args()
-    RUNS.mkdir(parents=True, exist_ok=True)
+    from sb3_teampref.envs import resolve_env_id
+
+    env_id = resolve_env_id(args.env)
+    runs = RUNS / env_id
+    runs.mkdir(parents=True, exist_ok=True)
 
     if args.run:
         algo, seed = args.run[0], int(args.run[1])
-        result = run_one(algo, seed, args.steps, args.eval_freq, args.eval_episodes)
-        (RUNS / f"{algo}_seed{seed}.json").write_text(json.dumps(result, indent=2) + "\n")
+        result = run_one(env_id, algo, seed, args.steps, args.eval_freq, args.eval_episodes)
+        (runs / f"{algo}_seed{seed}.json").write_text(json.dumps(result, indent=2) + "\n")
         return
     if not args.report_only:
         for seed in args.seeds:
             # The two algorithms of one seed run side by side, so their speed ratio is fair.
             procs = []
             for algo in ("pbrl", "sac"):
-                if (RUNS / f"{algo}_seed{seed}.json").exists():
+                if (runs / f"{algo}_seed{seed}.json").exists():
                     continue
-                cmd = [sys.executable, __file__, "--run", algo, str(seed), "--steps", str(args.steps)]
+                cmd = [sys.executable, __file__, "--env", env_id, "--run", algo, str(seed), "--steps", str(args.steps)]
                 cmd += ["--eval-freq", str(args.eval_freq), "--eval-episodes", str(args.eval_episodes)]
                 procs.append(subprocess.Popen(cmd))
             for p in procs:
                 if p.wait() != 0:
                     raise SystemExit(f"benchmark run failed: {p.args}")
-    table = aggregate(args.steps, args.seeds)
+    table = aggregate(env_id, args.steps, args.seeds)
     print(json.dumps({k: v for k, v in table.items() if k != "pbrl_kwargs"}, indent=2))
 
 

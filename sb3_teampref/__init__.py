@@ -7,7 +7,7 @@ from pathlib import Path
 
 from sb3_teampref.algorithms import PBRL_DEFAULTS, RewardModelCallback, TeamPbrlSAC
 from sb3_teampref.data import PreferenceDataset, SegmentPairs, TeamReplayBuffer
-from sb3_teampref.envs import DOMAINS, ActionSplit, TeamDomain, TeamEnv, make_team_env, register_domain, team_env_ids
+from sb3_teampref.envs import DOMAINS, FLEXIBLE, ActionSplit, TeamDomain, TeamEnv, make_team_env, register_domain, team_env_ids
 from sb3_teampref.feedback import OracleTeacher, QuerySampler, Teacher
 from sb3_teampref.rewards import RewardEnsemble
 
@@ -15,6 +15,7 @@ __version__ = (Path(__file__).parent / "version.txt").read_text().strip()
 
 __all__ = [
     "DOMAINS",
+    "FLEXIBLE",
     "PBRL_DEFAULTS",
     "ActionSplit",
     "OracleTeacher",

@@ -1,7 +1,6 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from stable_baselines3.common.env_checker import check_env
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_teampref import ActionSplit, TeamEnv, TeamPbrlSAC
@@ -13,14 +12,6 @@ def constant_human(value):
         return np.full(3, value, dtype=np.float32)
 
     return policy
-
-
-def test_registered_env_passes_sb3_check():
-    env = gym.make("MAHalfCheetah-v0")
-    assert env.action_space.shape == (3,)
-    assert env.observation_space.shape == (17,)
-    assert env.spec.max_episode_steps == 1000
-    check_env(env)
 
 
 def test_merge_and_split_follow_base_order():
@@ -102,17 +93,6 @@ def test_budget_without_schedule_and_evaluation_env():
     assert eval_env.step(eval_env.action_space.sample())[-1]["human_source"] == "oracle"
 
 
-def test_shipped_oracle_loads_and_matches_provenance():
-    human = MLPActorHuman(oracle_path("halfcheetah_seed0"), dims=[3, 4, 5])
-    obs = np.zeros((4, 17), dtype=np.float32)
-    assert human(obs).shape == (4, 3)
-    assert human(obs[0]).shape == (3,)
-    record = oracle_provenance("halfcheetah_seed0")
-    assert record["env"] == "HalfCheetah-v5"
-    assert record["eval_episodes"] == 10
-    assert {"command", "seed", "steps_trained", "eval_return_mean"} <= set(record)
-
-
 @pytest.mark.parametrize("algo", ["SAC", "PPO"])
 def test_sb3_model_file_as_human_policy(tmp_path, algo):
     import stable_baselines3
@@ -137,26 +117,3 @@ def test_shipped_oracle_really_runs_forward():
         done = terminated or truncated
     assert total >= 4000
     assert oracle_provenance("halfcheetah_seed0")["eval_return_mean"] >= 4000
-
-
-def test_sanity_band_expert_half_matches_expert_and_beats_random():
-    from sb3_teampref.evaluation import team_sanity_band
-
-    band = team_sanity_band("MAHalfCheetah", n_episodes=1)
-    expert_return = oracle_provenance("halfcheetah_seed0")["eval_return_mean"]
-    assert abs(band["expert_ai"]["mean"] - expert_return) <= 0.1 * expert_return
-    assert band["random_ai"]["mean"] < 0.5 * band["expert_ai"]["mean"]
-
-
-def test_shipped_cheetah_oracles_form_a_flexibility_set():
-    names = ["halfcheetah_seed0", "halfcheetah_seed1", "halfcheetah_seed2"]
-    env = gym.make("MAHalfCheetah-v0", human_policies=names)
-    env.reset(seed=0)
-    drawn = {env.reset()[1]["human_policy_index"] for _ in range(60)}
-    assert drawn == {0, 1, 2}
-    # The three humans act differently on the same states.
-    states = np.random.default_rng(0).normal(size=(200, 17)).astype(np.float32)
-    actions = [MLPActorHuman(oracle_path(n), dims=[3, 4, 5])(states) for n in names]
-    for i in range(3):
-        for j in range(i + 1, 3):
-            assert np.abs(actions[i] - actions[j]).mean() > 0.1

@@ -2,7 +2,7 @@
 # Practical CPU profile: SAC keeps SB3's default networks (2 x 256) and batch size, the PbRL
 # schedule is the paper's Table 6 (MA MuJoCo). The paper's exact SAC values are in
 # team_pbrl_sac_paper.yml. Keys that RL Zoo consumes itself: n_timesteps, env_kwargs.
-MAHalfCheetah-v0:
+MAHalfCheetah-v0: &mujoco
   n_timesteps: !!float 1e6
   policy: "MlpPolicy"
   learning_starts: 1000
@@ -19,3 +19,9 @@ MAHalfCheetah-v0:
   # Human settings: Specified Orchestration (one oracle human, full access)
   env_kwargs:
     access_budget: 1.0
+
+# The other MA MuJoCo domains share the schedule (Table 6 is per domain family).
+MAHopper-v0: *mujoco
+MAWalker-v0: *mujoco
+MAAnt-v0: *mujoco
+MASwimmer-v0: *mujoco

@@ -1,7 +1,7 @@
 # TeamPbrlSAC with the paper's exact values (Table 6): SAC with 2 x 1024 units, batch 1024,
 # initial temperature 0.1, critic target update every 2 steps. Slow on a CPU: about 10x the
 # cost of the practical profile in team_pbrl_sac.yml.
-MAHalfCheetah-v0:
+MAHalfCheetah-v0: &mujoco
   n_timesteps: !!float 1e6
   policy: "MlpPolicy"
   learning_rate: !!float 3e-4
@@ -23,3 +23,9 @@ MAHalfCheetah-v0:
   query_sampler: "disagreement"
   env_kwargs:
     access_budget: 1.0
+
+# The other MA MuJoCo domains share the schedule (Table 6 is per domain family).
+MAHopper-v0: *mujoco
+MAWalker-v0: *mujoco
+MAAnt-v0: *mujoco
+MASwimmer-v0: *mujoco

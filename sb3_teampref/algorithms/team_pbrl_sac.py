@@ -24,7 +24,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_teampref.algorithms.reward_model_callback import RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset
-from sb3_teampref.envs.registry import DOMAINS, resolve_env_id
+from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, resolve_env_id
 from sb3_teampref.envs.team_env import ActionSplit, check_access_budget
 from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sampler
 from sb3_teampref.feedback.teachers import Teacher, make_teacher
@@ -66,7 +66,7 @@ class TeamPbrlSAC(SAC):
     :param policy: SAC policy (``"MlpPolicy"``); SAC's networks keep SB3's defaults.
     :param human_policies: only when ``env`` is an id: the human policy or policies (Human
         Flexibility: one drawn per episode). Default: the domain's first shipped oracle,
-        i.e. Specified Orchestration.
+        i.e. Specified Orchestration. ``"flexible"``: the domain's three shipped oracles.
     :param access_budget: only when ``env`` is an id: the access budget ``H_B`` in ``[0, 1]``,
         the share of the ``learn()`` timesteps during which the human policy acts.
     :param segment_length: steps per queried segment (Table 6: 50 MuJoCo, 30 Highway).
@@ -136,6 +136,8 @@ class TeamPbrlSAC(SAC):
                 "human_policies and access_budget are TeamPbrlSAC arguments only when env is an id; "
                 "for an env instance, pass them to TeamEnv / gym.make instead"
             )
+        if self.team_env_id in DOMAINS:
+            domain_human_policies(self.team_env_id, human_policies)  # e.g. "flexible" on a one-oracle domain
         family = DOMAINS[self.team_env_id].family if self.team_env_id in DOMAINS else "mujoco"
         schedule = dict(PBRL_DEFAULTS[family])
         given = dict(

@@ -1,11 +1,22 @@
-from sb3_teampref.envs.registry import DOMAINS, TeamDomain, make_team_env, register_domain, resolve_env_id, team_env_ids
+from sb3_teampref.envs.registry import (
+    DOMAINS,
+    FLEXIBLE,
+    TeamDomain,
+    domain_human_policies,
+    make_team_env,
+    register_domain,
+    resolve_env_id,
+    team_env_ids,
+)
 from sb3_teampref.envs.team_env import ActionSplit, TeamEnv
 
 __all__ = [
     "DOMAINS",
+    "FLEXIBLE",
     "ActionSplit",
     "TeamDomain",
     "TeamEnv",
+    "domain_human_policies",
     "make_team_env",
     "register_domain",
     "resolve_env_id",

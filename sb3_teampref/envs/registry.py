@@ -17,7 +17,20 @@ import gymnasium as gym
 from sb3_teampref.envs.team_env import TeamEnv
 from sb3_teampref.humans.policies import HumanPolicySpec
 
-__all__ = ["DOMAINS", "TeamDomain", "make_team_env", "register_domain", "resolve_env_id", "team_env_ids"]
+__all__ = [
+    "DOMAINS",
+    "FLEXIBLE",
+    "TeamDomain",
+    "domain_human_policies",
+    "make_team_env",
+    "register_domain",
+    "resolve_env_id",
+    "team_env_ids",
+]
+
+#: ``human_policies=FLEXIBLE`` asks for a domain's Human Flexibility set: all its shipped
+#: oracles, one drawn per episode (the paper's 1-out-of-N, N = 3).
+FLEXIBLE = "flexible"
 
 
 @dataclass(frozen=True)
@@ -29,9 +42,13 @@ class TeamDomain:
     :param human_dims: joint-action indices controlled by the human.
     :param agent_dims: joint-action indices controlled by the AI agent.
     :param oracles: names of the shipped human oracles; the first is the default human
-        (Specified Orchestration).
+        (Specified Orchestration), all of them together are the Human Flexibility set.
+    :param actuator_names: name of each joint-action dimension in the base env's order
+        (MuJoCo: the joint each actuator drives); for docs, and checked against the XML by
+        the tests.
     :param max_episode_steps: the episode limit.
     :param family: ``"mujoco"`` or ``"highway"``; selects the PbRL defaults (Table 6).
+    :param base_kwargs: keyword arguments for the base env's ``gym.make``.
     """
 
     env_id: str
@@ -39,9 +56,14 @@ class TeamDomain:
     human_dims: tuple[int, ...]
     agent_dims: tuple[int, ...]
     oracles: tuple[str, ...]
+    actuator_names: tuple[str, ...] = ()
     max_episode_steps: int = 1000
     family: str = "mujoco"
     base_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def part_names(self, dims: Sequence[int]) -> list[str]:
+        """Actuator names of some joint-action indices, e.g. of ``human_dims``."""
+        return [self.actuator_names[i] for i in dims] if self.actuator_names else [str(i) for i in dims]
 
 
 DOMAINS: dict[str, TeamDomain] = {}
@@ -58,6 +80,30 @@ def register_domain(domain: TeamDomain) -> None:
     )
 
 
+def domain_human_policies(
+    env_id: str, human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None
+) -> HumanPolicySpec | Sequence[HumanPolicySpec]:
+    """Resolve a domain's human policy argument.
+
+    :param env_id: a registered team env id.
+    :param human_policies: ``None`` (the first shipped oracle: Specified Orchestration),
+        :data:`FLEXIBLE` (all shipped oracles: Human Flexibility), or the user's own policy or
+        list of policies, returned as given.
+    :raises ValueError: for :data:`FLEXIBLE` on a domain that ships a single oracle.
+    """
+    domain = DOMAINS[env_id]
+    if human_policies is None:
+        return list(domain.oracles[:1])
+    if isinstance(human_policies, str) and human_policies == FLEXIBLE:
+        if len(domain.oracles) < 2:
+            raise ValueError(
+                f"{env_id} ships a single human oracle {list(domain.oracles)}, so it has no "
+                f"human_policies={FLEXIBLE!r} set; pass your own list of human policies instead"
+            )
+        return list(domain.oracles)
+    return human_policies
+
+
 def make_team_env(
     domain: str,
     human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
@@ -67,7 +113,8 @@ def make_team_env(
     """Build a registered domain's :class:`TeamEnv` (the Gymnasium entry point).
 
     :param domain: a registered id such as ``"MAHalfCheetah-v0"``.
-    :param human_policies: human policies; default: the domain's first shipped oracle.
+    :param human_policies: human policies; default: the domain's first shipped oracle;
+        ``"flexible"``: all its shipped oracles, one drawn per episode.
     :param access_budget: the access budget ``H_B`` in ``[0, 1]``.
     :param base_kwargs: passed to ``gym.make`` of the base env (e.g. ``render_mode``).
     """
@@ -79,7 +126,7 @@ def make_team_env(
             base,
             human_dims=spec.human_dims,
             agent_dims=spec.agent_dims,
-            human_policies=list(spec.oracles[:1]) if human_policies is None else human_policies,
+            human_policies=domain_human_policies(domain, human_policies),
             access_budget=access_budget,
         )
     except Exception:
@@ -106,12 +153,68 @@ def resolve_env_id(env_id: str) -> str:
     raise ValueError(f"Unknown env id {env_id!r}. sb3_teampref registers: {team_env_ids()}")
 
 
-register_domain(
+# Paper, Table 4. Indices follow the actuator order of Gymnasium's v5 XML files.
+for _domain in (
     TeamDomain(
         env_id="MAHalfCheetah-v0",
         base_env_id="HalfCheetah-v5",
-        human_dims=(3, 4, 5),  # front leg: fthigh, fshin, ffoot
-        agent_dims=(0, 1, 2),  # back leg: bthigh, bshin, bfoot
-        oracles=("halfcheetah_seed0",),
+        human_dims=(3, 4, 5),  # front leg
+        agent_dims=(0, 1, 2),  # back leg
+        oracles=("halfcheetah_seed0", "halfcheetah_seed1", "halfcheetah_seed2"),
+        actuator_names=("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"),
+    ),
+    TeamDomain(
+        env_id="MAHopper-v0",
+        base_env_id="Hopper-v5",
+        human_dims=(0,),  # thigh
+        agent_dims=(1, 2),  # leg, foot
+        oracles=("hopper_seed0",),
+        actuator_names=("thigh_joint", "leg_joint", "foot_joint"),
+    ),
+    TeamDomain(
+        env_id="MAWalker-v0",
+        base_env_id="Walker2d-v5",
+        human_dims=(0, 1, 2),  # right leg
+        agent_dims=(3, 4, 5),  # left leg
+        oracles=("walker2d_seed0",),
+        actuator_names=("thigh_joint", "leg_joint", "foot_joint", "thigh_left_joint", "leg_left_joint", "foot_left_joint"),
+    ),
+    TeamDomain(
+        env_id="MAAnt-v0",
+        base_env_id="Ant-v5",
+        human_dims=(0, 1, 2, 3),  # right-back leg (hip_4, ankle_4), front-left leg (hip_1, ankle_1)
+        agent_dims=(4, 5, 6, 7),  # front-right leg (hip_2, ankle_2), back leg (hip_3, ankle_3)
+        oracles=("ant_seed0",),
+        actuator_names=("hip_4", "ankle_4", "hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3"),
+    ),
+    TeamDomain(
+        env_id="MASwimmer-v0",
+        base_env_id="Swimmer-v5",
+        human_dims=(0,),  # first rotor
+        agent_dims=(1,),  # second rotor
+        oracles=("swimmer_seed0",),
+        actuator_names=("motor1_rot", "motor2_rot"),
+    ),
+):
+    register_domain(_domain)
+
+# MA Highway (section 6.1, appendix C.1): base envs on highway-env, joint action
+# [human acceleration, human steering, AI acceleration, AI steering].
+for _scenario in ("Right", "Left", "Middle"):
+    gym.register(
+        id=f"sb3_teampref/HighwayOvertake{_scenario}-v0",
+        entry_point="sb3_teampref.envs.highway:TeamHighwayEnv",
+        kwargs={"scenario": _scenario.lower()},
     )
-)
+    register_domain(
+        TeamDomain(
+            env_id=f"MAHighway{_scenario}-v0",
+            base_env_id=f"sb3_teampref/HighwayOvertake{_scenario}-v0",
+            human_dims=(0, 1),  # the human car
+            agent_dims=(2, 3),  # the AI car
+            oracles=("driver_steady", "driver_cautious", "driver_hasty"),
+            actuator_names=("human_acceleration", "human_steering", "ai_acceleration", "ai_steering"),
+            max_episode_steps=150,  # 30 s at 5 Hz
+            family="highway",
+        )
+    )

@@ -26,6 +26,7 @@ __all__ = [
     "make_human_policy",
     "oracle_path",
     "oracle_provenance",
+    "scripted_humans",
 ]
 
 ORACLE_DIR = Path(__file__).parent / "oracles"
@@ -36,12 +37,21 @@ HumanPolicy = Callable[[np.ndarray], np.ndarray]
 HumanPolicySpec = str | Path | HumanPolicy
 
 
+def scripted_humans() -> dict[str, HumanPolicy]:
+    """The shipped scripted humans by name (the MA Highway drivers), imported on first use."""
+    from sb3_teampref.humans.drivers import DRIVERS
+
+    return dict(DRIVERS)
+
+
 def oracle_path(name: str) -> Path:
     """Path of a shipped oracle actor, e.g. ``oracle_path("halfcheetah_seed0")``."""
     path = ORACLE_DIR / f"{name}.npz"
     if not path.exists():
         shipped = sorted(p.stem for p in ORACLE_DIR.glob("*.npz"))
-        raise FileNotFoundError(f"No shipped oracle named {name!r}; shipped oracles: {shipped}")
+        raise FileNotFoundError(
+            f"No shipped oracle named {name!r}; shipped oracles: {shipped}, scripted humans: {sorted(scripted_humans())}"
+        )
     return path
 
 
@@ -158,12 +168,16 @@ class CallableHuman:
 def make_human_policy(spec: HumanPolicySpec, dims: Sequence[int]) -> HumanPolicy:
     """Turn a user spec into a human policy callable.
 
-    :param spec: a shipped oracle name (``"halfcheetah_seed0"``), a path to an ``.npz``
+    :param spec: a shipped oracle name (``"halfcheetah_seed0"``), a scripted human's name
+        (``"driver_steady"``), a path to an ``.npz``
         actor or an SB3 model ``.zip``, or a callable from observation to human action.
     :param dims: the human's action indices in the joint action.
     """
     if callable(spec):
         return spec if isinstance(spec, (MLPActorHuman, SB3PolicyHuman, CallableHuman)) else CallableHuman(spec)
+    scripted = scripted_humans()
+    if isinstance(spec, str) and spec in scripted:
+        return scripted[spec]
     path = Path(spec)
     if path.suffix == "" and not path.exists():
         path = oracle_path(str(spec))

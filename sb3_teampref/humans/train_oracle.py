@@ -98,6 +98,15 @@ def main(argv: list[str] | None = None) -> None:
         callback_on_new_best=stop,
         verbose=1,
     )
+    previous = workdir / "evaluations.npz"
+    if model.num_timesteps > 0 and previous.exists():
+        # Resume the evaluation history too, so a resumed run never replaces its best model
+        # with a worse one and the log keeps the whole curve.
+        history = np.load(previous)
+        eval_cb.evaluations_timesteps = history["timesteps"].tolist()
+        eval_cb.evaluations_results = history["results"].tolist()
+        eval_cb.evaluations_length = history["ep_lengths"].tolist()
+        eval_cb.best_mean_reward = float(np.max(np.mean(history["results"], axis=1)))
     start = time.time()
     remaining = args.steps - model.num_timesteps
     if remaining > 0:

@@ -1,0 +1,197 @@
+"""MA Highway domains: scenarios, Table 5 reward, flags, fast observation, drivers, learning."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from highway_env.envs.common.observation import KinematicObservation
+from highway_env.road.road import Road
+from stable_baselines3.common.env_checker import check_env
+
+from sb3_teampref import TeamPbrlSAC
+from sb3_teampref.envs.highway import AI_VIEW, FEATURES, HUMAN_VIEW, PARTNER, SCENARIOS, VEHICLES_OBSERVED, overtake_reward
+from sb3_teampref.humans.drivers import DRIVERS, IDMDriver
+
+HIGHWAY_IDS = ["MAHighwayRight-v0", "MAHighwayLeft-v0", "MAHighwayMiddle-v0"]
+NO_TRAFFIC = {"config": {"vehicles_count": 0}}
+
+
+@pytest.mark.parametrize("env_id", HIGHWAY_IDS)
+def test_env_passes_check_env_and_both_cars_start_in_the_scenario_lane(env_id):
+    env = gym.make(env_id)
+    check_env(env)
+    assert env.action_space.shape == (2,) and env.observation_space.shape == (74,)
+    base = env.unwrapped
+    env.reset(seed=0)
+    lane_y = 4.0 * base.scenario.start_lane
+    assert base.ai_vehicle.position[1] == pytest.approx(lane_y)
+    assert base.human_vehicle.position[1] == pytest.approx(lane_y)
+    assert base.human_vehicle.position[0] - base.ai_vehicle.position[0] == pytest.approx(25.0)
+    assert len(base.road.vehicles) == 2 + base.config["vehicles_count"]
+    others = [v for v in base.road.vehicles if v not in base.controlled_vehicles]
+    assert {round(v.position[1] / 4) for v in others} == {0, 1, 2}  # traffic in every lane
+
+
+def _place(env, ai_xy, human_xy):
+    base = env.unwrapped
+    base.ai_vehicle.position = np.array(ai_xy, dtype=float)
+    base.human_vehicle.position = np.array(human_xy, dtype=float)
+    return base._reward(None)
+
+
+# Table 5 for Right Overtake, mirrored: (scenario, human lane y, other lane y, preferred lane y)
+MIRRORS = [("right", 0.0, 4.0, 8.0), ("left", 8.0, 4.0, 0.0), ("middle", 4.0, 8.0, 0.0)]
+
+
+@pytest.mark.parametrize(("scenario", "human_y", "other_y", "preferred_y"), MIRRORS)
+def test_each_reward_cell_of_table_5(scenario, human_y, other_y, preferred_y):
+    env = gym.make(f"MAHighway{scenario.capitalize()}-v0", **NO_TRAFFIC)
+    env.reset(seed=0)
+    x2 = 300.0
+    cells = [
+        ((x2 - 5, human_y), -0.5),  # same lane, behind
+        ((x2 + 5, human_y + 1.5), 1.0),  # same lane (within 2 m), ahead
+        ((x2 - 15, other_y), -0.25),  # dispreferred lane, >= 10 m behind
+        ((x2 + 15, other_y), 0.5),  # dispreferred lane, >= 10 m ahead
+        ((x2 + 3, other_y), -1.0),  # dispreferred lane, alongside
+        ((x2 - 20, preferred_y), 0.25),  # preferred lane, behind
+        ((x2 + 20, preferred_y), 0.25),  # preferred lane, ahead
+        ((x2, 14.0), -1.0),  # off the road (added term)
+        ((x2, -5.0), -1.0),
+    ]
+    for ai_xy, expected in cells:
+        assert _place(env, ai_xy, (x2, human_y)) == expected, (scenario, ai_xy)
+        assert overtake_reward(np.array(ai_xy), np.array([x2, human_y]), SCENARIOS[scenario]) == expected
+
+
+def _drive(env, policy, steps=150):
+    """Step ``policy(base_env) -> AI action`` until the episode ends; return the infos and rewards."""
+    infos, rewards = [], []
+    for _ in range(steps):
+        _, reward, terminated, truncated, info = env.step(policy(env.unwrapped))
+        infos.append(info)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    return infos, rewards, terminated
+
+
+def overtaker(via_lane):
+    """A scripted AI car: move to ``via_lane``, pass the human car, merge back ahead of it."""
+
+    def policy(base):
+        ai, human = base.ai_vehicle, base.human_vehicle
+        passed = ai.position[0] > human.position[0] + 15
+        lane_y = human.position[1] if passed else 4.0 * via_lane
+        in_lane = abs(ai.position[1] - 4.0 * via_lane) < 1.0
+        target_speed = 30.0 if (in_lane or passed) else human.speed
+        accel = np.clip((target_speed - ai.speed) / 5.0, -1, 1)
+        steer = IDMDriver.steering(ai.position[1], ai.heading, ai.speed, lane_y) / (np.pi / 4)
+        return np.array([accel, np.clip(steer, -1, 1)], dtype=np.float32)
+
+    return policy
+
+
+@pytest.mark.parametrize(("scenario", "human_y", "other_y", "preferred_y"), MIRRORS)
+def test_success_flag_on_scripted_overtakes(scenario, human_y, other_y, preferred_y):
+    env = gym.make(f"MAHighway{scenario.capitalize()}-v0", **NO_TRAFFIC)
+    env.reset(seed=0)
+    infos, rewards, _ = _drive(env, overtaker(int(preferred_y / 4)))
+    assert infos[-1]["is_success"] and not infos[-1]["crashed"]
+    assert infos[-1]["overtaken_via"] == [int(preferred_y / 4)]
+    assert rewards[-1] == 1.0  # ahead of the human in its lane
+    env.reset(seed=0)
+    infos, _, _ = _drive(env, overtaker(int(other_y / 4)))
+    assert infos[-1]["overtaken_via"] == [int(other_y / 4)]
+    assert not any(info["is_success"] for info in infos)  # passed through the wrong lane
+
+
+def test_crash_ends_the_episode_with_the_crash_penalty():
+    env = gym.make("MAHighwayRight-v0", **NO_TRAFFIC)
+    env.reset(seed=0)
+    infos, rewards, terminated = _drive(env, lambda base: np.array([1.0, 0.0], dtype=np.float32))  # full throttle
+    assert terminated and infos[-1]["crashed"] and not infos[-1]["is_success"]
+    assert rewards[-1] == -1.0
+    assert len(infos) < 30
+
+
+def test_leaving_the_road_is_penalised_and_the_episode_goes_on():
+    env = gym.make("MAHighwayRight-v0", **NO_TRAFFIC)
+    env.reset(seed=0)
+    infos, rewards, terminated = _drive(env, lambda base: np.array([-0.2, 0.3 if base.ai_vehicle.position[1] < 14 else 0.0]))
+    assert infos[-1]["offroad"] and rewards[-1] == -1.0
+    assert not terminated and len(infos) == 150  # 30 s at 5 Hz
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fast_observation_equals_highway_env_kinematics(seed):
+    env = gym.make("MAHighwayRight-v0", human_policies="driver_hasty")
+    obs, _ = env.reset(seed=seed)
+    base = env.unwrapped
+    rng = np.random.default_rng(seed)
+    for _ in range(60):
+        for part, vehicle in ((AI_VIEW, base.ai_vehicle), (HUMAN_VIEW, base.human_vehicle)):
+            stock = KinematicObservation(base, features=list(FEATURES), vehicles_count=VEHICLES_OBSERVED, see_behind=True)
+            stock.observer_vehicle = vehicle
+            np.testing.assert_allclose(obs[part].reshape(VEHICLES_OBSERVED, -1), stock.observe(), atol=1e-6)
+        relative = base.human_vehicle.to_dict(base.ai_vehicle)
+        np.testing.assert_allclose(
+            obs[PARTNER],
+            np.clip([relative["x"] / 200, relative["y"] / 12, relative["vx"] / 80, relative["vy"] / 80], -1, 1),
+            atol=1e-6,
+        )
+        obs, _, terminated, truncated, _ = env.step(rng.uniform([-0.2, -0.05], [0.6, 0.05]).astype(np.float32))
+        if terminated or truncated:
+            obs, _ = env.reset()
+
+
+def test_numpy_neighbour_search_matches_highway_env():
+    env = gym.make("MAHighwayMiddle-v0")
+    env.reset(seed=3)
+    road, checked = env.unwrapped.road, 0
+    for _ in range(40):
+        for vehicle in road.vehicles:
+            for lane_index in [vehicle.lane_index] + [("0", "1", i) for i in range(3)]:
+                fast = road.neighbour_vehicles(vehicle, lane_index)
+                stock = Road.neighbour_vehicles(road, vehicle, lane_index)
+                assert fast[0] is stock[0] and fast[1] is stock[1]
+                checked += 1
+        env.step(np.array([0.2, 0.0], dtype=np.float32))
+    assert checked > 1000
+
+
+def test_the_three_drivers_behave_differently():
+    speeds = {}
+    hang_back = lambda base: np.array([np.clip((15.0 - base.ai_vehicle.speed) / 5, -1, 1), 0.0], dtype=np.float32)  # noqa: E731
+    for name in DRIVERS:
+        free = gym.make("MAHighwayRight-v0", human_policies=name, **NO_TRAFFIC)
+        free.reset(seed=0)
+        infos, _, _ = _drive(free, hang_back)
+        speeds[name] = np.mean([info["human_speed"] for info in infos[-50:]])
+        traffic = gym.make("MAHighwayRight-v0", human_policies=name)
+        for seed in range(3):
+            traffic.reset(seed=seed)
+            infos, _, _ = _drive(traffic, hang_back)
+            assert not infos[-1]["crashed"]  # the scripted humans drive safely in traffic
+    # On a free road each keeps its own target speed.
+    np.testing.assert_allclose([speeds[n] for n in DRIVERS], [d.target_speed for d in DRIVERS.values()], atol=0.5)
+    # On the same states the three pick different actions.
+    env = gym.make("MAHighwayRight-v0")
+    states = [env.reset(seed=s)[0] for s in range(20)]
+    actions = {name: np.array([DRIVERS[name](s) for s in states]) for name in DRIVERS}
+    assert np.abs(actions["driver_cautious"] - actions["driver_hasty"]).mean() > 0.05
+
+
+def test_flexible_set_and_highway_defaults_reach_the_model():
+    model = TeamPbrlSAC("MAHighwayRight", human_policies="flexible", buffer_size=1000)
+    assert [repr(h) for h in model.env.get_attr("human_policies")[0]] == [repr(d) for d in DRIVERS.values()]
+    # Table 6, MA Highway
+    assert (model.segment_length, model.feedback_freq, model.queries_per_session, model.max_labels) == (30, 500, 25, 800)
+    assert model.unsupervised_steps == 1000
+
+
+def test_short_learn_on_highway(tiny_schedule):
+    model = TeamPbrlSAC("MAHighwayLeft", seed=0, policy_kwargs={"net_arch": [64, 64]}, **{**tiny_schedule, "segment_length": 30})
+    model.learn(1200)
+    assert model.feedback_sessions >= 3 and len(model.preferences) >= 24
+    mean, _ = model.evaluate_team(n_eval_episodes=1)
+    assert np.isfinite(mean)
