@@ -25,3 +25,22 @@ MAHopper-v0: *mujoco
 MAWalker-v0: *mujoco
 MAAnt-v0: *mujoco
 MASwimmer-v0: *mujoco
+
+# MA Highway: Table 6's MA Highway schedule. The paper does not state the Highway step count.
+MAHighwayRight-v0: &highway
+  policy: "MlpPolicy"
+  learning_starts: 1000
+  ensemble_size: 3
+  reward_learning_rate: !!float 0.0003
+  reward_batch_size: 128
+  query_sampler: "disagreement"
+  n_timesteps: !!float 1e5
+  segment_length: 30
+  feedback_freq: 500
+  queries_per_session: 25
+  max_labels: 800
+  unsupervised_steps: 1000
+  env_kwargs:
+    access_budget: 1.0
+MAHighwayLeft-v0: *highway
+MAHighwayMiddle-v0: *highway

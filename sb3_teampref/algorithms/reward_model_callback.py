@@ -56,6 +56,8 @@ class RewardModelCallback(BaseCallback):
             buffer.sample_reward_fn = StateEntropyReward(buffer, k=model.state_entropy_k)
         self._oracle_steps = 0
         self._steps = 0
+        spec = model.get_env().get_attr("spec")[0]
+        self._episode_length = spec.max_episode_steps if spec is not None and spec.max_episode_steps else 1000
 
     def _on_step(self) -> bool:
         infos = self.locals["infos"]
@@ -97,8 +99,12 @@ class RewardModelCallback(BaseCallback):
             )
         except NoSegmentError:
             return False  # no episode is long enough yet: try again after the next step
-        queries = candidates[sampler.select(candidates, n_queries, reward_model, model.query_rng)]
-        # 2. teacher: labels from the (simulated) human, stored at once
+        queries = candidates[sampler.select(candidates, n_queries, reward_model, model.query_rng, model.preferences)]
+        # 2. teacher: labels from the (simulated) human, stored at once; skipped queries (NaN)
+        #    still count against the label budget
+        if model.ep_info_buffer:
+            recent = [episode["r"] for episode in list(model.ep_info_buffer)[-10:]]
+            model.teacher.set_return_scale(float(np.mean(recent)), model.segment_length, self._episode_length)
         labels = model.teacher.label(queries)
         model.preferences.add(queries, labels, session=model.feedback_sessions)
         model.feedback_sessions += 1

@@ -10,7 +10,7 @@ their relabeling in :class:`~sb3_teampref.data.buffers.TeamReplayBuffer`.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.reward_model_callback import RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
-from sb3_teampref.data.preferences import PreferenceDataset
+from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
 from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, resolve_env_id
 from sb3_teampref.envs.team_env import ActionSplit, check_access_budget
 from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sampler
@@ -79,10 +79,14 @@ class TeamPbrlSAC(SAC):
     :param reward_batch_size: labelled pairs per reward-model step (128).
     :param reward_epochs: max reward-model epochs per session; training stops early once
         training accuracy exceeds 0.97 (B-Pref's scripts: 50).
-    :param query_sampler: ``"uniform"``, ``"disagreement"`` or a
+    :param query_sampler: ``"uniform"``, ``"disagreement"``, ``"entropy"``, ``"kcenter"``,
+        ``"kcenter_disagreement"``, ``"kcenter_entropy"`` or a
         :class:`~sb3_teampref.feedback.query_samplers.QuerySampler`. The first session is
         always uniform.
-    :param teacher: ``"oracle"`` or a :class:`~sb3_teampref.feedback.teachers.Teacher`.
+    :param teacher: a B-Pref teacher preset (``"oracle"``, ``"noisy"``, ``"mistake"``,
+        ``"skip"``, ``"equal"``, ``"myopic"``), a
+        :class:`~sb3_teampref.feedback.teachers.Teacher`, or a callable ``queries -> labels``.
+    :param teacher_kwargs: parameters overriding the preset's, e.g. ``{"eps_mistake": 0.2}``.
     :param query_window: queries come from the most recent ``query_window`` transitions
         (default: 100 episodes, as B-Pref).
     :param state_entropy_k: the k of the k-NN state entropy (5).
@@ -114,7 +118,8 @@ class TeamPbrlSAC(SAC):
         reward_batch_size: int = 128,
         reward_epochs: int = 50,
         query_sampler: str | QuerySampler = "disagreement",
-        teacher: str | Teacher = "oracle",
+        teacher: str | Teacher | Callable[[SegmentPairs], np.ndarray] = "oracle",
+        teacher_kwargs: dict[str, float] | None = None,
         query_window: int | None = None,
         state_entropy_k: int = 5,
         reset_critic_updates: int = 100,
@@ -168,7 +173,7 @@ class TeamPbrlSAC(SAC):
         if replay_buffer_class is not None and not issubclass(replay_buffer_class, TeamReplayBuffer):
             raise TypeError(f"replay_buffer_class must subclass TeamReplayBuffer, got {replay_buffer_class.__name__}")
         sampler = make_query_sampler(query_sampler)
-        teacher_obj = make_teacher(teacher, seed=kwargs.get("seed"))
+        teacher_obj = make_teacher(teacher, seed=kwargs.get("seed"), **(teacher_kwargs or {}))
 
         self.human_policies = human_policies
         self.access_budget = access_budget

@@ -2,21 +2,28 @@
 
 A teacher receives a batch of :class:`~sb3_teampref.data.preferences.SegmentPairs` and returns
 one label per pair: ``0.0`` when the first segment is preferred, ``1.0`` for the second, ``0.5``
-for "equally good" and ``NaN`` for "no label" (the query is skipped). The scripted teachers
-read the true team rewards stored with the segments; a real person can be plugged in by
-subclassing :class:`Teacher` and showing them the segments (``buffer_indices`` points back to
-the replay buffer).
+for "equally good" and ``NaN`` for "no label" (the query is skipped; it still counts against
+the label budget, as a real person's time does). The scripted teachers read the true team
+rewards stored with the segments; a real person can be plugged in by subclassing
+:class:`Teacher` (``buffer_indices`` points back to the replay buffer to replay the segments)
+or by passing any callable ``queries -> labels``.
+
+:class:`ScriptedTeacher` is the B-Pref benchmark's simulated teacher (Lee et al. 2021), and
+:data:`TEACHERS` holds its six presets (``oracle``, ``noisy``, ``mistake``, ``skip``,
+``equal``, ``myopic``).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from sb3_teampref.data.preferences import SegmentPairs
 
-__all__ = ["TEACHERS", "OracleTeacher", "Teacher", "make_teacher"]
+__all__ = ["TEACHERS", "CallableTeacher", "OracleTeacher", "ScriptedTeacher", "Teacher", "make_teacher"]
 
 
 class Teacher(ABC):
@@ -32,33 +39,154 @@ class Teacher(ABC):
         """Re-seed the teacher's random generator."""
         self.rng = np.random.default_rng(seed)
 
+    def set_return_scale(self, mean_episode_return: float, segment_length: int, episode_length: int) -> None:
+        """Called before each session with the mean true return of recent training episodes;
+        teachers with return thresholds rescale them here (default: nothing to do)."""
+        return None
+
     @abstractmethod
     def label(self, queries: SegmentPairs) -> np.ndarray:
         """Labels for a batch of segment pairs, shape ``(n_pairs,)``."""
 
 
-class OracleTeacher(Teacher):
+class ScriptedTeacher(Teacher):
+    """B-Pref's scripted teacher: a rational labeller with optional human-like imperfections.
+
+    With segment returns ``R_i = Σ_t γ^(T-1-t) r_t`` (``T`` the segment length):
+
+    * **skip**: queries where both undiscounted returns are below ``θ_skip`` get no label;
+    * **rational** (``beta=inf``): the segment with the larger ``R_i``, exact ties uniform;
+      **noisy** (finite ``beta > 0``): label ``~ Bernoulli(softmax(β R)[1])``;
+    * **mistake**: each label is flipped with probability ``eps_mistake``;
+    * **equal**: pairs whose undiscounted returns differ by less than ``θ_equal`` get ``0.5``.
+
+    Thresholds follow B-Pref: ``θ = ε × (mean true return of the last 10 training episodes) ×
+    segment length / episode length``, updated before every session; until then they are 0,
+    and, as in B-Pref, nothing is skipped while ``θ_skip <= 0``.
+    B-Pref squares ``ε_skip`` when it updates the skip threshold (``ε²``); this class does not.
+
+    :param beta: rationality; ``inf`` is the perfectly rational teacher.
+    :param gamma: myopia discount, 1 = not myopic.
+    :param eps_mistake: probability of flipping a label.
+    :param eps_skip: skip threshold factor.
+    :param eps_equal: equal threshold factor.
+    :param seed: seed of the teacher's random generator.
+    """
+
+    def __init__(
+        self,
+        beta: float = float("inf"),
+        gamma: float = 1.0,
+        eps_mistake: float = 0.0,
+        eps_skip: float = 0.0,
+        eps_equal: float = 0.0,
+        seed: int | None = None,
+    ):
+        super().__init__(seed)
+        if not beta > 0:
+            raise ValueError(f"beta must be > 0 (inf: rational), got {beta!r}")
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
+        for name, eps in (("eps_mistake", eps_mistake), ("eps_skip", eps_skip), ("eps_equal", eps_equal)):
+            if not 0.0 <= eps <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {eps!r}")
+        self.beta, self.gamma = float(beta), float(gamma)
+        self.eps_mistake, self.eps_skip, self.eps_equal = float(eps_mistake), float(eps_skip), float(eps_equal)
+        self.threshold_skip = 0.0
+        self.threshold_equal = 0.0
+
+    def set_return_scale(self, mean_episode_return: float, segment_length: int, episode_length: int) -> None:
+        margin = float(mean_episode_return) * segment_length / episode_length
+        self.threshold_skip = self.eps_skip * margin
+        self.threshold_equal = self.eps_equal * margin
+
+    def label(self, queries: SegmentPairs) -> np.ndarray:
+        rewards = queries.true_rewards.astype(np.float64)  # (n, 2, T)
+        returns = rewards.sum(axis=-1)
+        T = rewards.shape[-1]
+        weighted = (rewards * self.gamma ** np.arange(T - 1, -1, -1)).sum(axis=-1)
+        if np.isinf(self.beta):
+            labels = (weighted[:, 1] > weighted[:, 0]).astype(np.float32)
+            ties = weighted[:, 0] == weighted[:, 1]
+            labels[ties] = self.rng.integers(0, 2, size=int(ties.sum()))
+        else:
+            logits = self.beta * (weighted[:, 1] - weighted[:, 0])
+            labels = (self.rng.random(len(logits)) < 1.0 / (1.0 + np.exp(-logits))).astype(np.float32)
+        flip = self.rng.random(len(labels)) < self.eps_mistake
+        labels[flip] = 1.0 - labels[flip]
+        if self.eps_equal > 0:
+            labels[np.abs(returns[:, 0] - returns[:, 1]) < self.threshold_equal] = 0.5
+        if self.threshold_skip > 0:  # as B-Pref: no skipping before a positive threshold exists
+            labels[returns.max(axis=1) < self.threshold_skip] = np.nan
+        return labels
+
+    def __repr__(self) -> str:
+        return (
+            f"ScriptedTeacher(beta={self.beta}, gamma={self.gamma}, eps_mistake={self.eps_mistake}, "
+            f"eps_skip={self.eps_skip}, eps_equal={self.eps_equal})"
+        )
+
+
+class OracleTeacher(ScriptedTeacher):
     """The scripted oracle of the paper's appendix C.4 (B-Pref's rational teacher).
 
     ``y = 0`` if the first segment's sum of true rewards is larger, ``y = 1`` if the second's
     is; exact ties are broken uniformly at random.
     """
 
+    def __init__(self, seed: int | None = None):
+        super().__init__(seed=seed)
+
+
+class CallableTeacher(Teacher):
+    """Wrap a user callable ``queries -> labels`` (e.g. a labelling UI) as a teacher."""
+
+    def __init__(self, fn: Callable[[SegmentPairs], np.ndarray], seed: int | None = None):
+        super().__init__(seed)
+        self.fn = fn
+
     def label(self, queries: SegmentPairs) -> np.ndarray:
-        returns = queries.true_rewards.astype(np.float64).sum(axis=-1)  # (n, 2)
-        labels = (returns[:, 1] > returns[:, 0]).astype(np.float32)
-        ties = returns[:, 0] == returns[:, 1]
-        labels[ties] = self.rng.integers(0, 2, size=int(ties.sum()))
+        labels = np.asarray(self.fn(queries), dtype=np.float32)
+        if labels.shape != (len(queries),):
+            raise ValueError(f"teacher {self.fn!r} returned labels of shape {labels.shape} for {len(queries)} queries")
         return labels
 
 
-TEACHERS: dict[str, type[Teacher]] = {"oracle": OracleTeacher}
+#: B-Pref's teacher presets: name -> ScriptedTeacher parameters.
+TEACHERS: dict[str, dict[str, float]] = {
+    "oracle": {},
+    "noisy": {"beta": 1.0},
+    "mistake": {"eps_mistake": 0.1},
+    "skip": {"eps_skip": 0.1},
+    "equal": {"eps_equal": 0.1},
+    "myopic": {"gamma": 0.9},
+}
 
 
-def make_teacher(teacher: str | Teacher, seed: int | None = None) -> Teacher:
-    """A teacher from its name (``"oracle"``) or an instance."""
+def make_teacher(
+    teacher: str | Teacher | Callable[[SegmentPairs], np.ndarray], seed: int | None = None, **params: Any
+) -> Teacher:
+    """A teacher from a preset name (with optional parameter overrides), an instance or a callable.
+
+    :param teacher: ``"oracle"``, ``"noisy"``, ``"mistake"``, ``"skip"``, ``"equal"``,
+        ``"myopic"``, a :class:`Teacher`, or a callable ``queries -> labels``.
+    :param seed: seed of the teacher's random generator.
+    :param params: :class:`ScriptedTeacher` parameters overriding the preset's, e.g.
+        ``make_teacher("mistake", eps_mistake=0.2)``.
+    """
     if isinstance(teacher, Teacher):
+        if params:
+            raise ValueError(f"teacher_kwargs {sorted(params)} only apply to a teacher given by name")
         return teacher
+    if callable(teacher):
+        return CallableTeacher(teacher, seed=seed)
     if teacher not in TEACHERS:
-        raise ValueError(f"Unknown teacher {teacher!r}; choose one of {sorted(TEACHERS)} or pass a Teacher instance")
-    return TEACHERS[teacher](seed=seed)
+        raise ValueError(f"Unknown teacher {teacher!r}; choose one of {sorted(TEACHERS)}, a Teacher or a callable")
+    unknown = sorted(set(params) - {"beta", "gamma", "eps_mistake", "eps_skip", "eps_equal"})
+    if unknown:
+        raise ValueError(
+            f"Unknown teacher parameters {unknown}; ScriptedTeacher takes beta, gamma, eps_mistake, eps_skip, eps_equal"
+        )
+    if teacher == "oracle" and not params:
+        return OracleTeacher(seed=seed)
+    return ScriptedTeacher(**{**TEACHERS[teacher], **params}, seed=seed)

@@ -9,6 +9,11 @@ Usage::
 
     python -m sb3_teampref.humans.train_oracle --env HalfCheetah-v5 --seed 0 \
         --steps 300000 --out sb3_teampref/humans/oracles --workdir runs/oracle_halfcheetah_s0
+
+The same script trains the paper's alternative MA Highway human (appendix C.4): a
+centralised SAC on the team reward of a highway base env, e.g.
+``--env sb3_teampref/HighwayOvertakeRight-v0``; pass the exported ``.npz`` as
+``human_policies``.
 """
 
 from __future__ import annotations
@@ -72,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     th.set_num_threads(args.threads)
-    name = args.name or f"{args.env.split('-')[0].lower()}_seed{args.seed}"
+    name = args.name or f"{args.env.split('/')[-1].split('-')[0].lower()}_seed{args.seed}"
     workdir = Path(args.workdir or f"runs/oracle_{name}")
     workdir.mkdir(parents=True, exist_ok=True)
     hyper = ZOO_SAC.get(args.env, {})
