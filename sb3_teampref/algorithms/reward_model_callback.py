@@ -13,6 +13,11 @@ Schedule (paper, appendix A, Algorithm 1; B-Pref's PEBBLE):
    gradient steps;
 4. then one feedback session every ``feedback_freq`` steps until ``max_labels`` are spent.
 
+RUNE (``exploration_bonus=True``): the buffer keeps the ensemble's mean and std of every
+transition (both relabeled after each session) and SAC's target uses
+``mean + beta_t * std`` with ``beta_t = rune_beta0 * (1 - rune_decay) ** t``, set before each
+gradient phase.
+
 Sessions run in ``_on_rollout_end``, after SB3 stored the step's transitions and before it
 trains, so every new label is used by the very next gradient step.
 """
@@ -51,7 +56,7 @@ class RewardModelCallback(BaseCallback):
         for i in range(n_envs):
             model.get_env().env_method("set_access_schedule", model._total_timesteps, model.num_timesteps, i, n_envs, indices=[i])
         buffer = model.replay_buffer
-        buffer.reward_fn = model.reward_model.predict
+        buffer.reward_fn = model.reward_model.predict_mean_std
         if not model.feedback_started and model.unsupervised_steps > 0:
             buffer.sample_reward_fn = StateEntropyReward(buffer, k=model.state_entropy_k)
         self._oracle_steps = 0
@@ -76,6 +81,11 @@ class RewardModelCallback(BaseCallback):
                     model.train(gradient_steps=model.reset_critic_updates, batch_size=model.batch_size)
         elif model.labels_left > 0 and t >= model.next_feedback_step:
             self.feedback_session(first=False)
+        if model.exploration_bonus and model.feedback_started:
+            # RUNE: the critic's reward is r_hat_mean + beta_t * r_hat_std, t the global env step.
+            model.replay_buffer.exploration_beta = model.rune_beta0 * (1.0 - model.rune_decay) ** t
+            self.logger.record("pref/rune_beta", model.replay_buffer.exploration_beta)
+            self.logger.record("pref/rune_bonus_mean", model.replay_buffer.last_exploration_bonus)
         if self._steps:
             self.logger.record("pref/oracle_share", self._oracle_steps / self._steps)
 
@@ -116,7 +126,7 @@ class RewardModelCallback(BaseCallback):
         stats = reward_model.train_on(model.preferences, max_epochs=model.reward_epochs)
         train_seconds = time.perf_counter() - clock - query_seconds
         # 4. relabel: every transition in the buffer gets the new learned reward
-        buffer.relabel(reward_model.predict)
+        buffer.relabel(reward_model.predict_mean_std)  # mean and std: RUNE's bonus is relabeled too
         relabel_seconds = time.perf_counter() - clock - query_seconds - train_seconds
         model.feedback_seconds += time.perf_counter() - clock
         model.feedback_started = True

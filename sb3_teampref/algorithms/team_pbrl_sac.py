@@ -31,7 +31,16 @@ from sb3_teampref.feedback.teachers import Teacher, make_teacher
 from sb3_teampref.humans.policies import HumanPolicySpec
 from sb3_teampref.rewards.reward_model import RewardEnsemble
 
-__all__ = ["PBRL_DEFAULTS", "TeamPbrlSAC"]
+__all__ = ["METHODS", "PBRL_DEFAULTS", "TeamPbrlSAC"]
+
+#: PbRL methods as switches on PEBBLE's backbone (paper section 6.4): RUNE adds the ensemble's
+#: reward std as an exploration bonus.
+METHODS: dict[str, dict[str, bool]] = {
+    "pebble": {"exploration_bonus": False},
+    "rune": {"exploration_bonus": True},
+}
+#: Method-specific segment lengths (paper, Table 8: RUNE on MA Highway); else Table 6's.
+METHOD_SEGMENT_LENGTH: dict[tuple[str, str], int] = {("rune", "highway"): 20}
 
 #: The paper's Table 6 PEBBLE schedule, per domain family.
 PBRL_DEFAULTS: dict[str, dict[str, int]] = {
@@ -64,6 +73,11 @@ class TeamPbrlSAC(SAC):
     :param env: a team env id (``"MAHalfCheetah"`` or ``"MAHalfCheetah-v0"``), a
         :class:`~sb3_teampref.TeamEnv` (possibly wrapped) or a VecEnv of them.
     :param policy: SAC policy (``"MlpPolicy"``); SAC's networks keep SB3's defaults.
+    :param method: ``"pebble"`` or ``"rune"`` (:data:`METHODS`): presets of the switches below
+        and of the segment length (Table 8: RUNE uses 20 on MA Highway).
+    :param exploration_bonus: RUNE's bonus on or off (default: from ``method``).
+    :param rune_beta0: RUNE's initial bonus weight ``beta_0`` (Table 8: 0.05).
+    :param rune_decay: RUNE's decay ``rho``: ``beta_t = beta_0 (1 - rho)^t`` (1e-5).
     :param human_policies: only when ``env`` is an id: the human policy or policies (Human
         Flexibility: one drawn per episode). Default: the domain's first shipped oracle,
         i.e. Specified Orchestration. ``"flexible"``: the domain's three shipped oracles.
@@ -106,6 +120,10 @@ class TeamPbrlSAC(SAC):
         env: str | gym.Env | VecEnv | None,
         policy: str | type = "MlpPolicy",
         *,
+        method: str = "pebble",
+        exploration_bonus: bool | None = None,
+        rune_beta0: float = 0.05,
+        rune_decay: float = 1e-5,
         human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
         access_budget: float | None = None,
         segment_length: int | None = None,
@@ -143,8 +161,16 @@ class TeamPbrlSAC(SAC):
             )
         if self.team_env_id in DOMAINS:
             domain_human_policies(self.team_env_id, human_policies)  # e.g. "flexible" on a one-oracle domain
+        if method not in METHODS:
+            raise ValueError(f"Unknown method {method!r}; choose one of {sorted(METHODS)}")
+        if not (isinstance(rune_beta0, (int, float)) and rune_beta0 >= 0):
+            raise ValueError(f"rune_beta0 must be a number >= 0, got {rune_beta0!r}")
+        if not (isinstance(rune_decay, (int, float)) and 0 <= rune_decay < 1):
+            raise ValueError(f"rune_decay must be in [0, 1), got {rune_decay!r}")
         family = DOMAINS[self.team_env_id].family if self.team_env_id in DOMAINS else "mujoco"
         schedule = dict(PBRL_DEFAULTS[family])
+        if (method, family) in METHOD_SEGMENT_LENGTH:
+            schedule["segment_length"] = METHOD_SEGMENT_LENGTH[(method, family)]
         given = dict(
             segment_length=segment_length,
             feedback_freq=feedback_freq,
@@ -186,6 +212,11 @@ class TeamPbrlSAC(SAC):
 
             for key, value in schedule.items():
                 setattr(self, key, int(value))
+            self.method = method
+            self.exploration_bonus = bool(
+                METHODS[method]["exploration_bonus"] if exploration_bonus is None else exploration_bonus
+            )
+            self.rune_beta0, self.rune_decay = float(rune_beta0), float(rune_decay)
             self.ensemble_size = int(ensemble_size)
             self.reward_learning_rate = float(reward_learning_rate)
             self.reward_batch_size = int(reward_batch_size)

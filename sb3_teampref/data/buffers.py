@@ -7,7 +7,11 @@ reward column ``rewards`` only ever holds the learned reward ``r_hat(s, a_joint)
 * :meth:`add` writes ``reward_fn(obs, joint_action)`` when a reward function is attached (0
   before), never the env reward;
 * :meth:`relabel` rewrites every valid transition, including the wrapped part of a full ring
-  buffer (B-Pref's relabeling only covers ``[0, pos)``);
+  buffer (B-Pref's relabeling only covers ``[0, pos)``).
+
+A reward function may return the ensemble's ``(mean, std)``; the std goes to ``reward_stds``
+and, with RUNE's exploration bonus on (``exploration_beta > 0``), sampled rewards are
+``mean + exploration_beta * std``: both are relabeled together whenever the model changes.
 * :meth:`sample_segment_pairs` cuts query segments that lie fully inside one episode.
 
 During PEBBLE's unsupervised pre-training, ``sample_reward_fn`` replaces the sampled rewards
@@ -30,8 +34,13 @@ from sb3_teampref.envs.team_env import ActionSplit
 
 __all__ = ["RewardFn", "TeamReplayBuffer"]
 
-#: ``reward_fn(obs, joint_actions) -> rewards``, batch in, batch out (e.g. ``reward_model.predict``).
-RewardFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: ``reward_fn(obs, joint_actions) -> rewards`` or ``-> (rewards, stds)``, batch in, batch out
+#: (e.g. ``reward_model.predict`` or ``reward_model.predict_mean_std``).
+RewardFn = Callable[[np.ndarray, np.ndarray], np.ndarray | tuple[np.ndarray, np.ndarray]]
+
+
+def _mean_std(out: np.ndarray | tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray | None]:
+    return (out[0], out[1]) if isinstance(out, tuple) else (out, None)
 
 
 class NoSegmentError(RuntimeError):
@@ -71,8 +80,12 @@ class TeamReplayBuffer(ReplayBuffer):
         self.human_actions = np.zeros((self.buffer_size, self.n_envs, len(action_split.human_dims)), dtype=np.float32)
         self.true_rewards = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.human_from_oracle = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self.reward_stds = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.reward_fn: RewardFn | None = None
         self.sample_reward_fn: Callable[[ReplayBufferSamples], Any] | None = None
+        #: RUNE's beta_t: sampled rewards are ``rewards + exploration_beta * reward_stds``.
+        self.exploration_beta = 0.0
+        self.last_exploration_bonus = 0.0  # mean bonus of the last sampled batch
 
     # ------------------------------------------------------------------ storage
     def add(
@@ -92,7 +105,10 @@ class TeamReplayBuffer(ReplayBuffer):
         # SAC never sees the true reward: the reward column holds r_hat only.
         super().add(obs, next_obs, action, np.zeros(self.n_envs, dtype=np.float32), done, infos)
         if self.reward_fn is not None:
-            self.rewards[pos] = self.reward_fn(self.observations[pos], self.joint_actions(pos))
+            mean, std = _mean_std(self.reward_fn(self.observations[pos], self.joint_actions(pos)))
+            self.rewards[pos] = mean
+            if std is not None:
+                self.reward_stds[pos] = std
 
     def _unscale(self, scaled: np.ndarray) -> np.ndarray:
         """SB3 stores SAC actions rescaled to [-1, 1]; map them back to env units."""
@@ -127,15 +143,17 @@ class TeamReplayBuffer(ReplayBuffer):
 
         Covers the whole ring buffer once it is full, the wrapped part included.
 
-        :param reward_fn: ``(obs, joint_actions) -> rewards`` on batches.
+        :param reward_fn: ``(obs, joint_actions) -> rewards`` (or ``(rewards, stds)``) on batches.
         :param batch_size: transitions per call of ``reward_fn``.
         :return: number of relabeled transitions.
         """
         positions = np.arange(self.n_stored)
         for start in range(0, len(positions), batch_size):
             p = positions[start : start + batch_size]
-            obs = self.observations[p]  # (b, n_envs, obs)
-            self.rewards[p] = np.asarray(reward_fn(obs, self.joint_actions(p)), dtype=np.float32).reshape(len(p), self.n_envs)
+            mean, std = _mean_std(reward_fn(self.observations[p], self.joint_actions(p)))  # obs: (b, n_envs, obs)
+            self.rewards[p] = np.asarray(mean, dtype=np.float32).reshape(len(p), self.n_envs)
+            if std is not None:
+                self.reward_stds[p] = np.asarray(std, dtype=np.float32).reshape(len(p), self.n_envs)
         return len(positions) * self.n_envs
 
     # ------------------------------------------------------------------ segments
@@ -195,9 +213,21 @@ class TeamReplayBuffer(ReplayBuffer):
 
     # ------------------------------------------------------------------ sampling
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        rng_state = np.random.get_state() if self.n_envs > 1 else None
         samples = super()._get_samples(batch_inds, env)
         if self.sample_reward_fn is not None:
             samples = samples._replace(rewards=self.sample_reward_fn(samples))
+        elif self.exploration_beta > 0:
+            # RUNE: r_hat_mean + beta_t * r_hat_std. SB3 drew the env index of each sample from
+            # numpy's global generator; replaying that draw gives the same indices and leaves the
+            # generator where SB3 left it.
+            env_indices = np.zeros(len(batch_inds), dtype=np.int64)
+            if rng_state is not None:
+                np.random.set_state(rng_state)
+                env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+            bonus = self.exploration_beta * self.reward_stds[batch_inds, env_indices].reshape(-1, 1)
+            self.last_exploration_bonus = float(bonus.mean())
+            samples = samples._replace(rewards=samples.rewards + self.to_torch(bonus).to(samples.rewards.dtype))
         return samples
 
     def __getstate__(self) -> dict[str, Any]:

@@ -113,6 +113,12 @@ class RewardEnsemble(nn.Module):
         """
         return self._members_np(obs, joint_actions).mean(axis=0)
 
+    def predict_mean_std(self, obs: np.ndarray, joint_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Ensemble mean and std (across members, ``ddof=0`` as RUNE) of the reward, batch in,
+        batch out; one forward pass for both."""
+        members = self._members_np(obs, joint_actions)
+        return members.mean(axis=0), members.std(axis=0)
+
     def preference_probabilities(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
         """Per-member ``P[segment 1 preferred]`` for segment pairs.
 
