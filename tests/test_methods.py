@@ -1,10 +1,12 @@
-"""PbRL methods on PEBBLE's backbone: RUNE's exploration bonus."""
+"""PbRL methods on PEBBLE's backbone: RUNE's exploration bonus, SURF's semi-supervision."""
 
 import numpy as np
 import pytest
+import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_teampref import TeamPbrlSAC
+from sb3_teampref.rewards import crop_masks, pseudo_labels
 
 
 def test_rune_bonus_is_beta_t_times_the_ensemble_std(tiny_schedule, tmp_path):
@@ -47,3 +49,55 @@ def test_pebble_has_no_bonus_and_methods_set_segment_defaults():
         TeamPbrlSAC("MAHalfCheetah", method="pebbel")
     with pytest.raises(ValueError, match=r"-0\.1"):
         TeamPbrlSAC("MAHalfCheetah", rune_beta0=-0.1)
+
+
+def test_crops_stay_inside_the_stored_segment_with_lengths_in_range():
+    L, w = 20, 5
+    masks = crop_masks((3, 500, 2), L, w, generator=th.Generator().manual_seed(0))
+    assert masks.shape == (3, 500, 2, L + 2 * w)
+    lengths = masks.sum(-1)
+    assert lengths.min() == L - w and lengths.max() == L + w
+    assert set(lengths.unique().tolist()) == set(range(L - w, L + w + 1))  # uniform over the range
+    # one contiguous run of ones per segment: exactly one 0 -> 1 edge (or it starts at step 0)
+    edges = (masks[..., 1:] - masks[..., :-1] == 1).sum(-1) + masks[..., 0]
+    assert (edges == 1).all()
+    starts = masks.argmax(-1)
+    assert len(starts.unique()) > 5
+    assert (lengths[..., 0] != lengths[..., 1]).float().mean() > 0.5  # each segment of a pair on its own
+
+
+def test_pseudo_labels_only_above_tau():
+    # member returns on the centre (steps 1..2 of 4): pair 0 confident for segment 1, pair 1 unsure
+    steps = th.zeros((1, 2, 2, 4))
+    steps[0, 0, 1, 1:3] = 2.0  # centre return 4 vs 0: P = 0.982
+    steps[0, 1, 0, 1:3] = 0.1  # 0.2 vs 0: P = 0.55
+    steps[0, :, 0, 0] = 100.0  # outside the centre: ignored
+    labels, keep = pseudo_labels(steps, crop=1, tau=0.95)
+    assert labels.tolist() == [[1, 0]] and keep.tolist() == [[1.0, 0.0]]
+    assert pseudo_labels(steps, crop=1, tau=0.5)[1].tolist() == [[1.0, 1.0]]
+
+
+def test_surf_stores_longer_segments_labels_the_centre_and_round_trips(tiny_schedule, tmp_path):
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="surf", surf_mu=2, **tiny_schedule)
+    assert model.semi_supervised and not model.exploration_bonus and model.stored_segment_length == 30
+    model.learn(700)  # sessions at 300 and 600
+    prefs = model.preferences
+    assert prefs.observations.shape[2] == 30 and len(prefs) == 16
+    centre = prefs.true_rewards[:, :, 5:25].astype(np.float64).sum(-1)
+    np.testing.assert_array_equal(prefs.labels, (centre[:, 1] > centre[:, 0]).astype(np.float32))  # oracle on the centre
+    assert len(model.unlabeled) == 160 and np.isnan(model.unlabeled.labels).all()
+    share = model.last_session_stats["pseudo_label_share"]
+    assert 0.0 <= share <= 1.0
+    model.save(tmp_path / "surf.zip")
+    loaded = TeamPbrlSAC.load(tmp_path / "surf.zip")
+    assert loaded.surf == model.surf and len(loaded.unlabeled) == 160 and loaded.method == "surf"
+    assert TeamPbrlSAC("MAHighwayRight", method="surf", buffer_size=1000).segment_length == 15  # Table 7
+    with pytest.raises(ValueError, match="surf_tau"):
+        TeamPbrlSAC("MAHalfCheetah", method="surf", surf_tau=0.2)
+
+
+def test_rune_and_surf_combine(tiny_schedule):
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="rune", semi_supervised=True, **tiny_schedule)
+    model.learn(400)
+    assert model.exploration_bonus and model.semi_supervised
+    assert model.replay_buffer.exploration_beta > 0 and len(model.unlabeled) == 80

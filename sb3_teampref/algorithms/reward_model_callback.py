@@ -13,6 +13,11 @@ Schedule (paper, appendix A, Algorithm 1; B-Pref's PEBBLE):
    gradient steps;
 4. then one feedback session every ``feedback_freq`` steps until ``max_labels`` are spent.
 
+SURF (``semi_supervised=True``): segments are cut ``2w`` longer than ``segment_length``; the
+sampler scores and the teacher labels their centre; every session also keeps
+``unlabeled_per_query`` uniformly drawn pairs per query for the reward model's
+semi-supervised loss.
+
 RUNE (``exploration_bonus=True``): the buffer keeps the ensemble's mean and std of every
 transition (both relabeled after each session) and SAC's target uses
 ``mean + beta_t * std`` with ``beta_t = rune_beta0 * (1 - rune_decay) ** t``, set before each
@@ -102,28 +107,41 @@ class RewardModelCallback(BaseCallback):
             return False
 
         clock = time.perf_counter()
+        margin = model.surf.crop if model.semi_supervised else 0  # SURF stores 2w longer segments
+        stored_length = model.segment_length + 2 * margin
         # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler
         try:
             candidates = buffer.sample_segment_pairs(
-                n_queries * sampler.candidates_per_query, model.segment_length, model.query_rng, window=model.query_window
+                n_queries * sampler.candidates_per_query, stored_length, model.query_rng, window=model.query_window
             )
         except NoSegmentError:
             return False  # no episode is long enough yet: try again after the next step
-        queries = candidates[sampler.select(candidates, n_queries, reward_model, model.query_rng, model.preferences)]
-        # 2. teacher: labels from the (simulated) human, stored at once; skipped queries (NaN)
-        #    still count against the label budget
+        picked = sampler.select(candidates.centre(margin), n_queries, reward_model, model.query_rng, model.preferences)
+        queries = candidates[picked]
+        # 2. teacher: labels (of the centre) from the (simulated) human, stored at once;
+        #    skipped queries (NaN) still count against the label budget
         if model.ep_info_buffer:
             recent = [episode["r"] for episode in list(model.ep_info_buffer)[-10:]]
             model.teacher.set_return_scale(float(np.mean(recent)), model.segment_length, self._episode_length)
-        labels = model.teacher.label(queries)
+        labels = model.teacher.label(queries.centre(margin))
         model.preferences.add(queries, labels, session=model.feedback_sessions)
+        if model.semi_supervised:
+            unlabeled = buffer.sample_segment_pairs(
+                n_queries * model.surf.unlabeled_per_query, stored_length, model.query_rng, window=model.query_window
+            )
+            model.unlabeled.add(unlabeled, None, session=model.feedback_sessions)
         model.feedback_sessions += 1
         model.labels_queried += n_queries
         if model.preferences_path is not None:
             model.preferences.save(model.preferences_path)
         query_seconds = time.perf_counter() - clock
         # 3. reward model: Bradley-Terry training on all labels so far
-        stats = reward_model.train_on(model.preferences, max_epochs=model.reward_epochs)
+        stats = reward_model.train_on(
+            model.preferences,
+            max_epochs=model.reward_epochs,
+            surf=model.surf if model.semi_supervised else None,
+            unlabeled=model.unlabeled,
+        )
         train_seconds = time.perf_counter() - clock - query_seconds
         # 4. relabel: every transition in the buffer gets the new learned reward
         buffer.relabel(reward_model.predict_mean_std)  # mean and std: RUNE's bonus is relabeled too
@@ -141,6 +159,8 @@ class RewardModelCallback(BaseCallback):
         self.logger.record("pref/reward_loss", stats["loss"])
         self.logger.record("pref/reward_accuracy", stats["accuracy"])
         self.logger.record("pref/reward_epochs", stats["epochs"])
+        if "pseudo_label_share" in stats:
+            self.logger.record("pref/pseudo_label_share", stats["pseudo_label_share"])
         self.logger.record("pref/true_reward_corr", corr)
         self.logger.record("pref/session_seconds", query_seconds + train_seconds + relabel_seconds)
         model.last_session_stats = {

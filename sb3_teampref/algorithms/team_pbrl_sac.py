@@ -30,17 +30,20 @@ from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sample
 from sb3_teampref.feedback.teachers import Teacher, make_teacher
 from sb3_teampref.humans.policies import HumanPolicySpec
 from sb3_teampref.rewards.reward_model import RewardEnsemble
+from sb3_teampref.rewards.surf import SurfConfig
 
 __all__ = ["METHODS", "PBRL_DEFAULTS", "TeamPbrlSAC"]
 
 #: PbRL methods as switches on PEBBLE's backbone (paper section 6.4): RUNE adds the ensemble's
-#: reward std as an exploration bonus.
+#: reward std as an exploration bonus, SURF semi-supervised learning with temporal cropping.
+#: The switches can also be set one by one, e.g. both for RUNE + SURF.
 METHODS: dict[str, dict[str, bool]] = {
-    "pebble": {"exploration_bonus": False},
-    "rune": {"exploration_bonus": True},
+    "pebble": {"exploration_bonus": False, "semi_supervised": False},
+    "rune": {"exploration_bonus": True, "semi_supervised": False},
+    "surf": {"exploration_bonus": False, "semi_supervised": True},
 }
-#: Method-specific segment lengths (paper, Table 8: RUNE on MA Highway); else Table 6's.
-METHOD_SEGMENT_LENGTH: dict[tuple[str, str], int] = {("rune", "highway"): 20}
+#: Method-specific segment lengths (paper, Tables 7 and 8, MA Highway); else Table 6's.
+METHOD_SEGMENT_LENGTH: dict[tuple[str, str], int] = {("surf", "highway"): 15, ("rune", "highway"): 20}
 
 #: The paper's Table 6 PEBBLE schedule, per domain family.
 PBRL_DEFAULTS: dict[str, dict[str, int]] = {
@@ -73,9 +76,16 @@ class TeamPbrlSAC(SAC):
     :param env: a team env id (``"MAHalfCheetah"`` or ``"MAHalfCheetah-v0"``), a
         :class:`~sb3_teampref.TeamEnv` (possibly wrapped) or a VecEnv of them.
     :param policy: SAC policy (``"MlpPolicy"``); SAC's networks keep SB3's defaults.
-    :param method: ``"pebble"`` or ``"rune"`` (:data:`METHODS`): presets of the switches below
-        and of the segment length (Table 8: RUNE uses 20 on MA Highway).
+    :param method: ``"pebble"``, ``"surf"`` or ``"rune"`` (:data:`METHODS`): presets of the
+        switches below and of the segment length (Tables 7, 8: SURF 15, RUNE 20 on MA Highway).
     :param exploration_bonus: RUNE's bonus on or off (default: from ``method``).
+    :param semi_supervised: SURF's semi-supervised learning with temporal cropping on or off
+        (default: from ``method``).
+    :param surf_mu: SURF's unlabeled-to-labelled batch ratio (Table 7: 4).
+    :param surf_tau: SURF's pseudo-label confidence threshold (0.95).
+    :param surf_lambda: SURF's unlabeled loss weight (1).
+    :param surf_crop: SURF's crop half-range ``w`` (5): segments are stored ``2w`` longer.
+    :param surf_unlabeled_per_query: unlabeled pairs kept per labelled query (10).
     :param rune_beta0: RUNE's initial bonus weight ``beta_0`` (Table 8: 0.05).
     :param rune_decay: RUNE's decay ``rho``: ``beta_t = beta_0 (1 - rho)^t`` (1e-5).
     :param human_policies: only when ``env`` is an id: the human policy or policies (Human
@@ -124,6 +134,12 @@ class TeamPbrlSAC(SAC):
         exploration_bonus: bool | None = None,
         rune_beta0: float = 0.05,
         rune_decay: float = 1e-5,
+        semi_supervised: bool | None = None,
+        surf_mu: int = 4,
+        surf_tau: float = 0.95,
+        surf_lambda: float = 1.0,
+        surf_crop: int = 5,
+        surf_unlabeled_per_query: int = 10,
         human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
         access_budget: float | None = None,
         segment_length: int | None = None,
@@ -167,6 +183,8 @@ class TeamPbrlSAC(SAC):
             raise ValueError(f"rune_beta0 must be a number >= 0, got {rune_beta0!r}")
         if not (isinstance(rune_decay, (int, float)) and 0 <= rune_decay < 1):
             raise ValueError(f"rune_decay must be in [0, 1), got {rune_decay!r}")
+        surf = SurfConfig(mu=surf_mu, tau=surf_tau, lam=surf_lambda, crop=surf_crop, unlabeled_per_query=surf_unlabeled_per_query)
+        semi = bool(METHODS[method]["semi_supervised"] if semi_supervised is None else semi_supervised)
         family = DOMAINS[self.team_env_id].family if self.team_env_id in DOMAINS else "mujoco"
         schedule = dict(PBRL_DEFAULTS[family])
         if (method, family) in METHOD_SEGMENT_LENGTH:
@@ -191,6 +209,8 @@ class TeamPbrlSAC(SAC):
         _check_positive_int("state_entropy_k", state_entropy_k)
         _check_positive_int("reset_critic_updates", reset_critic_updates, allow_zero=True)
         _check_positive_int("learning_starts", learning_starts, allow_zero=True)
+        if semi and schedule["segment_length"] <= surf.crop:
+            raise ValueError(f"segment_length={schedule['segment_length']} must exceed surf_crop={surf.crop} for SURF's crops")
         if schedule["queries_per_session"] > schedule["max_labels"]:
             raise ValueError(
                 f"queries_per_session={schedule['queries_per_session']} is more than the "
@@ -208,7 +228,8 @@ class TeamPbrlSAC(SAC):
         if self.team_env_id is not None:
             env = self._make_team_env()
         try:
-            action_split = self._check_env(env, schedule["segment_length"]) if env is not None else None
+            stored_length = schedule["segment_length"] + (2 * surf.crop if semi else 0)
+            action_split = self._check_env(env, stored_length) if env is not None else None
 
             for key, value in schedule.items():
                 setattr(self, key, int(value))
@@ -217,6 +238,8 @@ class TeamPbrlSAC(SAC):
                 METHODS[method]["exploration_bonus"] if exploration_bonus is None else exploration_bonus
             )
             self.rune_beta0, self.rune_decay = float(rune_beta0), float(rune_decay)
+            self.semi_supervised, self.surf = semi, surf
+            self.unlabeled: PreferenceDataset | None = None
             self.ensemble_size = int(ensemble_size)
             self.reward_learning_rate = float(reward_learning_rate)
             self.reward_batch_size = int(reward_batch_size)
@@ -289,7 +312,7 @@ class TeamPbrlSAC(SAC):
 
     def _setup_model(self) -> None:
         if self.action_split is None and self.env is not None:
-            self.action_split = self._check_env(self.env, self.segment_length)
+            self.action_split = self._check_env(self.env, self.stored_segment_length)
         self.replay_buffer_kwargs["action_split"] = self.action_split
         # A loaded model keeps its query and teacher random streams (SB3 re-seeds on setup).
         saved_rngs = (getattr(self, "query_rng", None), getattr(getattr(self, "teacher", None), "rng", None))
@@ -306,7 +329,9 @@ class TeamPbrlSAC(SAC):
             device=self.device,
         )
         if self.preferences is None:
-            self.preferences = PreferenceDataset(self.segment_length, obs_dim, self.action_split.joint_dim)
+            self.preferences = PreferenceDataset(self.stored_segment_length, obs_dim, self.action_split.joint_dim)
+        if self.semi_supervised and self.unlabeled is None:
+            self.unlabeled = PreferenceDataset(self.stored_segment_length, obs_dim, self.action_split.joint_dim)
         if getattr(self, "query_rng", None) is None:
             self.query_rng = np.random.default_rng(self.seed)
 
@@ -318,6 +343,11 @@ class TeamPbrlSAC(SAC):
                 self.teacher.seed(seed)
 
     # ------------------------------------------------------------------ PEBBLE pieces
+    @property
+    def stored_segment_length(self) -> int:
+        """Steps per stored segment: ``segment_length``, plus ``2 * surf_crop`` with SURF."""
+        return self.segment_length + (2 * self.surf.crop if self.semi_supervised else 0)
+
     @property
     def labels_left(self) -> int:
         """Labels that may still be queried."""

@@ -37,6 +37,18 @@ class SegmentPairs:
     def __getitem__(self, idx: np.ndarray | slice) -> SegmentPairs:
         return SegmentPairs(self.observations[idx], self.joint_actions[idx], self.true_rewards[idx], self.buffer_indices[idx])
 
+    def centre(self, margin: int) -> SegmentPairs:
+        """The pairs without ``margin`` steps at each end (SURF: what the teacher labels).
+
+        ``buffer_indices`` keep pointing at the first stored step.
+        """
+        if margin == 0:
+            return self
+        cut = slice(margin, self.observations.shape[2] - margin)
+        return SegmentPairs(
+            self.observations[:, :, cut], self.joint_actions[:, :, cut], self.true_rewards[:, :, cut], self.buffer_indices
+        )
+
 
 class PreferenceDataset:
     """The labelled preference dataset ``D_h``; ``len()`` is the number of labels.
@@ -56,12 +68,18 @@ class PreferenceDataset:
     def __len__(self) -> int:
         return len(self.labels)
 
-    def add(self, queries: SegmentPairs, labels: np.ndarray, session: int) -> None:
-        """Append labelled queries; entries whose label is ``NaN`` (skipped) are dropped."""
-        labels = np.asarray(labels, dtype=np.float32)
-        if len(labels) != len(queries):
-            raise ValueError(f"{len(labels)} labels for {len(queries)} queries")
-        keep = ~np.isnan(labels)
+    def add(self, queries: SegmentPairs, labels: np.ndarray | None, session: int) -> None:
+        """Append labelled queries; entries whose label is ``NaN`` (skipped) are dropped.
+
+        ``labels=None`` stores the pairs unlabeled (label ``NaN``): SURF's unlabeled set.
+        """
+        if labels is None:
+            labels, keep = np.full(len(queries), np.nan, dtype=np.float32), np.ones(len(queries), dtype=bool)
+        else:
+            labels = np.asarray(labels, dtype=np.float32)
+            if len(labels) != len(queries):
+                raise ValueError(f"{len(labels)} labels for {len(queries)} queries")
+            keep = ~np.isnan(labels)
         self.observations = np.concatenate([self.observations, queries.observations[keep].astype(np.float32)])
         self.joint_actions = np.concatenate([self.joint_actions, queries.joint_actions[keep].astype(np.float32)])
         self.true_rewards = np.concatenate([self.true_rewards, queries.true_rewards[keep].astype(np.float32)])
