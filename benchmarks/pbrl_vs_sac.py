@@ -168,13 +168,18 @@ def aggregate(env_id: str, steps: int, seeds: list[int]) -> dict:
     if "pbrl" in table["algos"] and "sac" in table["algos"]:
         table["return_ratio"] = table["algos"]["pbrl"]["final_return_mean"] / table["algos"]["sac"]["final_return_mean"]
         table["speed_ratio"] = float(np.mean([row["speed_ratio"] for row in table["per_seed"]]))
-    if DOMAINS[env_id].family == "mujoco":
-        from sb3_teampref.evaluation import team_sanity_band
+    from sb3_teampref.evaluation import team_sanity_band
 
-        band = team_sanity_band(env_id, n_episodes=5)
-        table["sanity_band"] = band
+    band = team_sanity_band(env_id, n_episodes=5 if DOMAINS[env_id].family == "mujoco" else 20)
+    table["sanity_band"] = band
+    if "expert_ai" in band:
         ax.axhline(band["expert_ai"]["mean"], color="gray", ls="--", lw=1, label="expert's own AI half")
-        ax.axhline(band["random_ai"]["mean"], color="gray", ls=":", lw=1, label="random AI agent")
+    ax.axhline(band["random_ai"]["mean"], color="gray", ls=":", lw=1, label="random AI agent")
+    if "return_ratio" in table:
+        # Returns can be negative (MA Highway): the share of SAC's gain over the random AI agent.
+        floor = band["random_ai"]["mean"]
+        gains = [table["algos"][a]["final_return_mean"] - floor for a in ("pbrl", "sac")]
+        table["gain_ratio_over_random_ai"] = gains[0] / gains[1]
     ax.set_xlabel("env steps")
     ax.set_ylabel("true team return (default human)")
     ax.set_title(f"{env_id}, Specified Orchestration")

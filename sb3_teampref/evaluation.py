@@ -1,10 +1,11 @@
 """Team sanity band: what a learned AI agent can be compared against.
 
-Two reference AI agents, both teamed with the domain's oracle human under full access:
+Two reference AI agents, both teamed with the domain's default human under full access:
 
 * a uniformly **random** AI agent: the floor, what the human achieves with no help;
-* the **expert's own half**: the AI agent plays the AI dimensions of the same full-body SAC
-  expert the human oracle comes from; the ceiling of Specified Orchestration.
+* the **expert's own half** (MuJoCo domains): the AI agent plays the AI dimensions of the same
+  full-body SAC expert the human oracle comes from; the ceiling of Specified Orchestration.
+  Domains whose default human is scripted (MA Highway) have no such expert.
 
 Usage::
 
@@ -21,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_teampref.envs.registry import DOMAINS, resolve_env_id
-from sb3_teampref.humans.policies import MLPActorHuman, oracle_path
+from sb3_teampref.humans.policies import MLPActorHuman, oracle_path, scripted_humans
 
 __all__ = ["rollout_team_return", "team_sanity_band"]
 
@@ -46,16 +47,19 @@ def team_sanity_band(env_id: str, n_episodes: int = 5, seed: int = 100) -> dict[
     :param env_id: a registered team env id (short or versioned).
     :param n_episodes: episodes per reference agent.
     :param seed: seed of the first episode.
-    :return: ``{"random_ai": {"mean", "std"}, "expert_ai": {"mean", "std"}}``.
+    :return: ``{"random_ai": {"mean", "std"}, "expert_ai": {"mean", "std"}}`` (no
+        ``"expert_ai"`` for a scripted default human).
     """
     env_id = resolve_env_id(env_id)
     domain = DOMAINS[env_id]
-    expert = MLPActorHuman(oracle_path(domain.oracles[0]), dims=domain.agent_dims)
     env = gym.make(env_id)
     env.action_space.seed(seed)
+    agents = {"random_ai": lambda obs: env.action_space.sample()}
+    if domain.oracles[0] not in scripted_humans():
+        agents["expert_ai"] = MLPActorHuman(oracle_path(domain.oracles[0]), dims=domain.agent_dims)
     band = {}
     try:
-        for name, agent in (("random_ai", lambda obs: env.action_space.sample()), ("expert_ai", expert)):
+        for name, agent in agents.items():
             returns = rollout_team_return(env, agent, n_episodes, seed)
             band[name] = {"mean": float(np.mean(returns)), "std": float(np.std(returns))}
     finally:

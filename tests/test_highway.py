@@ -195,3 +195,10 @@ def test_short_learn_on_highway(tiny_schedule):
     assert model.feedback_sessions >= 3 and len(model.preferences) >= 24
     mean, _ = model.evaluate_team(n_eval_episodes=1)
     assert np.isfinite(mean)
+
+
+def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor():
+    from sb3_teampref.evaluation import team_sanity_band
+
+    band = team_sanity_band("MAHighwayRight", n_episodes=2)
+    assert set(band) == {"random_ai"} and band["random_ai"]["mean"] < 0  # a random AI car leaves the road

@@ -402,9 +402,6 @@ class TeamHighwayEnv(HighwayEnv):
             return float(self.config["collision_reward"])
         return overtake_reward(self.ai_vehicle.position, self.human_vehicle.position, self.scenario)
 
-    def _rewards(self, action: Any) -> dict[str, float]:
-        return {"overtake_reward": self._reward(action)}
-
     def _is_terminated(self) -> bool:
         return self._crashed() or (self.config["offroad_terminal"] and self._offroad())
 
