@@ -78,7 +78,7 @@ def test_pseudo_labels_only_above_tau():
 
 
 def test_surf_stores_longer_segments_labels_the_centre_and_round_trips(tiny_schedule, tmp_path):
-    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="surf", surf_mu=2, **tiny_schedule)
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="surf", surf_mu=2, reward_epochs=5, **tiny_schedule)
     assert model.semi_supervised and not model.exploration_bonus and model.stored_segment_length == 30
     model.learn(700)  # sessions at 300 and 600
     prefs = model.preferences
@@ -97,7 +97,7 @@ def test_surf_stores_longer_segments_labels_the_centre_and_round_trips(tiny_sche
 
 
 def test_rune_and_surf_combine(tiny_schedule):
-    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="rune", semi_supervised=True, **tiny_schedule)
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="rune", semi_supervised=True, reward_epochs=5, **tiny_schedule)
     model.learn(400)
     assert model.exploration_bonus and model.semi_supervised
     assert model.replay_buffer.exploration_beta > 0 and len(model.unlabeled) == 80

@@ -83,7 +83,8 @@ class RewardModelCallback(BaseCallback):
                 if self.feedback_session(first=True):
                     model.replay_buffer.sample_reward_fn = None  # pre-training ends
                     model.reset_critic()
-                    model.train(gradient_steps=model.reset_critic_updates, batch_size=model.batch_size)
+                    if model.reset_critic_updates > 0:
+                        model.train(gradient_steps=model.reset_critic_updates, batch_size=model.batch_size)
         elif model.labels_left > 0 and t >= model.next_feedback_step:
             self.feedback_session(first=False)
         if model.exploration_bonus and model.feedback_started:
