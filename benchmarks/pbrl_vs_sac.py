@@ -11,10 +11,14 @@ Usage::
 
     python benchmarks/pbrl_vs_sac.py --steps 100000 --seeds 0 1 2
     python benchmarks/pbrl_vs_sac.py --env MAHighwayRight-v0 --steps 30000 --eval-freq 2000 --eval-episodes 10
+    python benchmarks/pbrl_vs_sac.py --algos pbrl surf rune --seeds 0 1   # PEBBLE vs SURF vs RUNE
     python benchmarks/pbrl_vs_sac.py --report-only   # re-aggregate existing runs
 
-Writes ``benchmarks/results/pbrl_vs_sac_<env>.json`` and ``.png``; per-run results live in
-``benchmarks/results/runs/<env>/`` and a finished run is not repeated.
+``--algos`` picks what runs side by side per seed: ``pbrl`` (TeamPbrlSAC, PEBBLE), ``surf``,
+``rune`` (TeamPbrlSAC with that method, same schedule and label budget) and ``sac`` (true
+reward). Writes ``benchmarks/results/pbrl_vs_sac_<env>.json`` and ``.png`` when ``sac`` is
+among them, else ``methods_<env>``; per-run results live in ``benchmarks/results/runs/<env>/``
+and a finished run is not repeated (PEBBLE's runs are shared by both tables).
 """
 
 from __future__ import annotations
@@ -38,6 +42,16 @@ RUNS = RESULTS / "runs"
 PBRL_KWARGS = {
     "mujoco": dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000, learning_starts=1000),
     "highway": dict(learning_starts=1000),
+}
+
+
+#: benchmark algo name -> TeamPbrlSAC method ("pbrl" is PEBBLE, the name of the first runs)
+METHOD = {"pbrl": "pebble", "surf": "surf", "rune": "rune"}
+LABELS = {
+    "pbrl": ("TeamPbrlSAC, PEBBLE (preferences)", "tab:blue"),
+    "surf": ("TeamPbrlSAC, SURF (preferences)", "tab:green"),
+    "rune": ("TeamPbrlSAC, RUNE (preferences)", "tab:red"),
+    "sac": ("SAC (true reward)", "tab:orange"),
 }
 
 
@@ -90,10 +104,10 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
             return True
 
     kwargs = pbrl_kwargs(env_id)
-    if algo == "pbrl":
-        model = TeamPbrlSAC(env_id, seed=seed, **kwargs)
-    else:
+    if algo == "sac":
         model = SAC("MlpPolicy", gym.make(env_id), seed=seed, learning_starts=kwargs["learning_starts"])
+    else:
+        model = TeamPbrlSAC(env_id, seed=seed, method=METHOD[algo], **kwargs)
     curve = Curve()
     t0 = time.perf_counter()
     model.learn(steps, callback=curve)
@@ -112,14 +126,14 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
         "steps_per_second": steps / train_seconds,
         "torch_threads": 1,
     }
-    if algo == "pbrl":
+    if algo != "sac":
         result["labels"] = len(model.preferences)
         result["last_session"] = model.last_session_stats
         result["feedback_seconds"] = model.feedback_seconds  # queries + reward training + relabeling
     return result
 
 
-def aggregate(env_id: str, steps: int, seeds: list[int]) -> dict:
+def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> dict:
     """Merge per-run results into one table, JSON and PNG."""
     import matplotlib
 
@@ -131,7 +145,8 @@ def aggregate(env_id: str, steps: int, seeds: list[int]) -> dict:
     runs = {(r["algo"], r["seed"]): r for r in (json.loads(p.read_text()) for p in (RUNS / env_id).glob("*.json"))}
     table: dict = {"env": env_id, "steps": steps, "seeds": seeds, "pbrl_kwargs": pbrl_kwargs(env_id), "per_seed": [], "algos": {}}
     fig, ax = plt.subplots(figsize=(7, 4))
-    for algo, label, color in (("pbrl", "TeamPbrlSAC (preferences)", "tab:blue"), ("sac", "SAC (true reward)", "tab:orange")):
+    for algo in algos:
+        label, color = LABELS[algo]
         rs = [runs[(algo, s)] for s in seeds if (algo, s) in runs]
         if not rs:
             continue
@@ -185,8 +200,12 @@ def aggregate(env_id: str, steps: int, seeds: list[int]) -> dict:
     ax.set_title(f"{env_id}, Specified Orchestration")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(RESULTS / f"pbrl_vs_sac_{env_id}.png", dpi=120)
-    (RESULTS / f"pbrl_vs_sac_{env_id}.json").write_text(json.dumps(table, indent=2) + "\n")
+    methods = [a for a in algos if a != "sac" and a in table["algos"]]
+    if len(methods) > 1:
+        table["method_ranking"] = sorted(methods, key=lambda a: -table["algos"][a]["final_return_mean"])
+    stem = "pbrl_vs_sac" if "sac" in algos else "methods"
+    fig.savefig(RESULTS / f"{stem}_{env_id}.png", dpi=120)
+    (RESULTS / f"{stem}_{env_id}.json").write_text(json.dumps(table, indent=2) + "\n")
     return table
 
 
@@ -197,6 +216,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--eval-freq", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=5)
+    parser.add_argument("--algos", nargs="+", default=["pbrl", "sac"], choices=sorted(LABELS))
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--run", nargs=2, metavar=("ALGO", "SEED"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -213,9 +233,9 @@ def main() -> None:
         return
     if not args.report_only:
         for seed in args.seeds:
-            # The two algorithms of one seed run side by side, so their speed ratio is fair.
+            # The algorithms of one seed run side by side, so their speed ratios are fair.
             procs = []
-            for algo in ("pbrl", "sac"):
+            for algo in args.algos:
                 if (runs / f"{algo}_seed{seed}.json").exists():
                     continue
                 cmd = [sys.executable, __file__, "--env", env_id, "--run", algo, str(seed), "--steps", str(args.steps)]
@@ -224,7 +244,7 @@ def main() -> None:
             for p in procs:
                 if p.wait() != 0:
                     raise SystemExit(f"benchmark run failed: {p.args}")
-    table = aggregate(env_id, args.steps, args.seeds)
+    table = aggregate(env_id, args.steps, args.seeds, args.algos)
     print(json.dumps({k: v for k, v in table.items() if k != "pbrl_kwargs"}, indent=2))
 
 
