@@ -97,7 +97,9 @@ def test_surf_stores_longer_segments_labels_the_centre_and_round_trips(tiny_sche
 
 
 def test_rune_and_surf_combine(tiny_schedule):
-    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="rune", semi_supervised=True, reward_epochs=5, **tiny_schedule)
-    model.learn(400)
+    model = TeamPbrlSAC(
+        "MAHalfCheetah", seed=0, method="rune", semi_supervised=True, reward_epochs=5, query_sampler="kcenter", **tiny_schedule
+    )
+    model.learn(700)  # the second session runs k-center against the stored (longer) labelled segments
     assert model.exploration_bonus and model.semi_supervised
-    assert model.replay_buffer.exploration_beta > 0 and len(model.unlabeled) == 80
+    assert model.replay_buffer.exploration_beta > 0 and len(model.unlabeled) == 160 and model.feedback_sessions == 2

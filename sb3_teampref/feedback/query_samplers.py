@@ -157,7 +157,11 @@ class KCenterSampler(QuerySampler):
         if self.uncertainty is not None:
             scorer = DisagreementSampler if self.uncertainty == "disagreement" else EntropySampler
             pool = _top(scorer.scores(candidates, reward_model), max(n, len(candidates) // 2))
-        centers = _pair_states(labelled.observations) if labelled is not None and len(labelled) else np.zeros((0, 1))
+        centers = np.zeros((0, 1))
+        if labelled is not None and len(labelled):
+            stored = labelled.observations
+            extra = stored.shape[2] - candidates.observations.shape[2]  # SURF stores 2w longer: use the centre
+            centers = _pair_states(stored[:, :, extra // 2 : stored.shape[2] - extra // 2])
         return pool[k_center_greedy(_pair_states(candidates.observations[pool]), centers, n)]
 
 
