@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> None:
         "eval_episodes": 10,
         "eval_returns": [float(r) for r in returns],
         "command": "python -m sb3_teampref.humans.train_oracle " + " ".join(argv if argv is not None else sys.argv[1:]),
-        "wall_seconds_this_run": round(wall, 1),
+        "wall_seconds_this_run": round(wall, 1) if remaining > 0 else None,  # None: export only, no training
         "torch_threads": args.threads,
         "host_cpus": os.cpu_count(),
     }
