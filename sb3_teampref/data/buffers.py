@@ -213,11 +213,12 @@ class TeamReplayBuffer(ReplayBuffer):
 
     # ------------------------------------------------------------------ sampling
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
-        rng_state = np.random.get_state() if self.n_envs > 1 else None
+        bonus_on = self.sample_reward_fn is None and self.exploration_beta > 0
+        rng_state = np.random.get_state() if bonus_on and self.n_envs > 1 else None
         samples = super()._get_samples(batch_inds, env)
         if self.sample_reward_fn is not None:
             samples = samples._replace(rewards=self.sample_reward_fn(samples))
-        elif self.exploration_beta > 0:
+        elif bonus_on:
             # RUNE: r_hat_mean + beta_t * r_hat_std. SB3 drew the env index of each sample from
             # numpy's global generator; replaying that draw gives the same indices and leaves the
             # generator where SB3 left it.
