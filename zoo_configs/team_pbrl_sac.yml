@@ -1,45 +1,65 @@
-# TeamPbrlSAC hyperparameters in RL Zoo's format: one entry per env id.
-# Practical CPU profile: SAC keeps SB3's default networks (2 x 256) and batch size, the PbRL
-# schedule is the paper's Table 6 (MA MuJoCo). The paper's exact SAC values are in
-# team_pbrl_sac_paper.yml. Keys that RL Zoo consumes itself: n_timesteps, env_kwargs.
+# TeamPbrlSAC hyperparameters in RL Zoo's format, practical CPU profile (`-conf cpu`, the
+# default of `sb3-teampref train`). One entry per registered team env id.
+#
+# * SAC keeps SB3's defaults (2 x 256 networks, batch 256); the paper's SAC values are in
+#   team_pbrl_sac_paper.yml (`-conf paper`).
+# * MA MuJoCo: 100k steps with 1 000 labels (first session after 1k seed + 5k pre-training
+#   steps, then 50 queries every 5 000 steps: 19 sessions, 950 labels), the schedule of
+#   benchmarks/pbrl_vs_sac.py. MA Highway: Table 6's schedule over 30k steps.
+# * Keys RL Zoo consumes itself: n_timesteps, env_kwargs. Everything else is a TeamPbrlSAC
+#   argument; the human side of the experimental condition is in env_kwargs:
+#     Specified Orchestration   (this file)
+#     Human Flexibility         --env-kwargs human_policies:"'flexible'"
+#     access budget 0 / 0.5     --env-kwargs access_budget:0.0   (or 0.5, 0.1, ...)
+#   Evaluation always uses the training human policies with full access (the real human).
+# * `--algo team_surf` / `team_rune` set method (and, on Highway, Tables 7-8's segment length)
+#   on top of these entries; `-params key:value` overrides any key.
 MAHalfCheetah-v0: &mujoco
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 1e5
   policy: "MlpPolicy"
   learning_starts: 1000
-  # PEBBLE schedule (Table 6, MA MuJoCo)
+  method: "pebble"
+  # feedback schedule
   segment_length: 50
-  feedback_freq: 10000
-  queries_per_session: 14
-  max_labels: 1400
+  feedback_freq: 5000
+  queries_per_session: 50
+  max_labels: 1000
   unsupervised_steps: 5000
+  # reward model
   ensemble_size: 3
   reward_learning_rate: !!float 3e-4
   reward_batch_size: 128
+  # queries and teacher
   query_sampler: "disagreement"
-  # Human settings: Specified Orchestration (one oracle human, full access)
+  teacher: "oracle"
+  teacher_kwargs: {}
+  # human: one oracle human policy, full access (Specified Orchestration)
   env_kwargs:
     access_budget: 1.0
 
-# The other MA MuJoCo domains share the schedule (Table 6 is per domain family).
+# The other MA MuJoCo domains share the schedule.
 MAHopper-v0: *mujoco
 MAWalker-v0: *mujoco
 MAAnt-v0: *mujoco
 MASwimmer-v0: *mujoco
 
-# MA Highway: Table 6's MA Highway schedule. The paper does not state the Highway step count.
+# MA Highway: Table 6's MA Highway schedule.
 MAHighwayRight-v0: &highway
+  n_timesteps: !!float 3e4
   policy: "MlpPolicy"
   learning_starts: 1000
-  ensemble_size: 3
-  reward_learning_rate: !!float 0.0003
-  reward_batch_size: 128
-  query_sampler: "disagreement"
-  n_timesteps: !!float 1e5
+  method: "pebble"
   segment_length: 30
   feedback_freq: 500
   queries_per_session: 25
   max_labels: 800
   unsupervised_steps: 1000
+  ensemble_size: 3
+  reward_learning_rate: !!float 3e-4
+  reward_batch_size: 128
+  query_sampler: "disagreement"
+  teacher: "oracle"
+  teacher_kwargs: {}
   env_kwargs:
     access_budget: 1.0
 MAHighwayLeft-v0: *highway

@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -170,11 +171,17 @@ class TeamPbrlSAC(SAC):
         if access_budget is not None:
             check_access_budget(access_budget)
         self.team_env_id: str | None = resolve_env_id(env) if isinstance(env, str) else None
+        builds_env = self.team_env_id is not None
         if env is not None and not isinstance(env, str) and (human_policies is not None or access_budget is not None):
             raise ValueError(
                 "human_policies and access_budget are TeamPbrlSAC arguments only when env is an id; "
                 "for an env instance, pass them to TeamEnv / gym.make instead"
             )
+        if env is not None and not builds_env and (spec := self._domain_spec(env)) is not None:
+            # An instance of a registered domain (gym.make, rl_zoo3): keep its id and human
+            # settings, so that load() and evaluate_team() can rebuild it.
+            self.team_env_id = spec.id
+            human_policies, access_budget = spec.kwargs.get("human_policies"), spec.kwargs.get("access_budget")
         if self.team_env_id in DOMAINS:
             domain_human_policies(self.team_env_id, human_policies)  # e.g. "flexible" on a one-oracle domain
         if method not in METHODS:
@@ -225,7 +232,7 @@ class TeamPbrlSAC(SAC):
         self.access_budget = access_budget
         if query_window is not None:
             _check_positive_int("query_window", query_window)
-        if self.team_env_id is not None:
+        if builds_env:
             env = self._make_team_env()
         try:
             stored_length = schedule["segment_length"] + (2 * surf.crop if semi else 0)
@@ -277,7 +284,7 @@ class TeamPbrlSAC(SAC):
                 self._setup_model()
         except Exception:
             # No half-built model: the env this constructor made is closed again.
-            if self.team_env_id is not None:
+            if builds_env:
                 env.close()
             raise
 
@@ -290,6 +297,15 @@ class TeamPbrlSAC(SAC):
         if budget is not None:
             kwargs["access_budget"] = budget
         return gym.make(self.team_env_id, **kwargs)
+
+    @staticmethod
+    def _domain_spec(env: gym.Env | VecEnv) -> EnvSpec | None:
+        """The spec of an env made from a registered domain id (``gym.make``, rl_zoo3), else None."""
+        try:
+            spec = env.get_attr("spec")[0] if isinstance(env, VecEnv) else env.spec
+        except (AttributeError, IndexError):
+            return None
+        return spec if spec is not None and spec.id in DOMAINS else None
 
     @staticmethod
     def _check_env(env: gym.Env | VecEnv, segment_length: int) -> ActionSplit:

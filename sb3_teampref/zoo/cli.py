@@ -1,0 +1,121 @@
+"""``sb3-teampref``: RL Baselines3 Zoo's scripts with TeamPbrlSAC registered.
+
+::
+
+    sb3-teampref train --env MAHalfCheetah-v0 -n 100000          # --algo team_pbrl_sac is the default
+    sb3-teampref train --algo team_rune --env MAHighwayRight-v0 -conf paper
+    sb3-teampref train --env MAHalfCheetah-v0 -optimize --n-trials 20 --storage logs/study.log --study-name cheetah
+    sb3-teampref enjoy --env MAHalfCheetah-v0 -f logs --no-render
+    sb3-teampref record_video --env MAHalfCheetah-v0 -f logs -n 1000
+    sb3-teampref plot_train --algo team_pbrl_sac --env MAHalfCheetah-v0 -f logs   # needs the [plots] extra
+
+Every rl_zoo3 flag works as documented by rl_zoo3. :func:`register_team_algos` adds the
+algorithm keys (:data:`~sb3_teampref.zoo.exp_manager.ALGO_METHODS`) to rl_zoo3's ``ALGOS`` and
+to its sampler and converter dicts in place, and lets ``train`` build a
+:class:`~sb3_teampref.zoo.exp_manager.TeamExperimentManager`. Importing rl_zoo3 patches
+Gymnasium's ``TimeLimit`` and NumPy globally, so only this module imports it: a plain
+``import sb3_teampref`` does not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import runpy
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+__all__ = ["SCRIPTS", "main", "register_team_algos"]
+
+#: ``sb3-teampref <script>`` -> (rl_zoo3 module, function; ``None``: the module is a script).
+SCRIPTS: dict[str, tuple[str, str | None]] = {
+    "train": ("rl_zoo3.train", "train"),
+    "enjoy": ("rl_zoo3.enjoy", "enjoy"),
+    "record_video": ("rl_zoo3.record_video", None),
+    "plot_train": ("rl_zoo3.plots.plot_train", "plot_train"),
+    "plot_from_file": ("rl_zoo3.plots.plot_from_file", "plot_from_file"),
+    "all_plots": ("rl_zoo3.plots.all_plots", "all_plots"),
+}
+DEFAULT_ALGO = "team_pbrl_sac"
+
+
+def register_team_algos() -> None:
+    """Register TeamPbrlSAC's keys in rl_zoo3 (``ALGOS``, sampler, converter); idempotent."""
+    import rl_zoo3
+    import rl_zoo3.hyperparams_opt
+    import rl_zoo3.train
+    import rl_zoo3.utils
+
+    from sb3_teampref import TeamPbrlSAC
+    from sb3_teampref.zoo.exp_manager import ALGO_METHODS, TeamExperimentManager
+    from sb3_teampref.zoo.hyperparams_opt import convert_team_pbrl_sac_params, sample_team_pbrl_sac_params
+
+    for key in ALGO_METHODS:
+        rl_zoo3.utils.ALGOS[key] = TeamPbrlSAC  # the same dict as rl_zoo3.ALGOS
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[key] = sample_team_pbrl_sac_params
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[key] = convert_team_pbrl_sac_params
+    # train() builds its manager by this module-level name; the subclass changes nothing for
+    # rl_zoo3's own algorithms.
+    rl_zoo3.train.ExperimentManager = TeamExperimentManager
+    assert rl_zoo3.ALGOS is rl_zoo3.utils.ALGOS
+
+
+def _with_real_human(create_test_env: Callable[..., Any], argv: Sequence[str]) -> Callable[..., Any]:
+    """``create_test_env`` that shows a team with the real human (``access_budget=1``).
+
+    A model trained with access budget 0 would otherwise be replayed with a random human.
+    ``--env-kwargs access_budget:X`` on the command line still wins.
+    """
+    from rl_zoo3.utils import StoreDict
+
+    from sb3_teampref.envs.registry import DOMAINS
+
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    parser.add_argument("--env-kwargs", nargs="+", action=StoreDict, default={})
+    given = parser.parse_known_args(list(argv))[0].env_kwargs or {}
+
+    def wrapped(env_id: Any, *args: Any, env_kwargs: dict[str, Any] | None = None, **kwargs: Any) -> Any:
+        if str(env_id) in DOMAINS and "access_budget" not in given:
+            env_kwargs = {**(env_kwargs or {}), "access_budget": 1.0}
+            print("The team plays with the real human (access_budget=1.0; --env-kwargs access_budget:X changes it)")
+        return create_test_env(env_id, *args, env_kwargs=env_kwargs, **kwargs)
+
+    return wrapped
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Run one rl_zoo3 script with TeamPbrlSAC registered.
+
+    :param argv: ``[script, *rl_zoo3 flags]``; default ``sys.argv[1:]``.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] not in SCRIPTS:
+        got = f" (got {argv[0]!r})" if argv else ""
+        raise SystemExit(f"usage: sb3-teampref {{{','.join(SCRIPTS)}}} [rl_zoo3 flags]{got}")
+    script, flags = argv[0], argv[1:]
+    module_name, function = SCRIPTS[script]
+    if script.startswith("plot") or script == "all_plots":
+        try:
+            importlib.import_module("seaborn")
+        except ImportError:
+            raise SystemExit(f"sb3-teampref {script} needs the plots extra: pip install 'sb3_teampref[plots]'") from None
+    register_team_algos()
+    if not any(flag == "--algo" or flag.startswith("--algo=") for flag in flags) and not script.startswith("plot"):
+        flags = ["--algo", DEFAULT_ALGO, *flags]
+    sys.argv = [f"sb3-teampref {script}", *flags]
+    import rl_zoo3.utils
+
+    if script in ("enjoy", "record_video"):
+        rl_zoo3.utils.create_test_env = _with_real_human(rl_zoo3.utils.create_test_env, flags)
+    if function is None:
+        runpy.run_module(module_name, run_name="__main__", alter_sys=True)
+        return
+    module = importlib.import_module(module_name)
+    if hasattr(module, "create_test_env"):
+        module.create_test_env = rl_zoo3.utils.create_test_env
+    getattr(module, function)()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,208 @@
+"""RL-Zoo-style hyperparameter files for TeamPbrlSAC: where they are and what they may hold.
+
+A file in ``zoo_configs/`` maps registered team env ids (and optionally ``default``) to one
+entry each, in RL Baselines3 Zoo's format. An entry's keys are
+
+* the keys RL Zoo consumes itself (:data:`ZOO_KEYS`: ``n_timesteps``, ``env_kwargs``, ...),
+* and :class:`~sb3_teampref.TeamPbrlSAC` constructor arguments: SB3 ``SAC``'s and the PbRL
+  ones (feedback schedule, reward model, teacher, query sampler, method).
+
+The human side of an experimental condition is the env's: Human Flexibility
+(``human_policies``) and the access budget (``access_budget``) sit in the nested
+``env_kwargs``; a teacher's parameters in the nested ``teacher_kwargs``.
+
+:func:`validate_zoo_config` checks a whole file (unknown env ids, unknown keys, wrong types)
+before anything is built, so a typo fails with a message naming it, not mid-training. It needs
+only PyYAML: nothing here imports rl_zoo3.
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+import sys
+import types
+import typing
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Union
+
+import yaml
+from stable_baselines3 import SAC
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
+from sb3_teampref.envs.registry import DOMAINS, domain_human_policies
+from sb3_teampref.envs.team_env import check_access_budget
+
+__all__ = ["PROFILES", "ZOO_KEYS", "ZooConfigError", "check_entry", "validate_zoo_config", "zoo_config_path"]
+
+#: Profiles shipped in ``zoo_configs/``: ``-conf cpu`` / ``-conf paper`` picks one.
+PROFILES: dict[str, str] = {"cpu": "team_pbrl_sac.yml", "paper": "team_pbrl_sac_paper.yml"}
+
+#: Entry keys RL Zoo's ExperimentManager consumes itself, with the YAML types it accepts
+#: (strings are Python expressions or class paths that RL Zoo evaluates).
+ZOO_KEYS: dict[str, tuple[type, ...]] = {
+    "n_timesteps": (int, float),
+    "env_kwargs": (dict,),
+    "n_envs": (int,),
+    "normalize": (bool, str, dict),
+    "frame_stack": (int,),
+    "env_wrapper": (str, list, dict),
+    "vec_env_wrapper": (str, list, dict),
+    "callback": (str, list, dict),
+    "monitor_kwargs": (dict, str),
+    "noise_type": (str,),
+    "noise_std": (int, float),
+}
+#: Constructor arguments that RL Zoo evaluates from a string (``"dict(net_arch=[256])"``,
+#: ``"lin_3e-4"``, a class path) or a list (``train_freq: [1, "episode"]``).
+_ZOO_STRING_FORMS: dict[str, tuple[type, ...]] = {
+    "learning_rate": (str,),
+    "policy_kwargs": (str,),
+    "replay_buffer_kwargs": (str,),
+    "replay_buffer_class": (str,),
+    "policy": (str,),
+    "train_freq": (list,),
+}
+#: Set by RL Zoo's own flags, so not allowed in a file.
+_FLAG_KEYS = {
+    "env": "--env",
+    "seed": "--seed",
+    "verbose": "--verbose",
+    "device": "--device",
+    "tensorboard_log": "--tensorboard-log",
+}
+_PRIVATE = {"_init_setup_model", "kwargs", "self"}
+
+
+class ZooConfigError(ValueError):
+    """A hyperparameter file or entry that TeamPbrlSAC cannot run; the message names the value."""
+
+
+def zoo_config_path(name: str) -> Path:
+    """The path of a shipped hyperparameter file.
+
+    :param name: a profile (``"cpu"``, ``"paper"``) or a file name in ``zoo_configs/``.
+    :raises ZooConfigError: when the file is not shipped with this install.
+    """
+    file = PROFILES.get(name, name)
+    # A source checkout keeps zoo_configs/ beside the package; a wheel installs it as data.
+    for root in (Path(__file__).resolve().parents[2], Path(sys.prefix) / "share" / "sb3_teampref"):
+        if (root / "zoo_configs" / file).is_file():
+            return root / "zoo_configs" / file
+    raise ZooConfigError(f"no shipped hyperparameter file {file!r} (profiles: {sorted(PROFILES)}); pass a path with -conf")
+
+
+def _constructor_hints() -> dict[str, Any]:
+    """Type hints of every TeamPbrlSAC / SAC constructor argument a file may set."""
+    hints: dict[str, Any] = {}
+    for cls in (SAC, TeamPbrlSAC):
+        module = sys.modules[cls.__module__]
+        resolved = typing.get_type_hints(cls.__init__, vars(module), {"VecEnv": VecEnv})
+        for name in inspect.signature(cls.__init__).parameters:
+            if name not in _PRIVATE:
+                hints[name] = resolved.get(name, Any)
+    return hints
+
+
+def _accepts(value: Any, hint: Any) -> bool:
+    """Whether a YAML value (None, bool, int, float, str, list, dict) can stand for ``hint``."""
+    if hint is Any:
+        return True
+    origin = typing.get_origin(hint)
+    if origin in (Union, types.UnionType):
+        return any(_accepts(value, arg) for arg in typing.get_args(hint))
+    if hint is type(None):
+        return value is None
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if hint is str:
+        return isinstance(value, str)
+    if origin is type:
+        return isinstance(value, str)  # a class path
+    if origin is not None and isinstance(origin, type):
+        if issubclass(origin, Mapping):
+            return isinstance(value, dict)
+        if issubclass(origin, Sequence):
+            return isinstance(value, (list, tuple)) and all(_accepts(v, typing.get_args(hint)[0]) for v in value)
+        if issubclass(origin, Callable):
+            return False  # YAML holds no callables
+        return isinstance(value, origin)
+    if isinstance(hint, type):
+        return isinstance(value, hint)
+    return True  # an annotation this checker does not model: leave it to the constructor
+
+
+def _type_name(hint: Any) -> str:
+    return str(hint).replace("typing.", "").replace("collections.abc.", "")
+
+
+def check_entry(env_id: str, entry: Any, where: str = "") -> None:
+    """Check one entry: known keys with the right YAML types, and the human settings.
+
+    :param env_id: the entry's key (a team env id or ``"default"``).
+    :param entry: the entry as loaded from YAML, possibly merged with ``-params``.
+    :param where: the file, for messages.
+    :raises ZooConfigError: naming the first bad key or value.
+    """
+    at = f"{where}: {env_id}" if where else env_id
+    if not isinstance(entry, dict):
+        raise ZooConfigError(f"{at}: an entry must be a mapping of hyperparameters, got {entry!r}")
+    hints = _constructor_hints()
+    for key, value in entry.items():
+        if key in _FLAG_KEYS:
+            raise ZooConfigError(f"{at}: {key!r} is set by rl_zoo3's {_FLAG_KEYS[key]} flag, not in the file")
+        if key in ZOO_KEYS:
+            allowed = ZOO_KEYS[key]
+            if not isinstance(value, allowed) or (isinstance(value, bool) and bool not in allowed):
+                expected = " or ".join(t.__name__ for t in allowed)
+                raise ZooConfigError(f"{at}: {key}={value!r} must be {expected}")
+            continue
+        if key not in hints:
+            close = difflib.get_close_matches(key, [*hints, *ZOO_KEYS], n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ZooConfigError(f"{at}: unknown hyperparameter {key!r}{hint}")
+        if not (_accepts(value, hints[key]) or isinstance(value, _ZOO_STRING_FORMS.get(key, ()))):
+            raise ZooConfigError(f"{at}: {key}={value!r} ({type(value).__name__}) must be {_type_name(hints[key])}")
+    env_kwargs = entry.get("env_kwargs") or {}
+    if "access_budget" in env_kwargs:
+        try:
+            check_access_budget(env_kwargs["access_budget"])
+        except ValueError as error:
+            raise ZooConfigError(f"{at}: env_kwargs: {error}") from None
+    if env_id in DOMAINS and "human_policies" in env_kwargs:
+        try:
+            domain_human_policies(env_id, env_kwargs["human_policies"])
+        except ValueError as error:
+            raise ZooConfigError(f"{at}: env_kwargs: {error}") from None
+
+
+def validate_zoo_config(config: str | Path | dict[str, Any]) -> dict[str, Any]:
+    """Load and check a whole hyperparameter file; return its entries.
+
+    :param config: a path to a ``.yml`` file, a profile name (``"cpu"``, ``"paper"``), or the
+        loaded mapping.
+    :raises ZooConfigError: for an unknown env id, an unknown key or a wrong type, naming it.
+    """
+    where = ""
+    if not isinstance(config, dict):
+        path = Path(config) if Path(config).suffix in (".yml", ".yaml") else zoo_config_path(str(config))
+        where = str(path)
+        try:
+            config = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as error:
+            raise ZooConfigError(f"{where}: not valid YAML: {error}") from None
+    if not isinstance(config, dict) or not config:
+        raise ZooConfigError(f"{where or 'config'}: must map env ids to hyperparameter entries")
+    for env_id, entry in config.items():
+        if env_id != "default" and env_id not in DOMAINS:
+            close = difflib.get_close_matches(str(env_id), list(DOMAINS), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else f"; registered team envs: {sorted(DOMAINS)}"
+            raise ZooConfigError(f"{where}: unknown env id {env_id!r}{hint}")
+        check_entry(env_id, entry, where)
+    return config

@@ -1,0 +1,259 @@
+"""RL Zoo integration: the sb3-teampref CLI over rl_zoo3, the zoo_configs/ files, Optuna search.
+
+Everything that imports rl_zoo3 runs in a subprocess: rl_zoo3 patches Gymnasium's TimeLimit on
+import, and the rest of the suite must run on stock Gymnasium.
+"""
+
+import ast
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+
+from sb3_teampref import DOMAINS, TeamPbrlSAC
+from sb3_teampref.zoo import PROFILES, ZOO_KEYS, ZooConfigError, validate_zoo_config, zoo_config_path
+
+ROOT = Path(__file__).parents[1]
+CLI = str(Path(sys.executable).parent / "sb3-teampref")
+# A schedule that reaches feedback sessions within a few hundred steps.
+TINY = ["learning_starts:100", "unsupervised_steps:50", "feedback_freq:100", "queries_per_session:5", "max_labels:100"]
+
+
+def cli(*args, cwd, check=True, timeout=300, env=None):
+    threads = ["--num-threads", "1"] if args[0] in ("train", "enjoy") else []
+    result = subprocess.run([CLI, *args, *threads], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    if check and result.returncode != 0:
+        raise AssertionError(f"sb3-teampref {' '.join(args)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
+    return result
+
+
+def journal(path):
+    return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(path)))
+
+
+def python_json(code, cwd):
+    """Run ``code`` in a fresh interpreter; it prints one JSON line last."""
+    out = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=cwd, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# ---------------------------------------------------------------------- zoo_configs/
+@pytest.mark.parametrize("profile", sorted(PROFILES))
+def test_every_zoo_config_entry_validates_and_builds_a_model(profile):
+    path = zoo_config_path(profile)
+    assert path.parent == ROOT / "zoo_configs"
+    config = validate_zoo_config(path)
+    assert set(config) == set(DOMAINS)  # every domain has an entry in both profiles
+    for env_id, hyperparams in config.items():
+        kwargs = {k: v for k, v in hyperparams.items() if k not in ZOO_KEYS}
+        if "policy_kwargs" in kwargs:  # RL Zoo evaluates this string
+            call = ast.parse(kwargs["policy_kwargs"], mode="eval").body
+            kwargs["policy_kwargs"] = {kw.arg: ast.literal_eval(kw.value) for kw in call.keywords}
+        kwargs["buffer_size"] = 1000  # keep the test light
+        model = TeamPbrlSAC(env_id, **kwargs, **hyperparams["env_kwargs"])
+        for key in ("segment_length", "feedback_freq", "queries_per_session", "max_labels", "unsupervised_steps", "method"):
+            assert getattr(model, key) == hyperparams[key], (profile, env_id, key)
+        assert model.access_budget == hyperparams["env_kwargs"]["access_budget"]
+        model.env.close()
+
+
+@pytest.mark.parametrize(
+    "entry, message",
+    [
+        ({"Pendulum-v1": {}}, "unknown env id 'Pendulum-v1'"),
+        ({"MAHalfCheetah": {}}, "did you mean 'MAHalfCheetah-v0'"),
+        ({"MAHalfCheetah-v0": {"segment_lenght": 50}}, "unknown hyperparameter 'segment_lenght'; did you mean 'segment_length'"),
+        ({"MAHalfCheetah-v0": {"segment_length": "50"}}, r"segment_length='50' \(str\) must be int"),
+        ({"MAHalfCheetah-v0": {"reward_learning_rate": "fast"}}, "reward_learning_rate='fast'"),
+        ({"MAHalfCheetah-v0": {"exploration_bonus": 1}}, "exploration_bonus=1"),
+        ({"MAHalfCheetah-v0": {"n_timesteps": "1e5"}}, "n_timesteps='1e5' must be int or float"),
+        ({"MAHalfCheetah-v0": {"seed": 1}}, "'seed' is set by rl_zoo3's --seed flag"),
+        ({"MAHalfCheetah-v0": {"env_kwargs": {"access_budget": 1.5}}}, "access_budget must be a number in \\[0, 1\\], got 1.5"),
+        ({"MAHopper-v0": {"env_kwargs": {"human_policies": "flexible"}}}, "ships a single human oracle"),
+        ({"MAHalfCheetah-v0": [1, 2]}, "an entry must be a mapping"),
+    ],
+)
+def test_bad_zoo_config_fails_naming_the_value(entry, message):
+    with pytest.raises(ZooConfigError, match=message):
+        validate_zoo_config(entry)
+
+
+def test_zoo_config_accepts_rl_zoo_string_forms():
+    entry = {
+        "learning_rate": "lin_3e-4",
+        "policy_kwargs": "dict(net_arch=[64])",
+        "train_freq": [1, "episode"],
+        "ent_coef": "auto_0.1",
+    }
+    validate_zoo_config({"MAHalfCheetah-v0": {**entry, "teacher": "mistake", "teacher_kwargs": {"eps_mistake": 0.2}}})
+
+
+def test_plain_import_keeps_rl_zoo3_and_its_patches_out():
+    result = python_json(
+        """
+        import json, sys, gymnasium
+        import sb3_teampref, sb3_teampref.zoo
+        print(json.dumps(["rl_zoo3" in sys.modules, gymnasium.wrappers.TimeLimit.__module__]))
+        """,
+        ROOT,
+    )
+    assert result == [False, "gymnasium.wrappers.common"]
+
+
+# ---------------------------------------------------------------------- CLI over rl_zoo3
+def test_cli_train_enjoy_and_load_on_mujoco(tmp_path):
+    flags = "--env MAHalfCheetah-v0 -n 300 -f logs --seed 3 --eval-freq 150 --eval-episodes 2"
+    team = "--env-kwargs human_policies:'flexible' access_budget:0.5"
+    out = cli("train", *flags.split(), *team.split(), "-params", *TINY, "segment_length:20", cwd=tmp_path)
+    run = tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_1"
+    assert "[pref] step 150: session 1" in out.stdout  # after 100 seed + 50 pre-training steps
+    model = TeamPbrlSAC.load(run / "MAHalfCheetah-v0.zip")
+    assert model.num_timesteps == 300 and model.labels_queried >= 10 and len(model.preferences) == model.labels_queried
+    # The env came from rl_zoo3, yet the model knows its domain and human settings.
+    assert (model.team_env_id, model.human_policies, model.access_budget) == ("MAHalfCheetah-v0", "flexible", 0.5)
+    assert len(model.env.get_attr("human_policies")[0]) == 3
+    evaluations = dict(__import__("numpy").load(run / "evaluations.npz"))
+    assert evaluations["timesteps"].tolist() == [150, 300]
+    assert (evaluations["results"] > 1000).all()  # true team returns with the oracle human
+
+    # rl_zoo3's plots read the same logs (the [plots] extra, part of [tests]).
+    table = cli("all_plots", "-a", "team_pbrl_sac", "-e", "MAHalfCheetah-v0", "-f", "logs", "-o", "curves", "--no-display",
+                cwd=tmp_path, env={**os.environ, "MPLBACKEND": "Agg"})  # fmt: skip
+    row = next(line for line in table.stdout.splitlines() if line.startswith("|MAHalfCheetah-v0|"))
+    assert float(row.split("|")[2].split("+/-")[0]) == pytest.approx(
+        evaluations["results"][-1].mean(), abs=0.5
+    )  # printed rounded
+    assert (tmp_path / "curves.pkl").is_file()
+
+    # rl_zoo3's record_video, off-screen through EGL.
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    cli("record_video", "--env", "MAHalfCheetah-v0", "-f", "logs", "-n", "50", "-o", "videos", cwd=tmp_path, env=env)
+    assert [p.suffix for p in (tmp_path / "videos").iterdir()] == [".mp4"]
+
+    shown = cli("enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--no-render", "-n", "1001", "--deterministic", cwd=tmp_path)
+    assert "Episode Reward" in shown.stdout
+    assert "The team plays with the real human (access_budget=1.0" in shown.stdout  # trained with 0.5
+
+
+def test_cli_method_key_on_highway_applies_the_method_defaults(tmp_path):
+    flags = "--algo team_surf --env MAHighwayRight-v0 -n 200 -f logs --eval-freq -1"
+    cli("train", *flags.split(), "-params", *TINY, cwd=tmp_path)
+    run = tmp_path / "logs" / "team_surf" / "MAHighwayRight-v0_1"
+    config = dict(yaml.load((run / "MAHighwayRight-v0" / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    assert config["method"] == "surf" and config["segment_length"] == 15  # Table 7, over the file's 30
+    model = TeamPbrlSAC.load(run / "MAHighwayRight-v0.zip")
+    assert model.semi_supervised and model.segment_length == 15 and model.labels_queried > 0
+
+
+def test_cli_rejects_a_bad_config_before_building_anything(tmp_path):
+    (tmp_path / "bad.yml").write_text("MAHalfCheetah-v0:\n  segment_lenght: 50\n  n_timesteps: 100\n")
+    command = [sys.executable, "-m", "sb3_teampref.train", "--env", "MAHalfCheetah-v0", "-conf", "bad.yml", "-f", "logs"]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert "unknown hyperparameter 'segment_lenght'; did you mean 'segment_length'" in result.stderr
+    assert not (tmp_path / "logs" / "team_pbrl_sac").exists() or not any((tmp_path / "logs" / "team_pbrl_sac").iterdir())
+    result = cli("train", "--env", "MAHalfCheetah-v0", "-params", "max_labels:'many'", cwd=tmp_path, check=False)
+    assert "max_labels='many' (str) must be int" in result.stderr
+
+
+# ---------------------------------------------------------------------- Optuna search
+def test_optimize_two_trials_then_train_from_trial_zero(tmp_path):
+    search = "-optimize --n-trials 2 --n-startup-trials 2 --n-evaluations 1 --eval-episodes 1 --no-optim-plots"
+    study_flags = "--storage study.log --study-name cheetah"
+    cli(
+        "train",
+        *"--env MAHalfCheetah-v0 -n 200 -f logs".split(),
+        *search.split(),
+        *study_flags.split(),
+        "-params",
+        *TINY,
+        cwd=tmp_path,
+    )
+    study = optuna.load_study(study_name="cheetah", storage=journal(tmp_path / "study.log"))
+    trials = study.get_trials(states=[optuna.trial.TrialState.COMPLETE])
+    assert len(study.trials) == 2 and len(trials) == 2
+    for trial in trials:
+        assert {"segment_length", "feedback_freq", "queries_per_session", "reward_learning_rate", "reward_epochs",
+                "query_sampler", "learning_rate", "batch_size_pow"} <= set(trial.params)  # fmt: skip
+        assert "rune_beta0" not in trial.params and "surf_tau" not in trial.params  # PEBBLE has neither
+        assert trial.user_attrs["family"] == "mujoco"
+        assert trial.value > 0  # the true team return (a random AI alone scores ~1700 with the oracle human)
+
+    # --trial-id 0 (rl_zoo3 itself skips a falsy id) trains with trial 0's values.
+    flags = "--env MAHalfCheetah-v0 -n 150 -f logs --eval-freq -1 --trial-id 0 -params learning_starts:100 max_labels:100"
+    cli("train", *flags.split(), *study_flags.split(), cwd=tmp_path)
+    config = dict(yaml.load(next((tmp_path / "logs").rglob("config.yml")).read_text(), Loader=yaml.UnsafeLoader))
+    first = study.trials[0].params
+    assert config["segment_length"] == first["segment_length"] and config["query_sampler"] == first["query_sampler"]
+
+
+def test_two_workers_share_one_journal_study(tmp_path):
+    """Two real processes attach to one study through --storage/--study-name: 2 + 2 trials."""
+    flags = "--env MAHalfCheetah-v0 -n 150 --storage shared.log --study-name team --num-threads 1"
+    search = "-optimize --n-trials 2 --n-startup-trials 4 --n-evaluations 1 --eval-episodes 1 --no-optim-plots"
+    tiny = "-params learning_starts:100 unsupervised_steps:50 max_labels:100"
+    workers = [
+        subprocess.Popen(
+            [CLI, "train", *flags.split(), *search.split(), *tiny.split(), "-f", f"logs{seed}", "--seed", str(seed)],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for seed in (1, 2)
+    ]
+    logs = [worker.communicate(timeout=400)[0] for worker in workers]
+    assert all(worker.returncode == 0 for worker in workers), logs[0][-2000:] + logs[1][-2000:]
+    study = optuna.load_study(study_name="team", storage=journal(tmp_path / "shared.log"))
+    assert sorted(t.number for t in study.trials) == [0, 1, 2, 3]  # none lost, none duplicated
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    assert len({json.dumps(t.params, sort_keys=True) for t in study.trials}) == 4  # seeded apart
+    for log in logs:
+        assert log.count("finished with value") == 2  # each worker ran its two
+
+
+def test_sampler_and_evaluation_env_inside_rl_zoo3(tmp_path):
+    """The PbRL search space follows family and method; evaluation uses the real human."""
+    result = python_json(
+        """
+        import argparse, json, optuna
+        from sb3_teampref.zoo.cli import register_team_algos
+        register_team_algos()
+        from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
+        from rl_zoo3.utils import ALGOS
+        from sb3_teampref.zoo.exp_manager import TeamExperimentManager
+
+        spaces = {}
+        for family, rune, surf in (("highway", True, False), ("mujoco", False, True)):
+            # One study per domain family, as in a real search (its categorical spaces differ).
+            trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0)).ask()
+            trial.set_user_attr("family", family)
+            trial.set_user_attr("exploration_bonus", rune)
+            trial.set_user_attr("semi_supervised", surf)
+            spaces[family] = HYPERPARAMS_SAMPLER["team_rune"](trial, 3, 1, {"using_her_replay_buffer": False})
+        manager = TeamExperimentManager(argparse.Namespace(), "team_pbrl_sac", "MAHalfCheetah-v0", "logs")
+        manager.env_kwargs = {"human_policies": "flexible", "access_budget": 0.0}
+        train_env = manager.create_envs(1, no_log=True)
+        eval_env = manager.create_envs(1, eval_env=True)
+        print(json.dumps({
+            "algos": sorted(k for k in ALGOS if k.startswith("team_")),
+            "spaces": {f: {k: v for k, v in s.items() if not isinstance(v, dict)} for f, s in spaces.items()},
+            "access": [train_env.get_attr("access_budget")[0], eval_env.get_attr("access_budget")[0]],
+            "humans": [len(train_env.get_attr("human_policies")[0]), len(eval_env.get_attr("human_policies")[0])],
+        }))
+        """,
+        tmp_path,
+    )
+    assert result["algos"] == ["team_pbrl_sac", "team_pebble", "team_rune", "team_surf"]
+    highway, mujoco = result["spaces"]["highway"], result["spaces"]["mujoco"]
+    assert highway["segment_length"] in (10, 15, 20, 30) and "rune_beta0" in highway and "surf_tau" not in highway
+    assert mujoco["segment_length"] in (25, 50, 100) and "surf_tau" in mujoco and "rune_beta0" not in mujoco
+    assert 0.8 <= mujoco["surf_tau"] <= 0.99 and 1e-3 <= highway["rune_beta0"] <= 0.5
+    assert result["access"] == [0.0, 1.0] and result["humans"] == [3, 3]
