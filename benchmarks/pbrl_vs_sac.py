@@ -18,7 +18,9 @@ Usage::
 ``rune`` (TeamPbrlSAC with that method, same schedule and label budget) and ``sac`` (true
 reward). Writes ``benchmarks/results/pbrl_vs_sac_<env>.json`` and ``.png`` when ``sac`` is
 among them, else ``methods_<env>``; per-run results live in ``benchmarks/results/runs/<env>/``
-and a finished run is not repeated (PEBBLE's runs are shared by both tables).
+and a finished run is not repeated (PEBBLE's runs are shared by both tables). An unfinished run
+checkpoints after every evaluation in ``runs/benchmark_checkpoints/`` and resumes from there
+when the same command runs again (SURF's 100k-step runs take longer than a session here).
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ import numpy as np
 
 RESULTS = Path(__file__).parent / "results"
 RUNS = RESULTS / "runs"
+#: Resumable state of unfinished runs (model, replay buffer, curve); not committed.
+CHECKPOINTS = Path(__file__).parents[1] / "runs" / "benchmark_checkpoints"
 
 # Per domain family. MuJoCo: 1 000 labels over 100k steps: first session after 1k seed + 5k
 # pre-training steps, then every 5 000 steps with 50 queries (19 sessions, 950 labels).
@@ -61,8 +65,14 @@ def pbrl_kwargs(env_id: str) -> dict:
     return PBRL_KWARGS[DOMAINS[env_id].family]
 
 
-def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int) -> dict:
-    """Train one algorithm for one seed; return its learning curve and timing."""
+def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int, checkpoint: Path) -> dict:
+    """Train one algorithm for one seed; return its learning curve and timing.
+
+    After every evaluation the model, its replay buffer and the curve so far are saved in
+    ``checkpoint``; a run started again with the same arguments resumes from there (SB3's
+    ``load`` + ``learn(..., reset_num_timesteps=False)``), so a long run can span sessions.
+    A resumed run is not bit-identical to an uninterrupted one: the random streams restart.
+    """
     import gymnasium as gym
     import torch as th
     from stable_baselines3 import SAC
@@ -74,11 +84,27 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
 
     th.set_num_threads(1)
 
+    state_path = checkpoint / "state.json"
+
     class Curve(BaseCallback):
-        def __init__(self):
+        def __init__(self, state: dict | None):
             super().__init__()
             self.steps, self.returns, self.stds, self.successes, self.eval_seconds = [], [], [], [], 0.0
+            self.train_seconds_before = 0.0  # of earlier sessions, when resumed
+            if state is not None:
+                self.steps, self.returns, self.stds, self.successes = (
+                    state[k] for k in ("steps", "returns", "stds", "successes")
+                )
+                self.train_seconds_before = state["train_seconds"]
             self.eval_env = gym.make(env_id)  # full access to the default human
+            self.start = time.perf_counter()
+
+        def _checkpoint(self, train_seconds: float) -> None:
+            checkpoint.mkdir(parents=True, exist_ok=True)
+            self.model.save(checkpoint / "model.zip")
+            self.model.save_replay_buffer(checkpoint / "replay_buffer.pkl")
+            curve = dict(steps=self.steps, returns=self.returns, stds=self.stds, successes=self.successes)
+            state_path.write_text(json.dumps({**curve, "train_seconds": train_seconds}))
 
         def _evaluate(self):
             t0 = time.perf_counter()
@@ -91,12 +117,13 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
             mean, std = evaluate_policy(
                 self.model, self.eval_env, n_eval_episodes=eval_episodes, deterministic=True, warn=False, callback=record_success
             )
-            self.eval_seconds += time.perf_counter() - t0
             self.steps.append(int(self.num_timesteps))
             self.returns.append(float(mean))
             self.stds.append(float(std))
             self.successes.append(float(np.mean(ends)) if ends else None)
             print(f"[{algo} seed {seed}] step {self.num_timesteps}: return {mean:.1f} +/- {std:.1f}", flush=True)
+            self._checkpoint(train_seconds=self.train_seconds_before + t0 - self.start - self.eval_seconds)
+            self.eval_seconds += time.perf_counter() - t0  # evaluation and checkpoint are not timed
 
         def _on_step(self) -> bool:
             if self.num_timesteps % eval_freq == 0:
@@ -104,15 +131,19 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
             return True
 
     kwargs = pbrl_kwargs(env_id)
-    if algo == "sac":
+    state = json.loads(state_path.read_text()) if state_path.exists() else None
+    if state is not None:
+        cls = SAC if algo == "sac" else TeamPbrlSAC
+        model = cls.load(checkpoint / "model.zip", env=gym.make(env_id) if algo == "sac" else None)
+        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        print(f"[{algo} seed {seed}] resumed at step {model.num_timesteps} from {checkpoint}", flush=True)
+    elif algo == "sac":
         model = SAC("MlpPolicy", gym.make(env_id), seed=seed, learning_starts=kwargs["learning_starts"])
     else:
         model = TeamPbrlSAC(env_id, seed=seed, method=METHOD[algo], **kwargs)
-    curve = Curve()
-    t0 = time.perf_counter()
-    model.learn(steps, callback=curve)
-    wall = time.perf_counter() - t0
-    train_seconds = wall - curve.eval_seconds
+    curve = Curve(state)
+    model.learn(steps - model.num_timesteps, callback=curve, reset_num_timesteps=state is None)
+    train_seconds = curve.train_seconds_before + time.perf_counter() - curve.start - curve.eval_seconds
     result = {
         "env": env_id,
         "algo": algo,
@@ -228,7 +259,8 @@ def main() -> None:
 
     if args.run:
         algo, seed = args.run[0], int(args.run[1])
-        result = run_one(env_id, algo, seed, args.steps, args.eval_freq, args.eval_episodes)
+        checkpoint = CHECKPOINTS / env_id / f"{algo}_seed{seed}"
+        result = run_one(env_id, algo, seed, args.steps, args.eval_freq, args.eval_episodes, checkpoint)
         (runs / f"{algo}_seed{seed}.json").write_text(json.dumps(result, indent=2) + "\n")
         return
     if not args.report_only:
