@@ -190,6 +190,8 @@ def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> di
             "final_return_mean": float(y[:, -1].mean()),
             "final_return_std": float(y[:, -1].std()),
             "final_returns": [float(v) for v in y[:, -1]],
+            # mean over all evaluations and seeds: the area under the learning curve / steps
+            "curve_mean_return": float(y.mean()),
             "steps_per_second_mean": float(np.mean([r["steps_per_second"] for r in rs])),
             "labels": [r.get("labels") for r in rs],
         }
