@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 import time
@@ -100,11 +101,20 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
             self.start = time.perf_counter()
 
         def _checkpoint(self, train_seconds: float) -> None:
-            checkpoint.mkdir(parents=True, exist_ok=True)
-            self.model.save(checkpoint / "model.zip")
-            self.model.save_replay_buffer(checkpoint / "replay_buffer.pkl")
+            # Written to a new folder that then replaces the old one: a run killed mid-write
+            # (a session ending) keeps its previous checkpoint intact.
+            staging, previous = checkpoint.with_name(checkpoint.name + ".new"), checkpoint.with_name(checkpoint.name + ".old")
+            shutil.rmtree(staging, ignore_errors=True)
+            staging.mkdir(parents=True)
+            self.model.save(staging / "model.zip")
+            self.model.save_replay_buffer(staging / "replay_buffer.pkl")
             curve = dict(steps=self.steps, returns=self.returns, stds=self.stds, successes=self.successes)
-            state_path.write_text(json.dumps({**curve, "train_seconds": train_seconds}))
+            (staging / "state.json").write_text(json.dumps({**curve, "train_seconds": train_seconds}))
+            shutil.rmtree(previous, ignore_errors=True)
+            if checkpoint.exists():
+                checkpoint.rename(previous)
+            staging.rename(checkpoint)
+            shutil.rmtree(previous, ignore_errors=True)
 
         def _evaluate(self):
             t0 = time.perf_counter()
@@ -131,6 +141,9 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
             return True
 
     kwargs = pbrl_kwargs(env_id)
+    previous = checkpoint.with_name(checkpoint.name + ".old")
+    if not state_path.exists() and (previous / "state.json").exists():
+        previous.rename(checkpoint)  # killed between the two renames of _checkpoint
     state = json.loads(state_path.read_text()) if state_path.exists() else None
     if state is not None:
         cls = SAC if algo == "sac" else TeamPbrlSAC
