@@ -6,6 +6,7 @@ import pytest
 from highway_env.envs.common.observation import KinematicObservation
 from highway_env.road.road import Road
 from stable_baselines3.common.env_checker import check_env
+from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_teampref import TeamPbrlSAC
 from sb3_teampref.envs.highway import AI_VIEW, FEATURES, HUMAN_VIEW, PARTNER, SCENARIOS, VEHICLES_OBSERVED, overtake_reward
@@ -187,6 +188,15 @@ def test_flexible_set_and_highway_defaults_reach_the_model():
     # Table 6, MA Highway
     assert (model.segment_length, model.feedback_freq, model.queries_per_session, model.max_labels) == (30, 500, 25, 800)
     assert model.unsupervised_steps == 1000
+
+
+def test_a_vec_env_of_a_highway_domain_gets_the_highway_defaults_and_is_remembered():
+    env = make_vec_env("MAHighwayMiddle-v0", n_envs=2, env_kwargs={"human_policies": "flexible", "access_budget": 0.5})
+    model = TeamPbrlSAC(env, method="rune", buffer_size=1000)
+    assert (model.segment_length, model.feedback_freq, model.max_labels) == (20, 500, 800)  # Tables 6 and 8
+    assert (model.team_env_id, model.human_policies, model.access_budget) == ("MAHighwayMiddle-v0", "flexible", 0.5)
+    eval_env = model.make_eval_env()  # the same humans, full access
+    assert eval_env.get_wrapper_attr("access_budget") == 1.0 and len(eval_env.get_wrapper_attr("human_policies")) == 3
 
 
 def test_short_learn_on_highway(tiny_schedule):
