@@ -158,6 +158,7 @@ def test_cli_rejects_a_bad_config_before_building_anything(tmp_path):
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert result.returncode != 0
     assert "unknown hyperparameter 'segment_lenght'; did you mean 'segment_length'" in result.stderr
+    assert "Traceback" not in result.stderr
     assert not (tmp_path / "logs" / "team_pbrl_sac").exists() or not any((tmp_path / "logs" / "team_pbrl_sac").iterdir())
     result = cli("train", "--env", "MAHalfCheetah-v0", "-params", "max_labels:'many'", cwd=tmp_path, check=False)
     assert "max_labels='many' (str) must be int" in result.stderr

@@ -26,6 +26,8 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from sb3_teampref.zoo.config import ZooConfigError
+
 __all__ = ["SCRIPTS", "main", "register_team_algos"]
 
 #: ``sb3-teampref <script>`` -> (rl_zoo3 module, function; ``None``: the module is a script).
@@ -76,7 +78,7 @@ def _with_real_human(create_test_env: Callable[..., Any], argv: Sequence[str]) -
     given = parser.parse_known_args(list(argv))[0].env_kwargs or {}
 
     def wrapped(env_id: Any, *args: Any, env_kwargs: dict[str, Any] | None = None, **kwargs: Any) -> Any:
-        if str(env_id) in DOMAINS and "access_budget" not in given:
+        if getattr(env_id, "gym_id", str(env_id)) in DOMAINS and "access_budget" not in given:
             env_kwargs = {**(env_kwargs or {}), "access_budget": 1.0}
             print("The team plays with the real human (access_budget=1.0; --env-kwargs access_budget:X changes it)")
         return create_test_env(env_id, *args, env_kwargs=env_kwargs, **kwargs)
@@ -114,7 +116,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     module = importlib.import_module(module_name)
     if hasattr(module, "create_test_env"):
         module.create_test_env = rl_zoo3.utils.create_test_env
-    getattr(module, function)()
+    try:
+        getattr(module, function)()
+    except ZooConfigError as error:  # a bad file or -params: the message, not a traceback
+        raise SystemExit(f"sb3-teampref {script}: {error}") from None
 
 
 if __name__ == "__main__":
