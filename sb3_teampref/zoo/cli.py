@@ -39,6 +39,7 @@ SCRIPTS: dict[str, tuple[str, str | None]] = {
     "plot_from_file": ("rl_zoo3.plots.plot_from_file", "plot_from_file"),
     "all_plots": ("rl_zoo3.plots.all_plots", "all_plots"),
 }
+PLOT_SCRIPTS = ("plot_train", "plot_from_file", "all_plots")  # need the [plots] extra, take no --algo default
 DEFAULT_ALGO = "team_pbrl_sac"
 
 
@@ -97,13 +98,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         raise SystemExit(f"usage: sb3-teampref {{{','.join(SCRIPTS)}}} [rl_zoo3 flags]{got}")
     script, flags = argv[0], argv[1:]
     module_name, function = SCRIPTS[script]
-    if script.startswith("plot") or script == "all_plots":
+    if script in PLOT_SCRIPTS:
         try:
             importlib.import_module("seaborn")
         except ImportError:
             raise SystemExit(f"sb3-teampref {script} needs the plots extra: pip install 'sb3_teampref[plots]'") from None
     register_team_algos()
-    if not any(flag == "--algo" or flag.startswith("--algo=") for flag in flags) and not script.startswith("plot"):
+    if script not in PLOT_SCRIPTS and not any(flag == "--algo" or flag.startswith("--algo=") for flag in flags):
         flags = ["--algo", DEFAULT_ALGO, *flags]
     sys.argv = [f"sb3-teampref {script}", *flags]
     import rl_zoo3.utils
