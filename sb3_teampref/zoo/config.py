@@ -19,6 +19,7 @@ only PyYAML: nothing here imports rl_zoo3.
 from __future__ import annotations
 
 import difflib
+import functools
 import inspect
 import sys
 import types
@@ -94,6 +95,7 @@ def zoo_config_path(name: str) -> Path:
     raise ZooConfigError(f"no shipped hyperparameter file {file!r} (profiles: {sorted(PROFILES)}); pass a path with -conf")
 
 
+@functools.cache
 def _constructor_hints() -> dict[str, Any]:
     """Type hints of every TeamPbrlSAC / SAC constructor argument a file may set."""
     hints: dict[str, Any] = {}
