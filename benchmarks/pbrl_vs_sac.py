@@ -18,7 +18,8 @@ Usage::
 ``rune`` (TeamPbrlSAC with that method, same schedule and label budget) and ``sac`` (true
 reward). Writes ``benchmarks/results/pbrl_vs_sac_<env>.json`` and ``.png`` when ``sac`` is
 among them, else ``methods_<env>``; per-run results live in ``benchmarks/results/runs/<env>/``
-and a finished run is not repeated (PEBBLE's runs are shared by both tables). An unfinished run
+and a finished run is not repeated (PEBBLE's runs are shared by both tables); the runs still
+to do start ``--jobs`` at a time (default: one seed's algorithms side by side). An unfinished run
 checkpoints after every evaluation in ``runs/benchmark_checkpoints/`` and resumes from there
 when the same command runs again (SURF's 100k-step runs take longer than a session here).
 """
@@ -264,8 +265,11 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--algos", nargs="+", default=["pbrl", "sac"], choices=sorted(LABELS))
     parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--jobs", type=int, default=None, help="runs at once (default: the number of --algos)")
     parser.add_argument("--run", nargs=2, metavar=("ALGO", "SEED"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.jobs is not None and args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
     from sb3_teampref.envs import resolve_env_id
 
     env_id = resolve_env_id(args.env)
@@ -279,12 +283,13 @@ def main() -> None:
         (runs / f"{algo}_seed{seed}.json").write_text(json.dumps(result, indent=2) + "\n")
         return
     if not args.report_only:
-        for seed in args.seeds:
-            # The algorithms of one seed run side by side, so their speed ratios are fair.
+        # Runs start in batches of --jobs, in seed order; by default a batch is the algorithms of
+        # one seed, side by side, so their speed ratios are measured under the same load.
+        pending = [(algo, seed) for seed in args.seeds for algo in args.algos if not (runs / f"{algo}_seed{seed}.json").exists()]
+        jobs = args.jobs or len(args.algos)
+        for start in range(0, len(pending), jobs):
             procs = []
-            for algo in args.algos:
-                if (runs / f"{algo}_seed{seed}.json").exists():
-                    continue
+            for algo, seed in pending[start : start + jobs]:
                 cmd = [sys.executable, __file__, "--env", env_id, "--run", algo, str(seed), "--steps", str(args.steps)]
                 cmd += ["--eval-freq", str(args.eval_freq), "--eval-episodes", str(args.eval_episodes)]
                 procs.append(subprocess.Popen(cmd))
