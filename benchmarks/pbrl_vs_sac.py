@@ -208,6 +208,10 @@ def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> di
             "curve_mean_return": float(y.mean()),
             "steps_per_second_mean": float(np.mean([r["steps_per_second"] for r in rs])),
             "labels": [r.get("labels") for r in rs],
+            # PbRL only: queries + reward training + relabeling, and the last session's epochs
+            "feedback_seconds": [r.get("feedback_seconds") for r in rs],
+            "train_seconds": [r["train_seconds"] for r in rs],
+            "last_session_epochs": [r.get("last_session", {}).get("epochs") for r in rs],
         }
         success = [r.get("eval_success_rates", [None] * n)[n - 1] for r in rs]
         if all(v is not None for v in success):
