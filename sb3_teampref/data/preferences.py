@@ -9,8 +9,11 @@ a pair of segments; the teacher's *label* is the index of the preferred one (0 o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from sb3_teampref.data.atomic import atomic_write
 
 __all__ = ["PreferenceDataset", "SegmentPairs"]
 
@@ -86,16 +89,23 @@ class PreferenceDataset:
         self.labels = np.concatenate([self.labels, labels[keep]])
         self.session = np.concatenate([self.session, np.full(int(keep.sum()), session, dtype=np.int64)])
 
-    def save(self, path: str) -> None:
-        """Write the labels to an ``.npz`` (they stand for a person's time: keep them)."""
-        np.savez_compressed(
-            path,
+    def save(self, path: str | Path) -> None:
+        """Write the labels to an ``.npz`` (they stand for a person's time: keep them).
+
+        The write is atomic (:func:`~sb3_teampref.data.atomic.atomic_write`): a process killed
+        during it leaves the previous file whole.
+        """
+        arrays = dict(
             observations=self.observations,
             joint_actions=self.joint_actions,
             true_rewards=self.true_rewards,
             labels=self.labels,
             session=self.session,
         )
+        path = Path(path)
+        if path.suffix != ".npz":  # as np.savez_compressed names it
+            path = path.with_name(path.name + ".npz")
+        atomic_write(path, lambda file: np.savez_compressed(file, **arrays))
 
     @classmethod
     def load(cls, path: str) -> PreferenceDataset:

@@ -41,6 +41,16 @@ SCRIPTS: dict[str, tuple[str, str | None]] = {
 }
 PLOT_SCRIPTS = ("plot_train", "plot_from_file", "all_plots")  # need the [plots] extra, take no --algo default
 DEFAULT_ALGO = "team_pbrl_sac"
+USAGE = "\n".join(
+    [
+        f"usage: sb3-teampref {{{','.join(['experiment', *SCRIPTS])}}} ...",
+        "",
+        "  experiment {run,status,report} SPEC  the paper's experiment grids (sb3-teampref experiment --help)",
+        *(f"  {name:36s}rl_zoo3's {module}, with TeamPbrlSAC registered" for name, (module, _) in SCRIPTS.items()),
+        "",
+        "Each rl_zoo3 command takes rl_zoo3's own flags: sb3-teampref train --help.",
+    ]
+)
 
 
 def register_team_algos() -> None:
@@ -93,9 +103,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     :param argv: ``[script, *rl_zoo3 flags]``; default ``sys.argv[1:]``.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "experiment":
+        from sb3_teampref.experiments.cli import main as experiment_main
+
+        experiment_main(argv[1:])
+        return
+    if argv and argv[0] in ("-h", "--help"):
+        print(USAGE)
+        return
     if not argv or argv[0] not in SCRIPTS:
         got = f" (got {argv[0]!r})" if argv else ""
-        raise SystemExit(f"usage: sb3-teampref {{{','.join(SCRIPTS)}}} [rl_zoo3 flags]{got}")
+        raise SystemExit(f"{USAGE}\nsb3-teampref: choose a command{got}")
     script, flags = argv[0], argv[1:]
     module_name, function = SCRIPTS[script]
     if script in PLOT_SCRIPTS:

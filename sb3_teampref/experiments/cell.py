@@ -1,0 +1,436 @@
+"""One cell of an experiment grid: a training that evaluates, checkpoints and resumes itself.
+
+:func:`run_cell` trains one env x condition x method x seed with one torch thread:
+
+* TeamPbrlSAC with the profile's entry for the env, the spec's ``params``, the cell's method
+  and the condition's human side; or, for the ``sac`` reference, SB3 SAC on the true team
+  reward with the default human and full access (the profile's SAC values only);
+* every ``eval_freq`` steps, the true team return with the real human and full access (and the
+  success rate where the env reports ``is_success``);
+* a checkpoint after every evaluation and every feedback session: the model (with its reward
+  model, labels and schedule), the replay buffer (with human actions and true rewards) and the
+  evaluations so far, written to a staging folder and swapped in, so a run killed at any
+  moment keeps its last whole checkpoint; the labels are also written atomically to
+  ``labels.npz`` after every session.
+
+The cell's folder holds ``config.json`` (the resolved hyperparameters, package versions, git
+commit, seed), ``evaluations.json``, ``progress.json``, ``checkpoint/``, ``labels.npz``,
+``model.zip`` and ``result.json`` once finished, or ``error.txt`` with the traceback of a
+failure. A finished cell never runs again; an unfinished one resumes from its checkpoint
+(SB3's ``load`` + ``learn(..., reset_num_timesteps=False)``; the random streams restart, so a
+resumed cell is not bit-identical to an uninterrupted one).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import platform
+import shutil
+import socket
+import subprocess
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_teampref.algorithms.team_pbrl_sac import METHOD_SEGMENT_LENGTH, TeamPbrlSAC
+from sb3_teampref.data.atomic import atomic_write_text
+from sb3_teampref.envs.registry import DOMAINS
+from sb3_teampref.experiments.spec import Cell, ExperimentSpec, ExperimentSpecError
+
+__all__ = [
+    "CELL_FILES",
+    "cell_hyperparams",
+    "cell_is_locked",
+    "read_json",
+    "restore_checkpoint",
+    "run_cell",
+    "save_checkpoint",
+]
+
+#: What a cell's folder holds.
+CELL_FILES = {
+    "config": "config.json",
+    "evaluations": "evaluations.json",
+    "progress": "progress.json",
+    "result": "result.json",
+    "error": "error.txt",
+    "checkpoint": "checkpoint",
+    "labels": "labels.npz",
+    "model": "model.zip",
+    "lock": "lock",
+}
+#: RL Zoo keys the grid applies itself; other RL Zoo-only keys (``normalize``, wrappers, ...)
+#: are refused, since a cell trains outside rl_zoo3.
+_ZOO_KEYS_USED = {"n_timesteps", "env_kwargs", "policy"}
+_ZOO_KEYS_REFUSED = {"n_envs", "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs"}
+_PROGRESS_EVERY = 1000
+
+
+def read_json(path: Path) -> Any:
+    """A JSON file's content, or ``None`` when it is missing or unreadable."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _sac_arg_names() -> set[str]:
+    import inspect
+
+    from stable_baselines3 import SAC
+
+    return set(inspect.signature(SAC.__init__).parameters) - {"self", "policy", "env", "_init_setup_model"}
+
+
+def _entry(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
+    """The profile's entry for the cell's env with the spec's ``params`` on top."""
+    entries = spec.profile_entries()
+    return {**entries.get(cell.env_id, entries.get("default", {})), **spec.params}
+
+
+def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
+    """The constructor arguments of a cell, as JSON-able values (RL Zoo strings unevaluated).
+
+    Profile entry < spec ``params`` < the cell's method (and, on MA Highway, its segment
+    length from Tables 7-8 unless ``params`` sets one). A reference cell keeps only SAC's
+    arguments. ``buffer_size`` defaults to the cell's steps: the buffer never wraps, as with
+    SB3's 1M default, and a checkpoint holds no empty rows.
+    """
+    entry = _entry(spec, cell)
+    refused = sorted(set(entry) & _ZOO_KEYS_REFUSED)
+    if refused:
+        raise ExperimentSpecError(f"{cell.key}: {refused} are RL Zoo keys an experiment cell does not apply")
+    hyperparams = {k: v for k, v in entry.items() if k not in _ZOO_KEYS_USED}
+    hyperparams.setdefault("buffer_size", spec.n_timesteps[cell.env_id])
+    if cell.is_reference:
+        keep = _sac_arg_names()
+        hyperparams = {k: v for k, v in hyperparams.items() if k in keep}
+    else:
+        hyperparams["method"] = cell.method
+        segment = METHOD_SEGMENT_LENGTH.get((cell.method, DOMAINS[cell.env_id].family))
+        if segment is not None and "segment_length" not in spec.params:
+            hyperparams["segment_length"] = segment
+    return hyperparams
+
+
+def _evaluate_zoo_strings(hyperparams: dict[str, Any]) -> dict[str, Any]:
+    """RL Zoo's string forms as objects: ``policy_kwargs`` expressions, ``lin_<x>`` rates."""
+    import torch.nn as nn
+
+    out = dict(hyperparams)
+    if isinstance(out.get("policy_kwargs"), str):
+        out["policy_kwargs"] = eval(out["policy_kwargs"], {"dict": dict, "nn": nn})  # as rl_zoo3 does
+    for key in ("learning_rate", "reward_learning_rate"):
+        value = out.get(key)
+        if isinstance(value, str) and value.startswith("lin_"):
+            initial = float(value[4:])
+            out[key] = lambda progress, initial=initial: progress * initial
+    if isinstance(out.get("train_freq"), list):
+        out["train_freq"] = tuple(out["train_freq"])
+    return out
+
+
+def _versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions = {"python": platform.python_version()}
+    for name in ("sb3_teampref", "stable_baselines3", "torch", "gymnasium", "mujoco", "highway_env", "numpy"):
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            pass
+    return versions
+
+
+def _git_commit() -> str | None:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True
+        )
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=10
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+def save_checkpoint(model: Any, folder: Path, state: dict[str, Any]) -> None:
+    """Save model, replay buffer and ``state`` to ``folder`` atomically (staging folder + swap).
+
+    A process killed at any moment leaves either the previous or the new checkpoint whole;
+    :func:`restore_checkpoint` finds it.
+    """
+    staging, previous = folder.with_name(folder.name + ".new"), folder.with_name(folder.name + ".old")
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    model.save(staging / "model.zip")
+    model.save_replay_buffer(staging / "replay_buffer.pkl")
+    atomic_write_text(staging / "state.json", json.dumps(state))
+    shutil.rmtree(previous, ignore_errors=True)
+    if folder.exists():
+        folder.rename(previous)
+    staging.rename(folder)
+    shutil.rmtree(previous, ignore_errors=True)
+
+
+def restore_checkpoint(folder: Path) -> dict[str, Any] | None:
+    """The state of the last whole checkpoint in ``folder`` (``None`` if there is none).
+
+    Repairs a swap that a kill interrupted between its two renames.
+    """
+    previous = folder.with_name(folder.name + ".old")
+    if not (folder / "state.json").exists() and (previous / "state.json").exists():
+        shutil.rmtree(folder, ignore_errors=True)
+        previous.rename(folder)
+    shutil.rmtree(folder.with_name(folder.name + ".new"), ignore_errors=True)
+    return read_json(folder / "state.json")
+
+
+class _Lock:
+    """An exclusive ``flock`` on the cell's lock file: a cell runs in one process at a time.
+
+    The kernel releases it when the process dies, ``kill -9`` included.
+    """
+
+    def __init__(self, path: Path):
+        self.file = open(path, "a")  # held for the whole run
+        try:
+            fcntl.flock(self.file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.file.close()
+            raise
+
+    def release(self) -> None:
+        fcntl.flock(self.file, fcntl.LOCK_UN)
+        self.file.close()
+
+
+def cell_is_locked(folder: Path) -> bool:
+    """Whether a process is running this cell now."""
+    path = folder / CELL_FILES["lock"]
+    if not path.exists():
+        return False
+    try:
+        _Lock(path).release()
+    except BlockingIOError:
+        return True
+    return False
+
+
+def _make_callback(
+    cell: Cell,
+    folder: Path,
+    n_timesteps: int,
+    eval_freq: int,
+    eval_episodes: int,
+    make_eval_env: Callable[[], Any],
+    state: dict[str, Any] | None,
+    verbose: int,
+):
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    class CellCallback(BaseCallback):
+        """Evaluations, checkpoints and progress of one cell."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.evaluations: list[dict[str, Any]] = list(state["evaluations"]) if state else []
+            self.train_before = state["train_seconds"] if state else 0.0
+            self.wall_before = state["wall_seconds"] if state else 0.0
+            self.start = time.perf_counter()
+            self.untimed = 0.0  # evaluation and checkpoint seconds of this process
+            self.sessions = None
+            self.eval_env = None
+
+        def train_seconds(self) -> float:
+            return self.train_before + time.perf_counter() - self.start - self.untimed
+
+        def wall_seconds(self) -> float:
+            return self.wall_before + time.perf_counter() - self.start
+
+        def _on_training_start(self) -> None:
+            self.eval_env = make_eval_env()
+            self.sessions = getattr(self.model, "feedback_sessions", None)
+
+        def _on_training_end(self) -> None:
+            if not self.evaluations or self.evaluations[-1]["timestep"] != self.num_timesteps:
+                self.evaluate()
+            self.eval_env.close()
+
+        def evaluate(self) -> None:
+            t0 = time.perf_counter()
+            ends: list[bool] = []
+
+            def record_success(local_vars: dict[str, Any], _globals: dict[str, Any]) -> None:
+                if local_vars["done"] and "is_success" in local_vars["info"]:
+                    ends.append(bool(local_vars["info"]["is_success"]))
+
+            mean, std = evaluate_policy(
+                self.model, self.eval_env, n_eval_episodes=eval_episodes, deterministic=True, warn=False, callback=record_success
+            )
+            preferences = getattr(self.model, "preferences", None)
+            self.evaluations.append(
+                {
+                    "timestep": int(self.num_timesteps),
+                    "return_mean": float(mean),
+                    "return_std": float(std),
+                    "success_rate": float(np.mean(ends)) if ends else None,
+                    "labels": len(preferences) if preferences is not None else None,
+                    "train_seconds": self.train_seconds(),
+                    "wall_seconds": self.wall_seconds(),
+                }
+            )
+            atomic_write_text(folder / CELL_FILES["evaluations"], json.dumps(self.evaluations, indent=1))
+            if verbose:
+                print(f"[{cell.key}] step {self.num_timesteps}: team return {mean:.1f} +/- {std:.1f}", flush=True)
+            self.untimed += time.perf_counter() - t0
+            self.checkpoint()
+
+        def checkpoint(self) -> None:
+            t0 = time.perf_counter()
+            state = {
+                "timestep": int(self.num_timesteps),
+                "evaluations": self.evaluations,
+                "train_seconds": self.train_seconds(),
+                "wall_seconds": self.wall_seconds(),
+            }
+            save_checkpoint(self.model, folder / CELL_FILES["checkpoint"], state)
+            self.untimed += time.perf_counter() - t0
+
+        def _on_step(self) -> bool:
+            t = self.num_timesteps
+            if t % _PROGRESS_EVERY == 0:
+                progress = {"timestep": t, "n_timesteps": n_timesteps, "updated": time.time()}
+                atomic_write_text(folder / CELL_FILES["progress"], json.dumps(progress))
+            if t % eval_freq == 0:
+                self.evaluate()
+            return True
+
+        def _on_rollout_end(self) -> None:
+            # Runs after the reward-model callback's: a new feedback session is saved at once.
+            sessions = getattr(self.model, "feedback_sessions", None)
+            if sessions != self.sessions:
+                self.sessions = sessions
+                self.checkpoint()
+
+    return CellCallback()
+
+
+def _build_model(spec: ExperimentSpec, cell: Cell, hyperparams: dict[str, Any], folder: Path) -> Any:
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    kwargs = _evaluate_zoo_strings(hyperparams)
+    policy = _entry(spec, cell).get("policy", "MlpPolicy")
+    env = gym.make(cell.env_id, **spec.env_kwargs(cell))
+    if cell.is_reference:
+        return SAC(policy, env, seed=cell.seed, **kwargs)
+    return TeamPbrlSAC(env, policy, seed=cell.seed, preferences_path=str(folder / CELL_FILES["labels"]), **kwargs)
+
+
+def _load_model(cell: Cell, folder: Path) -> Any:
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    checkpoint = folder / CELL_FILES["checkpoint"]
+    if cell.is_reference:
+        model = SAC.load(checkpoint / "model.zip", env=gym.make(cell.env_id))
+    else:
+        model = TeamPbrlSAC.load(checkpoint / "model.zip")
+        model.preferences_path = str(folder / CELL_FILES["labels"])
+    model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+    return model
+
+
+def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0) -> str:
+    """Train one cell to its end, resuming from its checkpoint; never raises for a failed run.
+
+    :param spec: the checked grid.
+    :param cell: the cell to run.
+    :param out: the grid's output folder; the cell's is ``out / cell.key``.
+    :param verbose: SB3's verbosity for the model.
+    :return: ``"done"`` (also when it had finished before), ``"failed"`` (traceback in
+        ``error.txt``) or ``"locked"`` (another process is running it).
+    """
+    folder = Path(out) / cell.key
+    folder.mkdir(parents=True, exist_ok=True)
+    if (folder / CELL_FILES["result"]).exists():
+        return "done"
+    try:
+        lock = _Lock(folder / CELL_FILES["lock"])
+    except BlockingIOError:
+        return "locked"
+    try:
+        import torch as th
+
+        th.set_num_threads(1)
+        (folder / CELL_FILES["error"]).unlink(missing_ok=True)
+        n_timesteps = spec.n_timesteps[cell.env_id]
+        hyperparams = cell_hyperparams(spec, cell)
+        config = {
+            "spec": spec.name,
+            "cell": {"env_id": cell.env_id, "condition": cell.condition, "method": cell.method, "seed": cell.seed},
+            "n_timesteps": n_timesteps,
+            "eval_freq": spec.eval_freq,
+            "eval_episodes": spec.eval_episodes,
+            "profile": spec.profile,
+            "env_kwargs": spec.env_kwargs(cell),
+            "hyperparams": hyperparams,
+            "torch_threads": 1,
+            "versions": _versions(),
+            "git_commit": _git_commit(),
+            "host": socket.gethostname(),
+        }
+        atomic_write_text(folder / CELL_FILES["config"], json.dumps(config, indent=1, default=repr))
+        state = restore_checkpoint(folder / CELL_FILES["checkpoint"])
+        if state is not None:
+            model = _load_model(cell, folder)
+            if verbose:
+                print(f"[{cell.key}] resumed at step {model.num_timesteps}", flush=True)
+        else:
+            model = _build_model(spec, cell, hyperparams, folder)
+        model.verbose = verbose
+        if cell.is_reference:
+            import gymnasium as gym
+
+            def make_eval_env() -> Any:
+                return gym.make(cell.env_id)
+        else:
+            make_eval_env = model.make_eval_env
+        callback = _make_callback(cell, folder, n_timesteps, spec.eval_freq, spec.eval_episodes, make_eval_env, state, verbose)
+        remaining = n_timesteps - model.num_timesteps
+        if remaining > 0:
+            model.learn(remaining, callback=callback, reset_num_timesteps=state is None, log_interval=None)
+        model.save(folder / CELL_FILES["model"])
+        result = {
+            "timestep": int(model.num_timesteps),
+            "final": callback.evaluations[-1] if callback.evaluations else None,
+            "train_seconds": callback.train_seconds(),
+            "wall_seconds": callback.wall_seconds(),
+            "steps_per_second": n_timesteps / max(callback.train_seconds(), 1e-9),
+        }
+        if not cell.is_reference:
+            result.update(
+                labels=len(model.preferences),
+                feedback_sessions=model.feedback_sessions,
+                feedback_seconds=model.feedback_seconds,
+                last_session=model.last_session_stats,
+            )
+        atomic_write_text(folder / CELL_FILES["result"], json.dumps(result, indent=1, default=repr))
+        shutil.rmtree(folder / CELL_FILES["checkpoint"], ignore_errors=True)  # the final model stays
+        return "done"
+    except Exception:
+        atomic_write_text(folder / CELL_FILES["error"], f"{time.ctime()} pid {os.getpid()}\n{traceback.format_exc()}")
+        print(f"[{cell.key}] failed; traceback in {folder / CELL_FILES['error']}", flush=True)
+        return "failed"
+    finally:
+        lock.release()

@@ -1,0 +1,348 @@
+"""Experiment grids: what a study runs, read from an RL-Zoo-style YAML spec and checked whole.
+
+A spec (``zoo_configs/experiments/*.yml``) names the grid's axes and its scale::
+
+    envs: [MAHighwayRight-v0, MAHalfCheetah-v0]
+    conditions: [specified, flexible, no_access, partial_access]
+    methods: [pebble, rune, surf]
+    seeds: [0, 1, 2]
+    n_timesteps: {MAHalfCheetah-v0: 1000000, MAHighwayRight-v0: 100000}   # or one number
+    eval_freq: 10000
+    eval_episodes: 10
+    profile: paper           # cpu, paper, or a hyperparameter file
+    params: {max_labels: 500}  # overrides the profile's entries, as -params does
+    references: [sac]        # SB3 SAC on the true team reward, default human, full access
+
+A *cell* is one training: one env x condition x method x seed (:class:`Cell`). The paper's
+experimental conditions have names (:data:`CONDITIONS`); a condition may also be a mapping of
+env kwargs, with an optional ``name``. :func:`load_spec` checks everything before anything
+starts: an unknown key, env id, condition or method stops it with a message naming the value
+and the closest valid one.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sb3_teampref.algorithms.team_pbrl_sac import METHODS
+from sb3_teampref.envs.registry import DOMAINS, FLEXIBLE, domain_human_policies
+from sb3_teampref.envs.team_env import check_access_budget
+from sb3_teampref.zoo.config import PROFILES, ZooConfigError, check_entry, validate_zoo_config, zoo_config_path
+
+__all__ = [
+    "CONDITIONS",
+    "REFERENCES",
+    "Cell",
+    "ExperimentSpec",
+    "ExperimentSpecError",
+    "condition_env_kwargs",
+    "load_spec",
+    "shipped_specs",
+    "spec_path",
+]
+
+#: The paper's experimental conditions (section 6), by name: the env kwargs of the human side,
+#: per domain family. ``partial_access`` is H_B = 0.5 on MA Highway and 0.1 on MA MuJoCo (6.4).
+CONDITIONS: dict[str, dict[str, dict[str, Any]]] = {
+    "specified": {"mujoco": {"access_budget": 1.0}, "highway": {"access_budget": 1.0}},
+    "flexible": {
+        "mujoco": {"human_policies": FLEXIBLE, "access_budget": 1.0},
+        "highway": {"human_policies": FLEXIBLE, "access_budget": 1.0},
+    },
+    "no_access": {"mujoco": {"access_budget": 0.0}, "highway": {"access_budget": 0.0}},
+    "partial_access": {"mujoco": {"access_budget": 0.1}, "highway": {"access_budget": 0.5}},
+}
+#: Reference learners a spec may add (``references: [sac]``): SB3 SAC on the true team reward,
+#: with the default human and full access; one cell per env and seed.
+REFERENCES = ("sac",)
+
+_SPEC_KEYS = {
+    "description": str,
+    "envs": list,
+    "conditions": list,
+    "methods": list,
+    "seeds": list,
+    "n_timesteps": (int, float, dict),
+    "eval_freq": int,
+    "eval_episodes": int,
+    "profile": str,
+    "params": dict,
+    "references": list,
+}
+_REQUIRED = ("envs", "conditions", "methods", "seeds", "n_timesteps")
+_CONDITION_KWARGS = ("human_policies", "access_budget")
+
+
+class ExperimentSpecError(ValueError):
+    """A spec that cannot run; the message names the bad value."""
+
+
+def _closest(value: Any, valid: Sequence[str]) -> str:
+    close = difflib.get_close_matches(str(value), list(valid), n=1)
+    return f"; did you mean {close[0]!r}?" if close else f"; valid: {sorted(valid)}"
+
+
+def spec_path(spec: str | Path) -> Path:
+    """The path of a spec: a ``.yml`` path, or the name of a shipped one (``"figure4"``)."""
+    path = Path(spec)
+    if path.suffix in (".yml", ".yaml"):
+        if not path.is_file():
+            raise ExperimentSpecError(f"no experiment spec at {str(path)!r}")
+        return path
+    candidate = _shipped_dir() / f"{spec}.yml"
+    if not candidate.is_file():
+        raise ExperimentSpecError(f"no shipped experiment spec {str(spec)!r}{_closest(spec, shipped_specs())}")
+    return candidate
+
+
+def _shipped_dir() -> Path:
+    return zoo_config_path("cpu").parent / "experiments"
+
+
+def shipped_specs() -> list[str]:
+    """Names of the specs shipped in ``zoo_configs/experiments/``."""
+    return sorted(p.stem for p in _shipped_dir().glob("*.yml"))
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One training of a grid: ``method`` is a PbRL method or a reference (``"sac"``)."""
+
+    env_id: str
+    condition: str
+    method: str
+    seed: int
+
+    @property
+    def key(self) -> str:
+        """The cell's folder under the output directory, ``env/condition/method/seed_k``."""
+        return f"{self.env_id}/{self.condition}/{self.method}/seed_{self.seed}"
+
+    @property
+    def is_reference(self) -> bool:
+        return self.method in REFERENCES
+
+
+def condition_env_kwargs(condition: str | Mapping[str, Any], env_id: str) -> dict[str, Any]:
+    """The env kwargs of a condition on one env (the human policies and the access budget)."""
+    if isinstance(condition, Mapping):
+        return {k: v for k, v in condition.items() if k != "name"}
+    return dict(CONDITIONS[condition][DOMAINS[env_id].family])
+
+
+def _condition_name(condition: str | Mapping[str, Any]) -> str:
+    if isinstance(condition, str):
+        return condition
+    if "name" in condition:
+        return str(condition["name"])
+    return ",".join(f"{k}={v}" for k, v in sorted(condition.items()))
+
+
+@dataclass
+class ExperimentSpec:
+    """A checked experiment grid; build it with :func:`load_spec`.
+
+    :param name: the spec's name (its file stem).
+    :param envs: registered team env ids.
+    :param conditions: condition name -> condition (a name of :data:`CONDITIONS` or env kwargs).
+    :param methods: PbRL methods (:data:`~sb3_teampref.algorithms.team_pbrl_sac.METHODS`).
+    :param seeds: seeds, one cell each.
+    :param n_timesteps: env id -> steps per cell.
+    :param eval_freq: env steps between evaluations of the true team return.
+    :param eval_episodes: episodes per evaluation.
+    :param profile: ``"cpu"``, ``"paper"`` or a hyperparameter file's path.
+    :param params: hyperparameters overriding the profile's entries.
+    :param references: reference learners (:data:`REFERENCES`).
+    """
+
+    name: str
+    envs: list[str]
+    conditions: dict[str, str | dict[str, Any]]
+    methods: list[str]
+    seeds: list[int]
+    n_timesteps: dict[str, int]
+    eval_freq: int = 10_000
+    eval_episodes: int = 5
+    profile: str = "cpu"
+    params: dict[str, Any] = field(default_factory=dict)
+    references: list[str] = field(default_factory=list)
+    description: str = ""
+
+    def cells(self) -> list[Cell]:
+        """Every cell, in the order they start: per env and seed, the methods then the references."""
+        cells = []
+        for env_id in self.envs:
+            for seed in self.seeds:
+                for condition in self.conditions:
+                    cells += [Cell(env_id, condition, method, seed) for method in self.methods]
+                cells += [Cell(env_id, "specified", ref, seed) for ref in self.references]
+        return cells
+
+    def env_kwargs(self, cell: Cell) -> dict[str, Any]:
+        """The human side of a cell: its condition's env kwargs (references: the default human)."""
+        if cell.is_reference:
+            return {"access_budget": 1.0}
+        return condition_env_kwargs(self.conditions[cell.condition], cell.env_id)
+
+    def profile_entries(self) -> dict[str, Any]:
+        """The profile's hyperparameter entries (a loaded, validated zoo file)."""
+        return validate_zoo_config(self.profile if self.profile in PROFILES else Path(self.profile))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "envs": self.envs,
+            "conditions": self.conditions,
+            "methods": self.methods,
+            "seeds": self.seeds,
+            "n_timesteps": self.n_timesteps,
+            "eval_freq": self.eval_freq,
+            "eval_episodes": self.eval_episodes,
+            "profile": self.profile,
+            "params": self.params,
+            "references": self.references,
+        }
+
+
+def _check_type(key: str, value: Any, where: str) -> None:
+    allowed = _SPEC_KEYS[key]
+    allowed = allowed if isinstance(allowed, tuple) else (allowed,)
+    if not isinstance(value, allowed) or isinstance(value, bool):
+        names = " or ".join(t.__name__ for t in allowed)
+        raise ExperimentSpecError(f"{where}: {key}={value!r} must be {names}")
+
+
+def _check_env_id(env_id: Any, where: str) -> str:
+    if env_id not in DOMAINS:
+        raise ExperimentSpecError(f"{where}: unknown env id {env_id!r}{_closest(env_id, list(DOMAINS))}")
+    return env_id
+
+
+def _check_condition(condition: Any, env_ids: Sequence[str], where: str) -> None:
+    if isinstance(condition, str):
+        if condition not in CONDITIONS:
+            raise ExperimentSpecError(f"{where}: unknown condition {condition!r}{_closest(condition, list(CONDITIONS))}")
+    elif isinstance(condition, Mapping):
+        for key in condition:
+            if key not in (*_CONDITION_KWARGS, "name"):
+                raise ExperimentSpecError(
+                    f"{where}: unknown key {key!r} in condition {dict(condition)}{_closest(key, [*_CONDITION_KWARGS, 'name'])}"
+                )
+        if "access_budget" in condition:
+            try:
+                check_access_budget(condition["access_budget"])
+            except ValueError as error:
+                raise ExperimentSpecError(f"{where}: condition {dict(condition)}: {error}") from None
+    else:
+        raise ExperimentSpecError(
+            f"{where}: a condition is a name {sorted(CONDITIONS)} or a mapping of env kwargs, got {condition!r}"
+        )
+    for env_id in env_ids:  # e.g. "flexible" on a domain that ships one oracle
+        kwargs = condition_env_kwargs(condition, env_id)
+        try:
+            domain_human_policies(env_id, kwargs.get("human_policies"))
+        except ValueError as error:
+            raise ExperimentSpecError(f"{where}: condition {_condition_name(condition)!r}: {error}") from None
+
+
+def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> ExperimentSpec:
+    """Read and check a spec; nothing is built or trained.
+
+    :param spec: a path, a shipped spec's name (``"figure4"``), or the loaded mapping.
+    :param name: the spec's name (default: the file stem, or ``"experiment"``).
+    :raises ExperimentSpecError: naming the first bad key or value.
+    """
+    if isinstance(spec, Mapping):
+        data, where = dict(spec), name or "experiment"
+    else:
+        path = spec_path(spec)
+        where, name = str(path), name or path.stem
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as error:
+            raise ExperimentSpecError(f"{where}: not valid YAML: {error}") from None
+    if not isinstance(data, dict):
+        raise ExperimentSpecError(f"{where}: a spec is a mapping with the keys {sorted(_SPEC_KEYS)}")
+    for key, value in data.items():
+        if key not in _SPEC_KEYS:
+            raise ExperimentSpecError(f"{where}: unknown key {key!r}{_closest(key, list(_SPEC_KEYS))}")
+        _check_type(key, value, where)
+    for key in _REQUIRED:
+        if key not in data:
+            raise ExperimentSpecError(f"{where}: missing key {key!r}")
+        if not data[key] and key != "n_timesteps":
+            raise ExperimentSpecError(f"{where}: {key} is empty")
+    envs = [_check_env_id(e, where) for e in data["envs"]]
+    if len(set(envs)) != len(envs):
+        raise ExperimentSpecError(f"{where}: envs lists an env twice: {envs}")
+    conditions: dict[str, Any] = {}
+    for condition in data["conditions"]:
+        _check_condition(condition, envs, where)
+        label = _condition_name(condition)
+        if label in conditions:
+            raise ExperimentSpecError(f"{where}: condition {label!r} is listed twice")
+        conditions[label] = condition
+    for method in data["methods"]:
+        if method not in METHODS:
+            raise ExperimentSpecError(f"{where}: unknown method {method!r}{_closest(method, list(METHODS))}")
+    for ref in data.get("references", []):
+        if ref not in REFERENCES:
+            raise ExperimentSpecError(f"{where}: unknown reference {ref!r}{_closest(ref, list(REFERENCES))}")
+    seeds = data["seeds"]
+    if not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise ExperimentSpecError(f"{where}: seeds must be distinct non-negative integers, got {seeds!r}")
+    steps = data["n_timesteps"]
+    if isinstance(steps, dict):
+        for env_id in steps:
+            _check_env_id(env_id, f"{where}: n_timesteps")
+        missing = [e for e in envs if e not in steps]
+        if missing:
+            raise ExperimentSpecError(f"{where}: n_timesteps has no value for {missing}")
+        steps = {e: steps[e] for e in envs}
+    else:
+        steps = dict.fromkeys(envs, steps)
+    for env_id, value in steps.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0 or int(value) != value:
+            raise ExperimentSpecError(f"{where}: n_timesteps for {env_id} must be a positive integer, got {value!r}")
+    for key in ("eval_freq", "eval_episodes"):
+        if key in data and data[key] <= 0:
+            raise ExperimentSpecError(f"{where}: {key} must be a positive integer, got {data[key]!r}")
+    profile = data.get("profile", "cpu")
+    if profile not in PROFILES:
+        candidate = Path(profile) if Path(profile).is_absolute() or isinstance(spec, Mapping) else Path(where).parent / profile
+        if not candidate.is_file():
+            raise ExperimentSpecError(f"{where}: profile {profile!r} is neither {sorted(PROFILES)} nor a file")
+        profile = str(candidate.resolve())
+    result = ExperimentSpec(
+        name=name or "experiment",
+        envs=envs,
+        conditions=conditions,
+        methods=list(data["methods"]),
+        seeds=list(seeds),
+        n_timesteps={e: int(v) for e, v in steps.items()},
+        eval_freq=int(data.get("eval_freq", 10_000)),
+        eval_episodes=int(data.get("eval_episodes", 5)),
+        profile=profile,
+        params=dict(data.get("params") or {}),
+        references=list(data.get("references", [])),
+        description=str(data.get("description", "")),
+    )
+    try:
+        entries = result.profile_entries()
+    except ZooConfigError as error:
+        raise ExperimentSpecError(f"{where}: profile: {error}") from None
+    for env_id in envs:
+        entry = entries.get(env_id, entries.get("default"))
+        if entry is None:
+            raise ExperimentSpecError(f"{where}: the profile {profile!r} has no entry for {env_id}")
+        try:
+            check_entry(env_id, {**entry, **result.params}, f"{where} params")
+        except ZooConfigError as error:
+            raise ExperimentSpecError(str(error)) from None
+    return result
