@@ -1,0 +1,552 @@
+"""The report of a grid: one tidy table, the paper's figures, an aggregate with CIs, and claims.
+
+:func:`write_report` reads every cell's ``evaluations.json`` under the output folder and writes
+
+* ``results.csv``: one row per cell and evaluation (:data:`RESULT_COLUMNS`, and ``finished``);
+* ``figure4.png/.pdf``: a row per env; columns (a) flexible vs specified, (b) no access,
+  (c) partial access (each against specified, dotted); a line per method, mean +/- std over
+  seeds; SB3 SAC on the true reward in grey where the grid has it;
+* ``figure5.png/.pdf``: a panel per env, the methods under Specified Orchestration;
+* ``aggregate.png/.pdf``: the IQM and 95% stratified-bootstrap CIs (``rliable``) of the final
+  normalised score per method and condition;
+* ``claims.md``: per claim of the paper, the numbers measured, their CIs, the scale, a verdict.
+
+The normalised score is 0 for a random AI agent with the default human and 1 for the expert's
+own AI half with it (the team sanity band, :func:`~sb3_teampref.evaluation.team_sanity_band`);
+for a domain without such an expert (a scripted default human), 1 is the final return of the
+grid's SAC reference on the true reward, and without that the domain is left out of the
+aggregate. Only finished cells enter the aggregate and the claims; the figures also draw the
+evaluations of unfinished cells so far.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_teampref.experiments.cell import CELL_FILES, read_json
+from sb3_teampref.experiments.spec import Cell, ExperimentSpec
+
+__all__ = [
+    "NEAR_OPTIMAL",
+    "RESULT_COLUMNS",
+    "Claim",
+    "claims_markdown",
+    "collect_results",
+    "evaluate_claims",
+    "final_scores",
+    "load_results",
+    "plot_figure4",
+    "plot_figure5",
+    "sanity_bands",
+    "write_report",
+]
+
+RESULT_COLUMNS = (
+    "env_id",
+    "condition",
+    "method",
+    "seed",
+    "timestep",
+    "return_mean",
+    "return_std",
+    "success_rate",
+    "labels",
+    "wall_seconds",
+)
+#: Claim 5's threshold: a normalised score of at least this is "near-optimal".
+NEAR_OPTIMAL = 0.9
+#: Figure 4's columns: the condition each one sets against Specified Orchestration.
+FIGURE4_COLUMNS = (
+    ("flexible", "(a) Human Flexibility"),
+    ("no_access", "(b) no access"),
+    ("partial_access", "(c) partial access"),
+)
+_METHOD_COLORS = {"pebble": "tab:blue", "rune": "tab:red", "surf": "tab:green"}
+_REFERENCE = "sac"
+_BOOTSTRAP_REPS = 5000
+
+
+def collect_results(spec: ExperimentSpec, out: str | Path):
+    """The tidy table of every evaluation written so far, as a pandas ``DataFrame``.
+
+    Its columns are :data:`RESULT_COLUMNS` plus ``finished`` (the cell has its ``result.json``).
+    """
+    import pandas as pd
+
+    rows = []
+    for cell in spec.cells():
+        folder = Path(out) / cell.key
+        evaluations = read_json(folder / CELL_FILES["evaluations"]) or []
+        finished = (folder / CELL_FILES["result"]).exists()
+        for e in evaluations:
+            rows.append(
+                {
+                    "env_id": cell.env_id,
+                    "condition": cell.condition,
+                    "method": cell.method,
+                    "seed": cell.seed,
+                    **{k: e.get(k) for k in RESULT_COLUMNS[4:]},
+                    "finished": finished,
+                }
+            )
+    return pd.DataFrame(rows, columns=[*RESULT_COLUMNS, "finished"])
+
+
+def load_results(path: str | Path):
+    """A ``results.csv`` written by :func:`write_report`, as the ``DataFrame`` of :func:`collect_results`."""
+    import pandas as pd
+
+    df = pd.read_csv(path)
+    df["finished"] = df["finished"].astype(bool)
+    return df
+
+
+def sanity_bands(spec: ExperimentSpec, cache: Path, n_episodes: int = 5) -> dict[str, dict[str, Any]]:
+    """The team sanity band of each env of the grid, computed once and kept in ``cache``."""
+    from sb3_teampref.evaluation import team_sanity_band
+
+    bands = read_json(cache) or {}
+    missing = [e for e in spec.envs if e not in bands]
+    for env_id in missing:
+        bands[env_id] = team_sanity_band(env_id, n_episodes=n_episodes)
+    if missing:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.write_text(json.dumps(bands, indent=1) + "\n")
+    return bands
+
+
+def _score_range(df, env_id: str, band: dict[str, Any]) -> tuple[float, float] | None:
+    """(floor, ceiling) of the normalised score on one env, or ``None`` if it has no ceiling."""
+    floor = band["random_ai"]["mean"]
+    if "expert_ai" in band:
+        return floor, band["expert_ai"]["mean"]
+    ref = _final(df[(df.env_id == env_id) & (df.method == _REFERENCE)])
+    if ref.empty:
+        return None
+    return floor, float(ref.return_mean.mean())
+
+
+def _final(df):
+    """The last evaluation of each finished cell."""
+    done = df[df.finished]
+    if done.empty:
+        return done
+    return done.sort_values("timestep").groupby(["env_id", "condition", "method", "seed"], as_index=False).last()
+
+
+def final_scores(df, bands: dict[str, dict[str, Any]]) -> dict[tuple[str, str], dict[str, np.ndarray]]:
+    """Final normalised scores: ``{(method, condition): {env_id: scores over seeds}}``."""
+    final = _final(df)
+    scores: dict[tuple[str, str], dict[str, np.ndarray]] = {}
+    for (method, condition, env_id), group in final.groupby(["method", "condition", "env_id"]):
+        span = _score_range(df, env_id, bands[env_id])
+        if span is None:
+            continue
+        floor, ceiling = span
+        values = (group.sort_values("seed").return_mean.to_numpy(dtype=float) - floor) / (ceiling - floor)
+        scores.setdefault((method, condition), {})[env_id] = values
+    return scores
+
+
+def _matrix(per_env: dict[str, np.ndarray], envs: Sequence[str] | None = None) -> np.ndarray | None:
+    """``(runs x tasks)`` for rliable: the envs asked for, truncated to their common seed count."""
+    envs = [e for e in (envs or per_env) if e in per_env]
+    if not envs:
+        return None
+    n = min(len(per_env[e]) for e in envs)
+    if n == 0:
+        return None
+    return np.stack([per_env[e][:n] for e in envs], axis=1)
+
+
+def _iqm_ci(matrices: dict[str, np.ndarray], seed: int = 0) -> dict[str, tuple[float, float, float]]:
+    """IQM and its 95% stratified-bootstrap CI (rliable) of each ``(runs x tasks)`` matrix."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    if not matrices:
+        return {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # arch's random_state deprecation, inside rliable
+        point, interval = rly.get_interval_estimates(
+            matrices,
+            lambda x: np.array([metrics.aggregate_iqm(x)]),
+            reps=_BOOTSTRAP_REPS,
+            random_state=np.random.RandomState(seed),
+        )
+    return {k: _estimate(point[k][0], interval[k][:, 0], len(m)) for k, m in matrices.items()}
+
+
+def _estimate(point: float, interval: np.ndarray, n_runs: int) -> tuple[float, float, float]:
+    """(point, low, high); a single run has no CI (NaN bounds: every verdict is inconclusive)."""
+    if n_runs < 2:
+        return float(point), float("nan"), float("nan")
+    return float(point), float(interval[0]), float(interval[1])
+
+
+def _mean_ci(values: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """Mean and 95% bootstrap CI (rliable, over runs) of paired differences."""
+    from rliable import library as rly
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        point, interval = rly.get_interval_estimates(
+            {"d": values.reshape(-1, 1)},
+            lambda x: np.array([np.mean(x)]),
+            reps=_BOOTSTRAP_REPS,
+            random_state=np.random.RandomState(seed),
+        )
+    return _estimate(point["d"][0], interval["d"][:, 0], len(values))
+
+
+def _verdict(a: tuple[float, float, float], b: tuple[float, float, float]) -> str:
+    """``a > b``: holds when a's CI lies above b's, does not hold when below, else inconclusive."""
+    if a[1] > b[2]:
+        return "holds"
+    if a[2] < b[1]:
+        return "does not hold"
+    return "inconclusive"
+
+
+def _combine(verdicts: Sequence[str]) -> str:
+    if not verdicts:
+        return "not measured"
+    if all(v == "holds" for v in verdicts):
+        return "holds"
+    if any(v == "does not hold" for v in verdicts):
+        return "does not hold"
+    return "inconclusive"
+
+
+def _fmt(x: tuple[float, float, float]) -> str:
+    if np.isnan(x[1]):
+        return f"{x[0]:.2f} (one seed: no CI)"
+    return f"{x[0]:.2f} [{x[1]:.2f}, {x[2]:.2f}]"
+
+
+@dataclass
+class Claim:
+    """One claim of the paper, as measured: ``rows`` are (what, measured value with its CI)."""
+
+    number: int
+    text: str
+    verdict: str
+    rows: list[tuple[str, str]]
+    note: str = ""
+
+
+def evaluate_claims(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) -> list[Claim]:
+    """The paper's five claims (sections 6.3, 6.4) against the finished cells of the grid."""
+    scores = final_scores(df, bands)
+    methods = spec.methods
+    claims = []
+
+    def pairwise(cond_a: str, cond_b: str, envs: Sequence[str] | None = None) -> tuple[list[str], list[tuple[str, str]]]:
+        verdicts, rows = [], []
+        for method in methods:
+            a, b = scores.get((method, cond_a)), scores.get((method, cond_b))
+            if not a or not b:
+                continue
+            common = [e for e in (envs or spec.envs) if e in a and e in b]
+            if not common:
+                continue
+            est = _iqm_ci({cond_a: _matrix(a, common), cond_b: _matrix(b, common)})
+            verdict = _verdict(est[cond_a], est[cond_b])
+            verdicts.append(verdict)
+            rows.append(
+                (
+                    f"{method}: {cond_a} vs {cond_b} ({', '.join(common)})",
+                    f"{_fmt(est[cond_a])} vs {_fmt(est[cond_b])}: {verdict}",
+                )
+            )
+        return verdicts, rows
+
+    v, rows = pairwise("specified", "flexible")
+    claims.append(Claim(1, "Specified Orchestration beats Human Flexibility with 3 policies.", _combine(v), rows))
+    v, rows = pairwise("specified", "no_access")
+    claims.append(Claim(2, "No access falls below Specified Orchestration, for every method.", _combine(v), rows))
+
+    # 3: the drop when access ends (paired per seed), then partial between no access and full access.
+    final = df.copy()
+    verdicts, rows = [], []
+    for method in methods:
+        for env_id in spec.envs:
+            if "partial_access" not in spec.conditions:
+                continue
+            cell_df = final[
+                (final.env_id == env_id) & (final.method == method) & (final.condition == "partial_access") & final.finished
+            ]
+            if cell_df.empty:
+                continue
+            budget = spec.env_kwargs(Cell(env_id, "partial_access", method, 0)).get("access_budget", 1.0)
+            end = round(budget * spec.n_timesteps[env_id])
+            span = _score_range(df, env_id, bands[env_id])
+            if span is None:
+                continue
+            drops = []
+            for _, seed_df in cell_df.groupby("seed"):
+                before = seed_df[seed_df.timestep <= end].sort_values("timestep")
+                after = seed_df[seed_df.timestep > end].sort_values("timestep")
+                if before.empty or after.empty:
+                    continue
+                drops.append((before.return_mean.iloc[-1] - after.return_mean.iloc[0]) / (span[1] - span[0]))
+            if drops:
+                est = _mean_ci(np.array(drops))
+                verdict = "holds" if est[1] > 0 else "does not hold" if est[2] < 0 else "inconclusive"
+                verdicts.append(verdict)
+                rows.append(
+                    (
+                        f"{method} on {env_id}: score at the last evaluation with access (step <= {end}) minus the next one",
+                        f"drop {_fmt(est)}: {verdict}",
+                    )
+                )
+        a, lo, hi = (scores.get((method, c)) for c in ("partial_access", "no_access", "specified"))
+        if a and lo and hi:
+            common = [e for e in spec.envs if e in a and e in lo and e in hi]
+            if common:
+                est = _iqm_ci({c: _matrix(s, common) for c, s in (("partial", a), ("none", lo), ("full", hi))})
+                between = _combine([_verdict(est["partial"], est["none"]), _verdict(est["full"], est["partial"])])
+                verdicts.append(between)
+                rows.append(
+                    (
+                        f"{method}: final score, no access < partial < full ({', '.join(common)})",
+                        f"{_fmt(est['none'])} < {_fmt(est['partial'])} < {_fmt(est['full'])}: {between}",
+                    )
+                )
+    claims.append(
+        Claim(3, "Partial access drops once access ends, and ends between no access and full access.", _combine(verdicts), rows)
+    )
+
+    fig5_envs = ["MAWalker-v0", "MAHopper-v0", "MAAnt-v0", "MASwimmer-v0"]
+    verdicts, rows = [], []
+    rune = scores.get(("rune", "specified"))
+    for other in ("surf", "pebble"):
+        b = scores.get((other, "specified"))
+        if not rune or not b:
+            continue
+        common = [e for e in fig5_envs if e in rune and e in b]
+        if not common:
+            continue
+        est = _iqm_ci({"rune": _matrix(rune, common), other: _matrix(b, common)})
+        verdict = _verdict(est["rune"], est[other])
+        verdicts.append(verdict)
+        rows.append((f"rune vs {other} ({', '.join(common)})", f"{_fmt(est['rune'])} vs {_fmt(est[other])}: {verdict}"))
+    claims.append(
+        Claim(
+            4,
+            "Under Specified Orchestration, RUNE >= SURF and PEBBLE on Walker, Hopper, Ant and Swimmer.",
+            _combine(verdicts),
+            rows,
+            note="holds: RUNE's CI above the other's; inconclusive: the CIs overlap (equal within noise).",
+        )
+    )
+
+    verdicts, rows = [], []
+    for method in methods:
+        s = scores.get((method, "specified"))
+        if not s:
+            continue
+        est = _iqm_ci({method: _matrix(s)})[method]
+        verdict = "holds" if est[1] >= NEAR_OPTIMAL else "does not hold" if est[2] < NEAR_OPTIMAL else "inconclusive"
+        verdicts.append(verdict)
+        rows.append(
+            (f"{method}: final normalised score ({', '.join(s)})", f"{_fmt(est)} (near-optimal: >= {NEAR_OPTIMAL}): {verdict}")
+        )
+    claims.append(
+        Claim(
+            5,
+            "Under Specified Orchestration, all three methods reach near-optimal returns.",
+            _combine(verdicts)
+            if len(verdicts) == 3
+            else ("not measured" if not verdicts else _combine(verdicts) + " (for the methods run)"),
+            rows,
+        )
+    )
+    return claims
+
+
+def _scale(spec: ExperimentSpec, df) -> str:
+    done = df[df.finished].groupby(["env_id", "condition", "method", "seed"]).ngroups if not df.empty else 0
+    steps = ", ".join(f"{e} {n:,}" for e, n in spec.n_timesteps.items())
+    return (
+        f"Grid `{spec.name}`: {done} of {len(spec.cells())} cells finished; envs and steps: {steps}; "
+        f"methods {spec.methods}; conditions {list(spec.conditions)}; seeds {spec.seeds}; profile `{Path(spec.profile).name}`"
+        + (f"; params {spec.params}" if spec.params else "")
+        + f"; {spec.eval_episodes} evaluation episodes with the real human and full access."
+    )
+
+
+def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) -> str:
+    """``claims.md``: a summary table of final returns, then each claim with its verdict."""
+    claims = evaluate_claims(spec, df, bands)
+    lines = [f"# Claims of the paper, measured: `{spec.name}`", "", _scale(spec, df), ""]
+    lines += [
+        "Scores are normalised per env: 0 = random AI agent with the default human, 1 = the expert's own AI half "
+        "(or the SAC reference where there is no expert). Estimates are IQMs over seeds (and envs) with 95% "
+        "stratified-bootstrap CIs (rliable). Verdict: *holds* when the CIs are apart in the claimed direction, "
+        "*does not hold* when apart the other way, *inconclusive* when they overlap.",
+        "",
+        "| # | claim | verdict |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {c.number} | {c.text} | **{c.verdict}** |" for c in claims]
+    lines += [
+        "",
+        "## Final returns",
+        "",
+        "| env | condition | method | seeds | final return (mean ± std) | labels |",
+        "|---|---|---|---|---|---|",
+    ]
+    final = _final(df)
+    for (env_id, condition, method), g in final.groupby(["env_id", "condition", "method"], sort=False):
+        labels = "" if g.labels.isna().all() else f"{g.labels.mean():.0f}"
+        returns = f"{g.return_mean.mean():.0f} ± {g.return_mean.std(ddof=0):.0f}"
+        lines.append(f"| {env_id} | {condition} | {method} | {len(g)} | {returns} | {labels} |")
+    for env_id in spec.envs:
+        band = bands.get(env_id, {})
+        parts = [f"{k} {v['mean']:.0f} ± {v['std']:.0f}" for k, v in band.items()]
+        lines.append(f"\nSanity band, {env_id}: {'; '.join(parts)}.")
+    for c in claims:
+        lines += ["", f"## Claim {c.number}: {c.verdict}", "", c.text, ""]
+        if c.rows:
+            lines += ["| comparison | measured (IQM [95% CI]) |", "|---|---|"] + [f"| {a} | {b} |" for a, b in c.rows]
+        else:
+            lines.append("Not measured by this grid (the cells it needs are not in it, or not finished).")
+        if c.note:
+            lines += ["", c.note]
+    return "\n".join(lines) + "\n"
+
+
+def _curves(ax, df, env_id: str, condition: str, method: str, **style: Any) -> bool:
+    sub = df[(df.env_id == env_id) & (df.condition == condition) & (df.method == method)]
+    if sub.empty:
+        return False
+    grouped = sub.groupby("timestep").return_mean
+    mean, std, n = grouped.mean(), grouped.std(ddof=0).fillna(0), grouped.count()
+    label = style.pop("label")
+    ax.plot(mean.index, mean.to_numpy(), label=f"{label} (n={n.max()})", **style)
+    ax.fill_between(mean.index, (mean - std).to_numpy(), (mean + std).to_numpy(), alpha=0.15, color=style.get("color"))
+    return True
+
+
+def _save(fig, path: Path) -> list[Path]:
+    fig.tight_layout()
+    written = []
+    for suffix in (".png", ".pdf"):
+        fig.savefig(path.with_suffix(suffix), dpi=120)
+        written.append(path.with_suffix(suffix))
+    return written
+
+
+def _band_lines(ax, band: dict[str, Any]) -> None:
+    if "expert_ai" in band:
+        ax.axhline(band["expert_ai"]["mean"], color="gray", ls="--", lw=0.8)
+    ax.axhline(band["random_ai"]["mean"], color="gray", ls=":", lw=0.8)
+
+
+def plot_figure4(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
+    """Figure 4's layout: a row per env, a column per condition against specified."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    columns = [(c, title) for c, title in FIGURE4_COLUMNS if c in spec.conditions]
+    if not columns or "specified" not in spec.conditions:
+        return []
+    fig, axes = plt.subplots(len(spec.envs), len(columns), figsize=(4.5 * len(columns), 3.4 * len(spec.envs)), squeeze=False)
+    for row, env_id in enumerate(spec.envs):
+        for col, (condition, title) in enumerate(columns):
+            ax = axes[row][col]
+            for method in spec.methods:
+                color = _METHOD_COLORS.get(method)
+                _curves(ax, df, env_id, condition, method, color=color, label=f"{method}, {condition}")
+                _curves(ax, df, env_id, "specified", method, color=color, ls=":", label=f"{method}, specified")
+            if _REFERENCE in spec.references:
+                _curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
+            _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
+            ax.set_title(f"{env_id}: {title}", fontsize=9)
+            ax.set_xlabel("env steps")
+            if col == 0:
+                ax.set_ylabel("true team return (real human)")
+            ax.legend(fontsize=6)
+    return _save(fig, path)
+
+
+def plot_figure5(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
+    """Figure 5's layout: a panel per env, the methods under Specified Orchestration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if "specified" not in spec.conditions:
+        return []
+    fig, axes = plt.subplots(1, len(spec.envs), figsize=(4.2 * len(spec.envs), 3.4), squeeze=False)
+    for ax, env_id in zip(axes[0], spec.envs, strict=True):
+        for method in spec.methods:
+            _curves(ax, df, env_id, "specified", method, color=_METHOD_COLORS.get(method), label=method)
+        if _REFERENCE in spec.references:
+            _curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
+        _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
+        ax.set_title(f"{env_id}, Specified Orchestration", fontsize=9)
+        ax.set_xlabel("env steps")
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("true team return (real human)")
+    return _save(fig, path)
+
+
+def plot_aggregate(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
+    """IQM and 95% CIs of the final normalised score per method and condition (rliable)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scores = final_scores(df, bands)
+    matrices = {f"{m}, {c}": mat for (m, c), per_env in sorted(scores.items()) if (mat := _matrix(per_env)) is not None}
+    if not matrices:
+        return []
+    est = _iqm_ci(matrices)
+    names = list(matrices)
+    fig, ax = plt.subplots(figsize=(6, 0.45 * len(names) + 1.2))
+    for i, name in enumerate(names):
+        point, lo, hi = est[name]
+        ax.plot([lo, hi], [i, i], color="tab:blue", lw=6, alpha=0.5, solid_capstyle="butt")
+        ax.plot([point], [i], "k|", ms=14)
+    ax.set_yticks(range(len(names)), names, fontsize=8)
+    ax.axvline(1.0, color="gray", ls="--", lw=0.8)
+    ax.axvline(0.0, color="gray", ls=":", lw=0.8)
+    ax.set_xlabel("final normalised score: IQM and 95% bootstrap CI (0 random AI, 1 expert's AI half)")
+    ax.set_title(f"{spec.name}: {', '.join(spec.envs)}", fontsize=9)
+    return _save(fig, path)
+
+
+def write_report(spec: ExperimentSpec, out: str | Path, report_dir: str | Path | None = None) -> list[Path]:
+    """Write ``results.csv``, the figures and ``claims.md``; return the paths written.
+
+    :param spec: the grid.
+    :param out: its output folder (the cells' folders).
+    :param report_dir: where to write (default: ``out``); it also caches the sanity bands.
+    """
+    out = Path(out)
+    report_dir = Path(report_dir) if report_dir is not None else out
+    report_dir.mkdir(parents=True, exist_ok=True)
+    df = collect_results(spec, out)
+    csv = report_dir / "results.csv"
+    df.to_csv(csv, index=False)
+    written = [csv]
+    bands = sanity_bands(spec, report_dir / "sanity_band.json")
+    written += plot_figure4(spec, df, bands, report_dir / "figure4")
+    written += plot_figure5(spec, df, bands, report_dir / "figure5")
+    written += plot_aggregate(spec, df, bands, report_dir / "aggregate")
+    claims = report_dir / "claims.md"
+    claims.write_text(claims_markdown(spec, df, bands))
+    return [*written, claims]

@@ -1,0 +1,307 @@
+"""Experiment grids: specs checked whole, real cells through both backends, kill -9 and resume, the report."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from sb3_teampref import PreferenceDataset, TeamPbrlSAC
+from sb3_teampref.experiments.cell import CELL_FILES, cell_hyperparams, run_cell
+from sb3_teampref.experiments.report import RESULT_COLUMNS, evaluate_claims, load_results, write_report
+from sb3_teampref.experiments.runner import experiment_status, filter_cells, run_experiment
+from sb3_teampref.experiments.spec import ExperimentSpecError, load_spec, shipped_specs
+
+CLI = str(Path(sys.executable).parent / "sb3-teampref")
+# MAHopper: an untrained team falls within tens of steps, so evaluations are short.
+TINY_PARAMS = dict(
+    learning_starts=100,
+    unsupervised_steps=100,
+    feedback_freq=100,
+    queries_per_session=4,
+    max_labels=12,
+    segment_length=10,
+    reset_critic_updates=5,
+    batch_size=32,
+)
+
+
+def tiny_spec(tmp_path, **overrides):
+    spec = dict(
+        envs=["MAHopper-v0"],
+        conditions=["specified"],
+        methods=["pebble"],
+        seeds=[0],
+        n_timesteps=500,
+        eval_freq=250,
+        eval_episodes=1,
+        profile="cpu",
+        params=TINY_PARAMS,
+        references=["sac"],
+    )
+    spec.update(overrides)
+    path = tmp_path / "tiny.yml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+# ---------------------------------------------------------------------- specs
+def test_shipped_specs_load_with_the_papers_grids():
+    assert {"figure4", "figure5", "appendix_highway", "figure4_cheetah_cpu"} <= set(shipped_specs())
+    fig4 = load_spec("figure4")
+    assert fig4.envs == ["MAHighwayRight-v0", "MAHalfCheetah-v0"] and fig4.profile == "paper"
+    assert len(fig4.cells()) == 2 * 4 * 3 * 3 + 2 * 3  # + one SAC reference per env and seed
+    assert fig4.n_timesteps == {"MAHighwayRight-v0": 100_000, "MAHalfCheetah-v0": 1_000_000}
+    assert load_spec("figure5").conditions == {"specified": "specified"}
+    cpu = load_spec("figure4_cheetah_cpu")
+    assert len(cpu.cells()) == 4 * 3 + 3
+    # conditions name the paper's human side, per family
+    cheetah = next(c for c in cpu.cells() if c.condition == "partial_access")
+    assert cpu.env_kwargs(cheetah) == {"access_budget": 0.1}
+    highway = next(c for c in fig4.cells() if c.condition == "partial_access" and c.env_id.startswith("MAHighway"))
+    assert fig4.env_kwargs(highway) == {"access_budget": 0.5}
+    flexible = next(c for c in cpu.cells() if c.condition == "flexible")
+    assert cpu.env_kwargs(flexible) == {"human_policies": "flexible", "access_budget": 1.0}
+    sac = next(c for c in cpu.cells() if c.method == "sac")
+    assert cpu.env_kwargs(sac) == {"access_budget": 1.0} and sac.condition == "specified"
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"methdos": ["pebble"]}, "unknown key 'methdos'; did you mean 'methods'?"),
+        ({"envs": ["MAHalfCheeta-v0"]}, "unknown env id 'MAHalfCheeta-v0'; did you mean 'MAHalfCheetah-v0'?"),
+        ({"conditions": ["flexibel"]}, "unknown condition 'flexibel'; did you mean 'flexible'?"),
+        ({"methods": ["pebbel"]}, "unknown method 'pebbel'; did you mean 'pebble'?"),
+        ({"references": ["sacc"]}, "unknown reference 'sacc'; did you mean 'sac'?"),
+        ({"seeds": [0, 0]}, "seeds must be distinct non-negative integers"),
+        ({"n_timesteps": {"MAHalfCheetah-v0": 100}}, "n_timesteps has no value for ['MAHopper-v0']"),
+        ({"n_timesteps": -5}, "n_timesteps for MAHopper-v0 must be a positive integer, got -5"),
+        ({"params": {"feedbak_freq": 10}}, "unknown hyperparameter 'feedbak_freq'; did you mean 'feedback_freq'?"),
+        ({"params": {"max_labels": "many"}}, "max_labels='many'"),
+        ({"profile": "gpu"}, "profile 'gpu' is neither ['cpu', 'paper'] nor a file"),
+        ({"conditions": ["flexible"]}, "MAHopper-v0 ships a single human oracle"),
+        ({"conditions": [{"access_budget": 1.5}]}, "access_budget"),
+        ({"conditions": [{"acess_budget": 0.5}]}, "unknown key 'acess_budget' in condition"),
+    ],
+)
+def test_a_bad_spec_stops_before_anything_runs_naming_the_value(tmp_path, change, message):
+    with pytest.raises(ExperimentSpecError) as error:
+        load_spec(tiny_spec(tmp_path, **change))
+    assert message in str(error.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_condition_can_be_a_mapping_of_env_kwargs_and_only_filters_cells(tmp_path):
+    spec = load_spec(tiny_spec(tmp_path, conditions=["specified", {"name": "budget_0.3", "access_budget": 0.3}], seeds=[0, 1]))
+    assert list(spec.conditions) == ["specified", "budget_0.3"]
+    budget = [c for c in spec.cells() if c.condition == "budget_0.3"]
+    assert len(budget) == 2 and spec.env_kwargs(budget[0]) == {"access_budget": 0.3}
+    assert [c.key for c in filter_cells(spec.cells(), ["method=sac", "seed=1"])] == ["MAHopper-v0/specified/sac/seed_1"]
+    with pytest.raises(ExperimentSpecError, match=r"no cell has method \['rune'\]"):
+        filter_cells(spec.cells(), ["method=rune"])
+    with pytest.raises(ExperimentSpecError, match="expected KEY=VALUE"):
+        filter_cells(spec.cells(), ["colour=red"])
+
+
+def test_cell_hyperparams_merge_profile_params_and_method():
+    spec = load_spec("figure4")
+    surf_highway = next(c for c in spec.cells() if c.method == "surf" and c.env_id == "MAHighwayRight-v0")
+    hp = cell_hyperparams(spec, surf_highway)
+    assert hp["method"] == "surf" and hp["segment_length"] == 15  # Table 7
+    assert hp["policy_kwargs"] == "dict(net_arch=[1024, 1024])" and hp["buffer_size"] == 100_000
+    sac = next(c for c in spec.cells() if c.method == "sac")
+    hp = cell_hyperparams(spec, sac)
+    assert "max_labels" not in hp and "method" not in hp and hp["batch_size"] == 1024
+
+
+# ---------------------------------------------------------------------- cells and backends
+def _check_finished_grid(spec, out):
+    statuses = experiment_status(spec, out)
+    assert [s.state for s in statuses] == ["done", "done"]
+    pebble = out / "MAHopper-v0/specified/pebble/seed_0"
+    config = json.loads((pebble / CELL_FILES["config"]).read_text())
+    assert config["cell"]["seed"] == 0 and config["hyperparams"]["max_labels"] == 12
+    assert {"torch", "stable_baselines3", "sb3_teampref"} <= set(config["versions"]) and "git_commit" in config
+    result = json.loads((pebble / CELL_FILES["result"]).read_text())
+    assert result["labels"] == 12 and result["timestep"] == 500 and result["wall_seconds"] > 0
+    evaluations = json.loads((pebble / CELL_FILES["evaluations"]).read_text())
+    assert [e["timestep"] for e in evaluations] == [250, 500]
+    model = TeamPbrlSAC.load(pebble / CELL_FILES["model"])
+    labels = PreferenceDataset.load(pebble / CELL_FILES["labels"])
+    np.testing.assert_array_equal(labels.labels, model.preferences.labels)
+    assert model.num_timesteps == 500 and model.feedback_sessions == 3
+    assert not (pebble / CELL_FILES["checkpoint"]).exists()  # the final model replaces it
+
+
+def test_a_two_cell_grid_runs_on_the_local_pool_and_is_not_run_again(tmp_path):
+    spec = load_spec(tiny_spec(tmp_path))
+    out = tmp_path / "out"
+    outcomes = run_experiment(spec, out, workers=2, progress_bar=False)
+    assert outcomes == {"MAHopper-v0/specified/pebble/seed_0": "done", "MAHopper-v0/specified/sac/seed_0": "done"}
+    _check_finished_grid(spec, out)
+    stamp = (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["result"]).stat().st_mtime_ns
+    assert run_experiment(spec, out, workers=2, progress_bar=False) == {}  # nothing left to run
+    assert (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["result"]).stat().st_mtime_ns == stamp
+
+
+def test_a_two_cell_grid_runs_as_ray_tasks(tmp_path):
+    ray = pytest.importorskip("ray")
+    spec = load_spec(tiny_spec(tmp_path))
+    out = tmp_path / "out"
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        outcomes = run_experiment(spec, out, backend="ray", progress_bar=False)
+    finally:
+        ray.shutdown()
+    assert set(outcomes.values()) == {"done"} and len(outcomes) == 2
+    _check_finished_grid(spec, out)
+
+
+def test_a_failing_cell_keeps_its_traceback_and_the_others_go_on(tmp_path):
+    # Valid types, so the spec passes; TeamPbrlSAC refuses a segment longer than the episode.
+    spec = load_spec(tiny_spec(tmp_path, params={**TINY_PARAMS, "segment_length": 5000}))
+    out = tmp_path / "out"
+    outcomes = run_experiment(spec, out, workers=1, progress_bar=False)
+    assert outcomes == {"MAHopper-v0/specified/pebble/seed_0": "failed", "MAHopper-v0/specified/sac/seed_0": "done"}
+    error = (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["error"]).read_text()
+    assert "Traceback" in error and "segment_length=5000 is longer than the episode limit" in error
+    status = {s.cell.method: s for s in experiment_status(spec, out)}
+    assert status["pebble"].state == "failed" and "segment_length=5000" in status["pebble"].error
+    assert status["sac"].state == "done"
+    cli = subprocess.run(
+        [CLI, "experiment", "status", str(tmp_path / "tiny.yml"), "--out", str(out)], capture_output=True, text=True
+    )
+    assert cli.returncode == 0 and "1 done, 0 running, 1 failed, 0 todo" in cli.stdout
+
+
+def test_kill_9_mid_grid_then_the_same_command_finishes_it_without_rerun_or_lost_labels(tmp_path):
+    # Two PbRL cells one after the other; the second is killed after its second session.
+    spec_path = tiny_spec(tmp_path, seeds=[0, 1], references=[], n_timesteps=1500, eval_freq=500)
+    out = tmp_path / "out"
+    first, second = (out / f"MAHopper-v0/specified/pebble/seed_{s}" for s in (0, 1))
+    command = [CLI, "experiment", "run", str(spec_path), "--out", str(out), "--workers", "1", "--no-progress-bar", "-v", "1"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline:
+            state = (second / CELL_FILES["checkpoint"] / "state.json").exists() and PreferenceDataset.load(
+                second / CELL_FILES["labels"]
+            )
+            if state and len(state) >= 8 and (first / CELL_FILES["result"]).exists():
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail("the grid never reached its second cell's second session")
+        os.killpg(proc.pid, signal.SIGKILL)  # the runner and its worker, mid-training
+        proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert not (second / CELL_FILES["result"]).exists()
+    labels_before = PreferenceDataset.load(second / CELL_FILES["labels"])
+    first_result = (first / CELL_FILES["result"]).read_text()
+    first_stamp = (first / CELL_FILES["result"]).stat().st_mtime_ns
+
+    rerun = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stdout[-2000:] + rerun.stderr[-2000:]
+    assert "seed_1] resumed at step" in rerun.stdout and "seed_0] resumed" not in rerun.stdout
+    assert (first / CELL_FILES["result"]).read_text() == first_result  # never run again
+    assert (first / CELL_FILES["result"]).stat().st_mtime_ns == first_stamp
+    result = json.loads((second / CELL_FILES["result"]).read_text())
+    assert result["labels"] == 12 and result["timestep"] == 1500
+    labels_after = PreferenceDataset.load(second / CELL_FILES["labels"])
+    # every label of the killed run is still there, in order, and the budget was kept
+    assert len(labels_after) == 12 and len(labels_before) >= 8
+    np.testing.assert_array_equal(labels_after.labels[: len(labels_before)], labels_before.labels)
+    np.testing.assert_array_equal(labels_after.observations[: len(labels_before)], labels_before.observations)
+    assert sorted(set(labels_after.session)) == [0, 1, 2]  # no session repeated
+
+
+def test_run_cell_is_exclusive_per_cell(tmp_path):
+    import fcntl
+
+    spec = load_spec(tiny_spec(tmp_path))
+    cell = spec.cells()[0]
+    folder = tmp_path / "out" / cell.key
+    folder.mkdir(parents=True)
+    with open(folder / CELL_FILES["lock"], "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        assert run_cell(spec, cell, tmp_path / "out") == "locked"
+        assert experiment_status(spec, tmp_path / "out")[0].state == "running"
+
+
+# ---------------------------------------------------------------------- report
+def _fake_cell(out, cell_key, returns, steps, finished=True):
+    """Evaluations as a cell writes them (for report tests: no training needed to test statistics)."""
+    folder = out / cell_key
+    folder.mkdir(parents=True)
+    rows = [
+        {"timestep": t, "return_mean": r, "return_std": 1.0, "success_rate": None, "labels": 10, "wall_seconds": t / 10}
+        for t, r in zip(steps, returns, strict=True)
+    ]
+    (folder / CELL_FILES["evaluations"]).write_text(json.dumps(rows))
+    if finished:
+        (folder / CELL_FILES["result"]).write_text("{}")
+
+
+def test_report_writes_table_figures_and_claims_with_verdicts(tmp_path):
+    spec = load_spec(
+        tiny_spec(
+            tmp_path,
+            envs=["MAHalfCheetah-v0"],
+            conditions=["specified", "flexible", "no_access", "partial_access"],
+            seeds=[0, 1, 2],
+            n_timesteps=100_000,
+            eval_freq=50_000,
+        )
+    )
+    out = tmp_path / "out"
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    (tmp_path / "report").mkdir()
+    (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
+    finals = {"specified": 950, "flexible": 500, "no_access": 100, "partial_access": 300}
+    for seed in range(3):
+        for condition, final in finals.items():
+            mid = 600 if condition == "partial_access" else final / 2  # partial: high with access (10k), lower after
+            steps, returns = [10_000, 50_000, 100_000], [mid, final - 20 + 10 * seed, final + 10 * seed]
+            _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", returns, steps)
+        _fake_cell(out, f"MAHalfCheetah-v0/specified/sac/seed_{seed}", [400, 900, 990], [10_000, 50_000, 100_000])
+    _fake_cell(out, "MAHalfCheetah-v0/flexible/pebble/seed_9", [1], [10_000], finished=False)  # not in the spec: ignored
+    written = write_report(spec, out, tmp_path / "report")
+    names = {p.name for p in written}
+    assert {"results.csv", "figure4.png", "figure4.pdf", "figure5.png", "aggregate.png", "aggregate.pdf", "claims.md"} <= names
+    df = pd.read_csv(tmp_path / "report" / "results.csv")
+    assert list(df.columns[: len(RESULT_COLUMNS)]) == list(RESULT_COLUMNS) and len(df) == 15 * 3
+    claims = {c.number: c for c in evaluate_claims(spec, load_results(tmp_path / "report" / "results.csv"), band)}
+    assert claims[1].verdict == "holds"  # 0.95 vs 0.50
+    assert claims[2].verdict == "holds"
+    assert claims[3].verdict == "holds"  # 0.6 -> 0.28 after access ends; 0.1 < 0.3 < 0.95
+    assert claims[4].verdict == "not measured"  # no Walker/Hopper/Ant/Swimmer, no RUNE
+    assert claims[5].verdict.startswith("holds")  # PEBBLE 0.96 >= 0.9, the only method run
+    text = (tmp_path / "report" / "claims.md").read_text()
+    assert "| 1 | Specified Orchestration beats Human Flexibility with 3 policies. | **holds** |" in text
+    assert "MAHalfCheetah-v0 | specified | pebble | 3 | 960 ± 8 |" in text
+
+
+def test_claims_are_inconclusive_when_the_cis_overlap(tmp_path):
+    spec = load_spec(
+        tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], conditions=["specified", "no_access"], seeds=[0, 1, 2], references=[])
+    )
+    out = tmp_path / "out"
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    for seed, (a, b) in enumerate([(500, 450), (300, 520), (700, 600)]):
+        _fake_cell(out, f"MAHalfCheetah-v0/specified/pebble/seed_{seed}", [a], [500])
+        _fake_cell(out, f"MAHalfCheetah-v0/no_access/pebble/seed_{seed}", [b], [500])
+    from sb3_teampref.experiments.report import collect_results
+
+    claims = {c.number: c for c in evaluate_claims(spec, collect_results(spec, out), band)}
+    assert claims[2].verdict == "inconclusive"
+    assert claims[1].verdict == "not measured"
