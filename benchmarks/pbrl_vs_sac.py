@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import subprocess
 import sys
 import time
@@ -83,10 +82,9 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
 
     import sb3_teampref  # noqa: F401  (registers the envs)
     from sb3_teampref import TeamPbrlSAC
+    from sb3_teampref.experiments.cell import restore_checkpoint, save_checkpoint
 
     th.set_num_threads(1)
-
-    state_path = checkpoint / "state.json"
 
     class Curve(BaseCallback):
         def __init__(self, state: dict | None):
@@ -102,20 +100,9 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
             self.start = time.perf_counter()
 
         def _checkpoint(self, train_seconds: float) -> None:
-            # Written to a new folder that then replaces the old one: a run killed mid-write
-            # (a session ending) keeps its previous checkpoint intact.
-            staging, previous = checkpoint.with_name(checkpoint.name + ".new"), checkpoint.with_name(checkpoint.name + ".old")
-            shutil.rmtree(staging, ignore_errors=True)
-            staging.mkdir(parents=True)
-            self.model.save(staging / "model.zip")
-            self.model.save_replay_buffer(staging / "replay_buffer.pkl")
+            # A run killed mid-write (a session ending) keeps its previous checkpoint intact.
             curve = dict(steps=self.steps, returns=self.returns, stds=self.stds, successes=self.successes)
-            (staging / "state.json").write_text(json.dumps({**curve, "train_seconds": train_seconds}))
-            shutil.rmtree(previous, ignore_errors=True)
-            if checkpoint.exists():
-                checkpoint.rename(previous)
-            staging.rename(checkpoint)
-            shutil.rmtree(previous, ignore_errors=True)
+            save_checkpoint(self.model, checkpoint, {**curve, "train_seconds": train_seconds})
 
         def _evaluate(self):
             t0 = time.perf_counter()
@@ -142,10 +129,7 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
             return True
 
     kwargs = pbrl_kwargs(env_id)
-    previous = checkpoint.with_name(checkpoint.name + ".old")
-    if not state_path.exists() and (previous / "state.json").exists():
-        previous.rename(checkpoint)  # killed between the two renames of _checkpoint
-    state = json.loads(state_path.read_text()) if state_path.exists() else None
+    state = restore_checkpoint(checkpoint)
     if state is not None:
         cls = SAC if algo == "sac" else TeamPbrlSAC
         model = cls.load(checkpoint / "model.zip", env=gym.make(env_id) if algo == "sac" else None)
