@@ -22,6 +22,7 @@ evaluations of unfinished cells so far.
 from __future__ import annotations
 
 import json
+import shutil
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -42,8 +43,10 @@ __all__ = [
     "evaluate_claims",
     "final_scores",
     "load_results",
+    "plot_aggregate",
     "plot_figure4",
     "plot_figure5",
+    "render_report",
     "sanity_bands",
     "write_report",
 ]
@@ -529,24 +532,48 @@ def plot_aggregate(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], p
     return _save(fig, path)
 
 
-def write_report(spec: ExperimentSpec, out: str | Path, report_dir: str | Path | None = None) -> list[Path]:
-    """Write ``results.csv``, the figures and ``claims.md``; return the paths written.
+def render_report(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], report_dir: str | Path) -> list[Path]:
+    """Write ``results.csv``, the figures and ``claims.md`` from a results table; return the paths.
 
     :param spec: the grid.
-    :param out: its output folder (the cells' folders).
-    :param report_dir: where to write (default: ``out``); it also caches the sanity bands.
+    :param df: its results (:func:`collect_results`, or :func:`load_results` of a shipped table).
+    :param bands: the team sanity band per env (:func:`sanity_bands`).
+    :param report_dir: where to write.
     """
-    out = Path(out)
-    report_dir = Path(report_dir) if report_dir is not None else out
+    report_dir = Path(report_dir)
     report_dir.mkdir(parents=True, exist_ok=True)
-    df = collect_results(spec, out)
     csv = report_dir / "results.csv"
     df.to_csv(csv, index=False)
     written = [csv]
-    bands = sanity_bands(spec, report_dir / "sanity_band.json")
     written += plot_figure4(spec, df, bands, report_dir / "figure4")
     written += plot_figure5(spec, df, bands, report_dir / "figure5")
     written += plot_aggregate(spec, df, bands, report_dir / "aggregate")
     claims = report_dir / "claims.md"
     claims.write_text(claims_markdown(spec, df, bands))
     return [*written, claims]
+
+
+def write_report(spec: ExperimentSpec, out: str | Path, report_dir: str | Path | None = None) -> list[Path]:
+    """The whole report of a grid's output folder; return the paths written.
+
+    :param spec: the grid.
+    :param out: its output folder (the cells' folders).
+    :param report_dir: where to write (default: ``out``); it also caches the sanity bands. When
+        it is another folder, each cell's ``config.json``, ``evaluations.json`` and
+        ``result.json`` are copied to ``report_dir/cells/<cell>/``: the provenance of every number.
+    """
+    out = Path(out)
+    report_dir = Path(report_dir) if report_dir is not None else out
+    report_dir.mkdir(parents=True, exist_ok=True)
+    df = collect_results(spec, out)
+    bands = sanity_bands(spec, report_dir / "sanity_band.json")
+    written = render_report(spec, df, bands, report_dir)
+    if report_dir.resolve() != out.resolve():
+        for cell in spec.cells():
+            for name in ("config", "evaluations", "result"):
+                source = out / cell.key / CELL_FILES[name]
+                if source.exists():
+                    target = report_dir / "cells" / cell.key / CELL_FILES[name]
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(source, target)
+    return written
