@@ -63,7 +63,11 @@ def test_crops_stay_inside_the_stored_segment_with_lengths_in_range():
     assert (edges == 1).all()
     starts = masks.argmax(-1)
     assert len(starts.unique()) > 5
-    assert (lengths[..., 0] != lengths[..., 1]).float().mean() > 0.5  # each segment of a pair on its own
+    # SURF's code: one length per pair, shared by its two segments; independent starts
+    assert (lengths[..., 0] == lengths[..., 1]).all()
+    assert (starts[..., 0] != starts[..., 1]).float().mean() > 0.5
+    with pytest.raises(ValueError, match=r"last axis"):
+        crop_masks((3, 500), L, w)
 
 
 def test_pseudo_labels_only_above_tau():

@@ -5,11 +5,10 @@ Each reward-model batch of labelled pairs comes with ``mu`` times as many unlabe
 (drawn uniformly at every feedback session, ``unlabeled_per_query`` per labelled query).
 Every member pseudo-labels an unlabeled pair by its own prediction on the uncropped centre
 and keeps the label where its confidence is at least ``tau``; that loss enters with weight
-``lam``. Both losses are computed on *temporal crops*: each segment of a pair, labelled or
-not, gets its own crop of uniform length in ``[L - w, L + w]`` at a uniform start.
-
-The reference code (alinlab/SURF) draws one crop length per pair and independent starts; here
-each segment gets its own length too, as our design asks ("independently for each segment").
+``lam``. Both losses are computed on *temporal crops*, as SURF's code draws them: each pair,
+labelled or not, gets one crop length uniform in ``[L - w, L + w]``, shared by its two
+segments, and each segment its own uniform start. A shared length keeps the comparison fair:
+summed rewards over crops of different lengths would favour the longer one.
 """
 
 from __future__ import annotations
@@ -55,16 +54,21 @@ class SurfConfig:
 def crop_masks(
     shape: tuple[int, ...], centre_length: int, crop: int, generator: th.Generator | None = None, device=None
 ) -> th.Tensor:
-    """0/1 masks of temporal crops over stored segments.
+    """0/1 masks of temporal crops over stored segment pairs.
 
-    :param shape: leading shape of the segments, e.g. ``(E, B, 2)``.
+    :param shape: leading shape of the segments, the pair's two segments last, e.g. ``(E, B, 2)``.
     :param centre_length: ``L``; stored segments have ``L + 2 * crop`` steps.
     :param crop: ``w``.
-    :return: ``(*shape, L + 2w)`` float masks; each row is one contiguous run of ones of length
-        uniform in ``[L - w, L + w]`` starting uniformly where it fits.
+    :return: ``(*shape, L + 2w)`` float masks; each row is one contiguous run of ones starting
+        uniformly where it fits, of a length uniform in ``[L - w, L + w]`` that the two
+        segments of a pair share (SURF's code).
     """
+    if len(shape) == 0 or shape[-1] != 2:
+        raise ValueError(f"crop_masks needs the pair's two segments as the last axis of shape, got {tuple(shape)}")
     stored = centre_length + 2 * crop
-    lengths = th.randint(centre_length - crop, centre_length + crop + 1, shape, generator=generator, device=device)
+    pair_shape = (*shape[:-1], 1)
+    lengths = th.randint(centre_length - crop, centre_length + crop + 1, pair_shape, generator=generator, device=device)
+    lengths = lengths.expand(*shape)
     starts = (th.rand(shape, generator=generator, device=device) * (stored - lengths + 1)).long()
     steps = th.arange(stored, device=device)
     return ((steps >= starts[..., None]) & (steps < (starts + lengths)[..., None])).float()
