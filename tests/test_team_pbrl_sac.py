@@ -162,3 +162,26 @@ def test_first_session_waits_until_a_segment_fits():
     assert model.feedback_sessions == 0 and len(model.preferences) == 0
     model.learn(1, reset_num_timesteps=False)
     assert model.feedback_sessions == 1 and len(model.preferences) == 2
+
+
+def test_queries_come_from_the_last_100_episodes_by_default(tiny_schedule):
+    # 10-step episodes: the default window is 100 episodes = the last 1 000 transitions.
+    env = gym.make("MAHalfCheetah-v0", max_episode_steps=10)
+    schedule = {**tiny_schedule, "segment_length": 5, "feedback_freq": 1500, "buffer_size": 3000, "query_sampler": "uniform"}
+    model = TeamPbrlSAC(env, seed=0, **schedule)
+    model.learn(2000)  # sessions at 300 and 1 800: the second one may only look at steps 800..1 800
+    buffer, labels = model.replay_buffer, model.preferences
+    last = labels.session == labels.session.max()
+    assert labels.session.max() == 1 and last.sum() == 8
+    stored = buffer.observations[: buffer.n_stored, 0].astype(np.float32)
+
+    def position(first_obs):
+        (found,) = np.nonzero((stored == first_obs).all(-1))
+        assert len(found) == 1
+        return found[0]
+
+    starts = [position(segment[0]) for segment in labels.observations[last].reshape(-1, *labels.observations.shape[2:])]
+    assert min(starts) >= 800 and max(starts) < 1800
+    # an explicit window narrows it further
+    pairs = buffer.sample_segment_pairs(50, 5, np.random.default_rng(0), window=100)
+    assert pairs.buffer_indices[..., 0].min() >= 1900

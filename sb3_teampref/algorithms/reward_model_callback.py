@@ -43,7 +43,10 @@ from sb3_teampref.rewards.state_entropy import StateEntropyReward
 if TYPE_CHECKING:
     from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 
-__all__ = ["RewardModelCallback"]
+__all__ = ["QUERY_WINDOW_EPISODES", "RewardModelCallback"]
+
+#: Default query window, in episodes (per env): B-Pref's buffer of the last 100 episodes.
+QUERY_WINDOW_EPISODES = 100
 
 
 class RewardModelCallback(BaseCallback):
@@ -68,6 +71,8 @@ class RewardModelCallback(BaseCallback):
         self._steps = 0
         spec = model.get_env().get_attr("spec")[0]
         self._episode_length = spec.max_episode_steps if spec is not None and spec.max_episode_steps else 1000
+        # Queries come from the most recent transitions: B-Pref keeps the last 100 episodes.
+        self.query_window = model.query_window or QUERY_WINDOW_EPISODES * self._episode_length * n_envs
 
     def _on_step(self) -> bool:
         infos = self.locals["infos"]
@@ -113,7 +118,7 @@ class RewardModelCallback(BaseCallback):
         # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler
         try:
             candidates = buffer.sample_segment_pairs(
-                n_queries * sampler.candidates_per_query, stored_length, model.query_rng, window=model.query_window
+                n_queries * sampler.candidates_per_query, stored_length, model.query_rng, window=self.query_window
             )
         except NoSegmentError:
             return False  # no episode is long enough yet: try again after the next step
@@ -128,7 +133,7 @@ class RewardModelCallback(BaseCallback):
         model.preferences.add(queries, labels, session=model.feedback_sessions)
         if model.semi_supervised:
             unlabeled = buffer.sample_segment_pairs(
-                n_queries * model.surf.unlabeled_per_query, stored_length, model.query_rng, window=model.query_window
+                n_queries * model.surf.unlabeled_per_query, stored_length, model.query_rng, window=self.query_window
             )
             model.unlabeled.add(unlabeled, None, session=model.feedback_sessions)
         model.feedback_sessions += 1

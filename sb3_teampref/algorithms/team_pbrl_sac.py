@@ -112,8 +112,8 @@ class TeamPbrlSAC(SAC):
         ``"skip"``, ``"equal"``, ``"myopic"``), a
         :class:`~sb3_teampref.feedback.teachers.Teacher`, or a callable ``queries -> labels``.
     :param teacher_kwargs: parameters overriding the preset's, e.g. ``{"eps_mistake": 0.2}``.
-    :param query_window: queries come from the most recent ``query_window`` transitions
-        (default: 100 episodes, as B-Pref).
+    :param query_window: queries come from the most recent ``query_window`` transitions, over
+        all envs (default: 100 episodes of the env's time limit per env, as B-Pref keeps).
     :param state_entropy_k: the k of the k-NN state entropy (5).
     :param reset_critic_updates: gradient steps right after the critic reset (B-Pref: 100).
     :param preferences_path: if set, the labelled dataset is written to this ``.npz`` after
