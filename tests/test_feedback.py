@@ -139,6 +139,8 @@ def test_disagreement_and_entropy_pick_the_known_pairs():
 def test_k_center_picks_what_is_farthest_from_the_labels():
     assert k_center_greedy(np.array([[0.0], [1.0], [5.0], [9.0]]), np.array([[0.5]]), 2).tolist() == [3, 2]
     assert k_center_greedy(np.array([[0.0], [1.0], [2.0]]), np.zeros((0, 1)), 2).tolist() == [0, 2]
+    # duplicates are never picked twice, even when every point is asked for
+    assert sorted(k_center_greedy(np.zeros((5, 3)), np.zeros((0, 3)), 5).tolist()) == [0, 1, 2, 3, 4]
     model = HandBuiltEnsemble(obs_dim=4, action_dim=1)
     labelled = PreferenceDataset(1, 4, 1)
     labelled.add(candidates_with_member_margins([(0, 0, 0)], positions=[0.0]), np.array([0.0]), session=0)
@@ -148,6 +150,19 @@ def test_k_center_picks_what_is_farthest_from_the_labels():
     # With uncertainty first, the far but confidently agreed pair 0 is out of the running.
     assert make_query_sampler("kcenter_disagreement").select(pairs, 1, model, rng, labelled).tolist() == [3]
     assert make_query_sampler("kcenter_entropy").select(pairs, 1, model, rng, labelled).tolist() == [3]
+
+
+def test_k_center_matches_the_direct_greedy_definition():
+    rng = np.random.default_rng(0)
+    points, centers = rng.normal(size=(300, 8)), rng.normal(size=(20, 8))
+    # farthest-first by definition: each pick maximises the distance to centers and earlier picks
+    covered, expected = list(centers), []
+    for _ in range(25):
+        dist = np.array([min(np.linalg.norm(p - c) for c in covered) for p in points])
+        dist[expected] = -np.inf
+        expected.append(int(np.argmax(dist)))
+        covered.append(points[expected[-1]])
+    assert k_center_greedy(points, centers, 25).tolist() == expected
 
 
 def test_every_sampler_selects_from_a_real_buffer_and_reward_model(tiny_schedule):

@@ -124,10 +124,12 @@ def k_center_greedy(points: np.ndarray, centers: np.ndarray, n: int) -> np.ndarr
     else:
         nearest = np.full(len(points), np.inf)
     picked: list[int] = []
+    available = np.ones(len(points), dtype=bool)
     for _ in range(min(n, len(points))):
         # Ties (e.g. no centers yet) go to the lowest index, as torch.argmax in B-Pref.
-        i = int(np.argmax(np.where(np.isin(np.arange(len(points)), picked), -np.inf, nearest)))
+        i = int(np.argmax(np.where(available, nearest, -np.inf)))
         picked.append(i)
+        available[i] = False
         nearest = np.minimum(nearest, np.sqrt(((points - points[i]) ** 2).sum(-1)))
     return np.asarray(picked, dtype=np.int64)
 
