@@ -5,7 +5,7 @@ Importing the package registers the team environments with Gymnasium.
 
 from pathlib import Path
 
-from sb3_teampref.algorithms import PBRL_DEFAULTS, RewardModelCallback, TeamPbrlSAC
+from sb3_teampref.algorithms import PBRL_DEFAULTS, FastSAC, RewardModelCallback, TeamPbrlSAC
 from sb3_teampref.data import PreferenceDataset, SegmentPairs, TeamReplayBuffer
 from sb3_teampref.envs import DOMAINS, FLEXIBLE, ActionSplit, TeamDomain, TeamEnv, make_team_env, register_domain, team_env_ids
 from sb3_teampref.feedback import OracleTeacher, QuerySampler, Teacher
@@ -18,6 +18,7 @@ __all__ = [
     "FLEXIBLE",
     "PBRL_DEFAULTS",
     "ActionSplit",
+    "FastSAC",
     "OracleTeacher",
     "PreferenceDataset",
     "QuerySampler",

@@ -22,6 +22,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_teampref.algorithms.fast_sac import FastSAC
 from sb3_teampref.algorithms.reward_model_callback import RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
@@ -71,7 +72,7 @@ def _check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None
         raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} integer, got {value!r}")
 
 
-class TeamPbrlSAC(SAC):
+class TeamPbrlSAC(FastSAC):
     """SAC on a preference-learned reward for the AI agent of a human-AI team (PEBBLE).
 
     :param env: a team env id (``"MAHalfCheetah"`` or ``"MAHalfCheetah-v0"``), a
@@ -119,6 +120,9 @@ class TeamPbrlSAC(SAC):
     :param preferences_path: if set, the labelled dataset is written to this ``.npz`` after
         every session, so no crash loses labels.
     :param learning_starts: random seed steps (B-Pref: 1 000).
+    :param fast_update: SAC's gradient steps run as :class:`~sb3_teampref.FastSAC`'s (the same
+        update as SB3's ``SAC.train()``, computed faster, with fused Adam); ``False``: SB3's own
+        ``SAC.train()`` and optimisers.
     :param kwargs: every other SB3 ``SAC`` argument.
     """
 
@@ -160,6 +164,7 @@ class TeamPbrlSAC(SAC):
         reset_critic_updates: int = 100,
         preferences_path: str | None = None,
         learning_starts: int = 1000,
+        fast_update: bool = True,
         replay_buffer_class: type[TeamReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         _init_setup_model: bool = True,
@@ -257,6 +262,7 @@ class TeamPbrlSAC(SAC):
             self.state_entropy_k = int(state_entropy_k)
             self.reset_critic_updates = int(reset_critic_updates)
             self.preferences_path = preferences_path
+            self.fast_update = bool(fast_update)
             self.action_split = action_split
             # Schedule state: saved with the model, so learning resumes where it stopped.
             self.feedback_started = False

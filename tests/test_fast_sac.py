@@ -1,0 +1,96 @@
+"""FastSAC: SB3's SAC update to float32 precision, SB3-loadable zips, and TeamPbrlSAC on top."""
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.logger import configure
+
+from sb3_teampref import FastSAC, TeamPbrlSAC
+
+ENV_ID = "HalfCheetah-v5"
+
+
+@pytest.fixture(scope="module")
+def real_buffer():
+    """300 real HalfCheetah-v5 transitions (random actions, no training)."""
+    collector = SAC("MlpPolicy", ENV_ID, learning_starts=10_000, buffer_size=1000, seed=0)
+    collector.learn(300)
+    return collector.replay_buffer
+
+
+def _model(cls, ent_coef, n_critics, buffer):
+    model = cls("MlpPolicy", ENV_ID, ent_coef=ent_coef, policy_kwargs=dict(n_critics=n_critics), buffer_size=1000, seed=0)
+    model.set_logger(configure(None, []))
+    model.replay_buffer = copy.deepcopy(buffer)
+    return model
+
+
+@pytest.mark.parametrize("n_critics", [2, 3])
+@pytest.mark.parametrize("ent_coef", ["auto", 0.1])
+def test_one_gradient_step_matches_sb3_sac(real_buffer, ent_coef, n_critics):
+    sac = _model(SAC, ent_coef, n_critics, real_buffer)
+    fast = _model(FastSAC, ent_coef, n_critics, real_buffer)
+    fast.policy.load_state_dict(sac.policy.state_dict())
+    if sac.log_ent_coef is not None:
+        with th.no_grad():
+            fast.log_ent_coef.copy_(sac.log_ent_coef)
+    logged = {}
+    for model in (sac, fast):
+        np.random.seed(1)  # the replay batch
+        th.manual_seed(2)  # the actor's noise
+        model.train(gradient_steps=1, batch_size=64)
+        logged[model] = dict(model.logger.name_to_value)
+
+    assert fast._fast_view() is not None  # the fast path ran, not SB3's fallback
+    keys = ["train/actor_loss", "train/critic_loss", "train/ent_coef"] + (["train/ent_coef_loss"] if ent_coef == "auto" else [])
+    for key in keys:
+        assert logged[fast][key] == pytest.approx(logged[sac][key], abs=1e-5, rel=1e-5), key
+    sac_state, fast_state = sac.policy.state_dict(), fast.policy.state_dict()
+    assert list(sac_state) == list(fast_state)  # SB3's layout: actor, critic.qf<i>, critic_target.qf<i>
+    for name, value in sac_state.items():
+        th.testing.assert_close(fast_state[name], value, atol=1e-5, rtol=1e-5, msg=name)
+    if ent_coef == "auto":
+        th.testing.assert_close(fast.log_ent_coef, sac.log_ent_coef, atol=1e-5, rtol=1e-5)
+        assert fast.log_ent_coef.item() != 0.0  # it was updated
+
+
+def test_zip_loads_with_plain_sb3_sac_and_predicts_the_same(tmp_path):
+    model = FastSAC("MlpPolicy", ENV_ID, learning_starts=100, batch_size=64, buffer_size=1000, seed=0)
+    model.learn(200)
+    assert model._n_updates > 0
+    model.save(tmp_path / "fast.zip")
+
+    loaded = SAC.load(tmp_path / "fast.zip", device="cpu")
+    assert type(loaded.policy) is type(model.policy)  # SB3's SACPolicy
+    obs = np.stack([gym.make(ENV_ID).reset(seed=s)[0] for s in range(8)])
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+    reloaded = FastSAC.load(tmp_path / "fast.zip", device="cpu")
+    np.testing.assert_array_equal(reloaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+
+
+def test_unsupported_policy_falls_back_to_sb3_train():
+    model = FastSAC("MlpPolicy", ENV_ID, use_sde=True, learning_starts=50, batch_size=32, buffer_size=500, seed=0)
+    model.learn(80)
+    assert model._fast_view() is None
+    assert model._n_updates > 0
+
+
+@pytest.mark.parametrize(("method", "fast_update"), [("pebble", True), ("pebble", False), ("rune", True)])
+def test_team_pbrl_sac_trains_with_and_without_fast_update(tiny_schedule, method, fast_update):
+    # Through PEBBLE's pre-training (state-entropy rewards), the first session's critic reset
+    # and, for RUNE, the bonus on sampled rewards.
+    model = TeamPbrlSAC("MAHalfCheetah-v0", method=method, fast_update=fast_update, seed=0, **tiny_schedule)
+    model.learn(400)
+    assert model.feedback_sessions >= 1 and model._n_updates > 0
+    if fast_update:
+        assert model._fast_networks is not None and model._fast_networks.is_current(model.policy)  # rebuilt after the reset
+        assert model.critic.optimizer.defaults["fused"]
+    else:
+        assert model._fast_networks is None
+        assert not model.critic.optimizer.defaults["fused"]
+    for param in model.policy.parameters():
+        assert th.isfinite(param).all()
