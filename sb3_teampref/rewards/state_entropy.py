@@ -39,15 +39,24 @@ def knn_state_entropy(states: th.Tensor, all_states: th.Tensor, k: int = 5, chun
     """Distance from each of ``states`` to its k-th nearest neighbour in ``all_states``.
 
     ``states`` are themselves in ``all_states``, so the (k+1)-th smallest distance is taken,
-    as in B-Pref.
+    as in B-Pref. Each block of ``chunk`` particles keeps only its k+1 smallest distances
+    (``topk``), merged into a running k+1 smallest: the same values as a ``kthvalue`` over the
+    whole distance matrix, several times faster, and memory bounded by ``chunk``.
 
     :param states: ``(batch, obs_dim)``.
     :param all_states: ``(n, obs_dim)``.
     :param k: which neighbour.
     :param chunk: rows of ``all_states`` per distance block, to bound memory.
     """
-    dists = th.cat([th.cdist(states, all_states[i : i + chunk]) for i in range(0, len(all_states), chunk)], dim=1)
-    return th.kthvalue(dists, min(k + 1, dists.shape[1]), dim=1).values
+    kth = min(k + 1, len(all_states))
+    nearest: th.Tensor | None = None
+    for i in range(0, len(all_states), chunk):
+        dists = th.cdist(states, all_states[i : i + chunk])
+        if nearest is not None:
+            dists = th.cat([nearest, dists], dim=1)
+        nearest = th.topk(dists, min(kth, dists.shape[1]), dim=1, largest=False).values
+    assert nearest is not None, "all_states is empty"
+    return nearest[:, kth - 1]
 
 
 class StateEntropyReward:
@@ -55,6 +64,11 @@ class StateEntropyReward:
 
     As in B-Pref, the entropy is taken at the transition's own state ``s_t`` (not ``s_t+1``)
     and divided by the running std (no mean subtraction).
+
+    The particle set (every stored observation, as float32 on the sampling device) is kept
+    between calls and only the newly stored rows are converted and copied, so no call copies
+    the whole buffer; once the ring buffer is full (old rows get overwritten), it is copied
+    again on every call.
 
     Set as ``TeamReplayBuffer.sample_reward_fn`` during unsupervised pre-training.
 
@@ -66,12 +80,29 @@ class StateEntropyReward:
         self.buffer = buffer
         self.k = k
         self.stats = RunningMeanStd()
+        self._particles: th.Tensor | None = None  # float32 rows of buffer.observations, flattened
+        self._synced_steps = 0  # buffer positions [0, _synced_steps) are in _particles
+
+    def particles(self, device: th.device) -> th.Tensor:
+        """Every stored observation, ``(n_stored * n_envs, obs_dim)`` float32 on ``device``.
+
+        :param device: where the sampled batch lives.
+        """
+        buffer = self.buffer
+        n, dim = buffer.n_stored, int(np.prod(buffer.obs_shape))
+        stale = self._particles is None or self._particles.device != device or buffer.full or n < self._synced_steps
+        if stale:
+            capacity = buffer.buffer_size * buffer.n_envs
+            if self._particles is None or self._particles.device != device:
+                self._particles = th.empty((capacity, dim), dtype=th.float32, device=device)
+            self._synced_steps = 0
+        if n > self._synced_steps:
+            new = th.as_tensor(buffer.observations[self._synced_steps : n].reshape(-1, dim)).to(device, th.float32)
+            self._particles[self._synced_steps * buffer.n_envs : n * buffer.n_envs] = new
+            self._synced_steps = n
+        return self._particles[: n * buffer.n_envs]
 
     def __call__(self, samples):
-        n = self.buffer.n_stored
-        all_states = th.as_tensor(
-            self.buffer.observations[:n].reshape(-1, self.buffer.obs_shape[0]), device=samples.observations.device
-        )
-        entropy = knn_state_entropy(samples.observations.float(), all_states.float(), self.k)
+        entropy = knn_state_entropy(samples.observations.float(), self.particles(samples.observations.device), self.k)
         self.stats.update(entropy.cpu().numpy())
         return (entropy / max(self.stats.std, 1e-8)).reshape(-1, 1).to(samples.rewards.dtype)
