@@ -236,7 +236,8 @@ class FastSAC(SAC):
         chosen = dict(kwargs.get("optimizer_kwargs") or {})
         if kwargs.get("optimizer_class", th.optim.Adam) is not th.optim.Adam or {"fused", "foreach"} & set(chosen):
             return
-        kwargs["optimizer_kwargs"] = {**chosen, "fused": True}
+        # A new dict: SB3 keeps the caller's policy_kwargs object, which must not change.
+        self.policy_kwargs = {**kwargs, "optimizer_kwargs": {**chosen, "fused": True}}
 
     def _fast_view(self) -> _FastNetworks | None:
         """The fast view of the current networks (rebuilt when they were replaced), or ``None``."""
