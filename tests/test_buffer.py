@@ -85,3 +85,46 @@ def test_replay_buffer_pickles_without_reward_hooks(tmp_path):
     assert copy.reward_fn is None
     np.testing.assert_array_equal(copy.human_actions, buf.human_actions)
     np.testing.assert_array_equal(copy.true_rewards, buf.true_rewards)
+
+
+def test_sampling_draws_as_sb3_and_runes_bonus_uses_the_same_transitions():
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    buf = make_buffer(size=180, n_envs=3)  # 60 steps per env
+    fill(buf, 40, n_envs=3)
+    values = np.arange(40 * 3, dtype=np.float32).reshape(40, 3) + 1.0
+    buf.rewards[:40], buf.reward_stds[:40] = values, 2.0 * values
+    sb3 = ReplayBuffer(180, buf.observation_space, buf.action_space, device="cpu", n_envs=3)
+    for name in ("observations", "next_observations", "actions", "dones", "rewards"):
+        setattr(sb3, name, getattr(buf, name).copy())
+    sb3.pos = buf.pos
+    np.random.seed(0)
+    ours = buf.sample(256)
+    np.random.seed(0)
+    theirs = sb3.sample(256)
+    for field in ("observations", "actions", "next_observations", "dones", "rewards"):
+        np.testing.assert_array_equal(getattr(ours, field).numpy(), getattr(theirs, field).numpy())
+    # RUNE: reward + beta * std of the very transition sampled (3 envs: a wrong env index shows)
+    buf.exploration_beta = 1.0
+    sampled = buf.sample(512).rewards.numpy().ravel() / 3.0
+    assert np.isin(sampled, values).all()
+    assert buf.last_exploration_bonus > 0
+
+
+def test_the_state_entropy_sees_raw_states_and_norm_reward_is_refused():
+    import gymnasium as gym
+    import pytest
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    buf = make_buffer(size=60)
+    fill(buf, 40)
+    seen = []
+    buf.sample_reward_fn = lambda samples: seen.append(samples.observations.numpy()) or samples.rewards
+    normalizer = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), norm_obs=True, norm_reward=False)
+    normalizer.obs_rms.mean, normalizer.obs_rms.var = np.full(2, 500.0), np.full(2, 1e4)
+    samples = buf.sample(16, env=normalizer)
+    assert (seen[0] >= 0).all() and (seen[0] < 40).all()  # raw stored steps 0..39
+    assert (samples.observations.numpy() < 0).all()  # SAC gets the normalised states
+    normalizer.norm_reward = True
+    with pytest.raises(ValueError, match="norm_reward=True"):
+        buf.sample(16, env=normalizer)

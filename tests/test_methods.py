@@ -51,6 +51,29 @@ def test_pebble_has_no_bonus_and_methods_set_segment_defaults():
         TeamPbrlSAC("MAHalfCheetah", rune_beta0=-0.1)
 
 
+def test_rune_bonus_applies_in_the_updates_right_after_the_critic_reset(tiny_schedule):
+    # learning_starts = the first session's step: the only gradient steps are the reset's 10.
+    schedule = {**tiny_schedule, "learning_starts": 300, "unsupervised_steps": 0}
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="rune", **schedule)
+    model.learn(300)
+    assert model.feedback_sessions == 1 and model._n_updates == 10
+    assert model.replay_buffer.exploration_beta > 0 and model.replay_buffer.last_exploration_bonus > 0
+
+
+def test_vec_normalize_of_the_reward_is_refused_before_any_step(tiny_schedule):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    env = VecNormalize(make_vec_env("MAHalfCheetah-v0", n_envs=1, seed=0), norm_obs=True, norm_reward=True)
+    model = TeamPbrlSAC(env, seed=0, **tiny_schedule)
+    with pytest.raises(ValueError, match=r"norm_reward=True\) would scale the learned reward"):
+        model.learn(200)
+    assert model.num_timesteps == 0
+    # norm_obs alone is fine: the k-NN entropy works on the raw stored states
+    ok = TeamPbrlSAC(VecNormalize(make_vec_env("MAHalfCheetah-v0", n_envs=1, seed=0), norm_reward=False), seed=0, **tiny_schedule)
+    ok.learn(400)
+    assert ok.feedback_sessions == 1
+
+
 def test_crops_stay_inside_the_stored_segment_with_lengths_in_range():
     L, w = 20, 5
     masks = crop_masks((3, 500, 2), L, w, generator=th.Generator().manual_seed(0))

@@ -60,6 +60,12 @@ class RewardModelCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         model = self.model
+        normalizer = model.get_vec_normalize_env()
+        if normalizer is not None and normalizer.norm_reward:
+            raise ValueError(
+                "TeamPbrlSAC: VecNormalize(norm_reward=True) would scale the learned reward by statistics "
+                "of the true env reward, which the AI agent must never see; use norm_reward=False"
+            )
         n_envs = model.get_env().num_envs
         for i in range(n_envs):
             model.get_env().env_method("set_access_schedule", model._total_timesteps, model.num_timesteps, i, n_envs, indices=[i])
@@ -88,17 +94,22 @@ class RewardModelCallback(BaseCallback):
                 if self.feedback_session(first=True):
                     model.replay_buffer.sample_reward_fn = None  # pre-training ends
                     model.reset_critic()
+                    self._set_exploration_beta(t)  # RUNE's bonus holds in the reset updates too
                     if model.reset_critic_updates > 0:
                         model.train(gradient_steps=model.reset_critic_updates, batch_size=model.batch_size)
         elif model.labels_left > 0 and t >= model.next_feedback_step:
             self.feedback_session(first=False)
+        self._set_exploration_beta(t)
+        if self._steps:
+            self.logger.record("pref/oracle_share", self._oracle_steps / self._steps)
+
+    def _set_exploration_beta(self, t: int) -> None:
+        """RUNE: the critic's reward is ``r_hat_mean + beta_t * r_hat_std``, ``t`` the global env step."""
+        model = self.model
         if model.exploration_bonus and model.feedback_started:
-            # RUNE: the critic's reward is r_hat_mean + beta_t * r_hat_std, t the global env step.
             model.replay_buffer.exploration_beta = model.rune_beta0 * (1.0 - model.rune_decay) ** t
             self.logger.record("pref/rune_beta", model.replay_buffer.exploration_beta)
             self.logger.record("pref/rune_bonus_mean", model.replay_buffer.last_exploration_bonus)
-        if self._steps:
-            self.logger.record("pref/oracle_share", self._oracle_steps / self._steps)
 
     def feedback_session(self, first: bool) -> bool:
         """One feedback session: query, label, train the reward model, relabel the buffer.

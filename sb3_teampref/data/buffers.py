@@ -213,22 +213,44 @@ class TeamReplayBuffer(ReplayBuffer):
 
     # ------------------------------------------------------------------ sampling
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
-        bonus_on = self.sample_reward_fn is None and self.exploration_beta > 0
-        rng_state = np.random.get_state() if bonus_on and self.n_envs > 1 else None
-        samples = super()._get_samples(batch_inds, env)
-        if self.sample_reward_fn is not None:
-            samples = samples._replace(rewards=self.sample_reward_fn(samples))
-        elif bonus_on:
-            # RUNE: r_hat_mean + beta_t * r_hat_std. SB3 drew the env index of each sample from
-            # numpy's global generator; replaying that draw gives the same indices and leaves the
-            # generator where SB3 left it.
-            env_indices = np.zeros(len(batch_inds), dtype=np.int64)
-            if rng_state is not None:
-                np.random.set_state(rng_state)
-                env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+        """SB3's sampling, owned here: the same draws, then the reward SAC sees.
+
+        The env index of each sample is drawn as SB3 draws it (one ``np.random.randint``), so
+        plain sampling is SB3's. The reward column is the learned reward, plus RUNE's
+        ``exploration_beta * std`` of the same transitions; during pre-training
+        ``sample_reward_fn`` replaces it, given the samples with their *raw* states (the
+        particle set of the k-NN entropy is the raw stored states too). Rewards are never
+        normalised: ``VecNormalize(norm_reward=True)`` would scale them by statistics of the
+        env's true reward, so it is refused.
+        """
+        if env is not None and env.norm_reward:
+            raise ValueError(
+                "TeamReplayBuffer: VecNormalize(norm_reward=True) would scale the learned reward by "
+                "statistics of the true env reward; use norm_reward=False"
+            )
+        env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+        raw_obs = self.observations[batch_inds, env_indices, :]
+        if self.optimize_memory_usage:
+            raw_next_obs = self.observations[(batch_inds + 1) % self.buffer_size, env_indices, :]
+        else:
+            raw_next_obs = self.next_observations[batch_inds, env_indices, :]
+        rewards = self.rewards[batch_inds, env_indices].reshape(-1, 1)
+        if self.sample_reward_fn is None and self.exploration_beta > 0:
             bonus = self.exploration_beta * self.reward_stds[batch_inds, env_indices].reshape(-1, 1)
             self.last_exploration_bonus = float(bonus.mean())
-            samples = samples._replace(rewards=samples.rewards + self.to_torch(bonus).to(samples.rewards.dtype))
+            rewards = rewards + bonus
+        data = (
+            self._normalize_obs(raw_obs, env),
+            self.actions[batch_inds, env_indices, :],
+            self._normalize_obs(raw_next_obs, env),
+            # only dones that are not due to timeouts (SB3)
+            (self.dones[batch_inds, env_indices] * (1 - self.timeouts[batch_inds, env_indices])).reshape(-1, 1),
+            rewards.astype(np.float32),
+        )
+        samples = ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+        if self.sample_reward_fn is not None:
+            raw = samples if env is None else samples._replace(observations=self.to_torch(raw_obs))
+            samples = samples._replace(rewards=self.sample_reward_fn(raw))
         return samples
 
     def __getstate__(self) -> dict[str, Any]:
