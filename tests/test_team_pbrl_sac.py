@@ -185,3 +185,25 @@ def test_queries_come_from_the_last_100_episodes_by_default(tiny_schedule):
     # an explicit window narrows it further
     pairs = buffer.sample_segment_pairs(50, 5, np.random.default_rng(0), window=100)
     assert pairs.buffer_indices[..., 0].min() >= 1900
+
+
+def test_no_path_carries_the_true_reward_to_sac_or_the_reward_model(tiny_schedule):
+    # An affine, order-keeping change of the env reward leaves every oracle label as it was. If
+    # the true reward reached SAC (buffer, sampling, normalisation) or the reward model by any
+    # other path than the teacher's labels, the two trainings would differ.
+    def train(scale, shift):
+        env = gym.wrappers.TransformReward(gym.make("MAHalfCheetah-v0"), lambda r: scale * r + shift)
+        model = TeamPbrlSAC(env, seed=3, method="rune", **tiny_schedule)
+        model.learn(700)
+        return model
+
+    a, b = train(1.0, 0.0), train(1000.0, 5.0)
+    np.testing.assert_array_equal(a.preferences.labels, b.preferences.labels)
+    assert a.feedback_sessions == b.feedback_sessions == 2
+    n = a.replay_buffer.n_stored
+    np.testing.assert_array_equal(a.replay_buffer.rewards[:n], b.replay_buffer.rewards[:n])
+    for (name, pa), pb in zip(a.policy.state_dict().items(), b.policy.state_dict().values(), strict=True):
+        np.testing.assert_array_equal(pa.numpy(), pb.numpy(), err_msg=name)
+    for pa, pb in zip(a.reward_model.parameters(), b.reward_model.parameters(), strict=True):
+        np.testing.assert_array_equal(pa.detach().numpy(), pb.detach().numpy())
+    assert not np.allclose(a.replay_buffer.true_rewards[:n], b.replay_buffer.true_rewards[:n])
