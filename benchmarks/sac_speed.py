@@ -1,0 +1,337 @@
+"""Benchmark: SB3 SAC vs FastSAC vs TeamPbrlSAC, steps per second and the update's FLOP rate.
+
+Part 1, learning: one subprocess per (env, contender), all started together, one torch thread
+each, so their ratios are measured under the same machine load. HalfCheetah-v5: SB3 SAC and
+FastSAC; MAHalfCheetah-v0: SB3 SAC and FastSAC on the true team reward, and TeamPbrlSAC with the
+``cpu`` PEBBLE schedule of ``pbrl_vs_sac.py`` (feedback every 5 000 steps, 50 queries, 1 000
+labels, 5 000 pre-training steps after 1 000 seed steps). Steps per second are reported over the
+whole run and over the training phase (after the 1 000 random seed steps). With the default
+2 000 steps TeamPbrlSAC is in PEBBLE's state-entropy pre-training throughout; ``--steps 8000``
+reaches its first feedback session.
+
+Part 2, the update alone (in this process): SB3's ``SAC.train(1)`` and ``FastSAC.train(1)``
+interleaved in rounds on the same replay data, at HalfCheetah's sizes (2 x 256 networks, batch
+256) and at the paper profile (2 x 1024, batch 1024). Each update's matmul FLOPs are counted
+from its GEMMs; the machine's matmul rate is measured by timing those same GEMMs alone.
+
+Usage::
+
+    python benchmarks/sac_speed.py                 # about 5 minutes on 2 busy cores
+    python benchmarks/sac_speed.py --steps 8000    # through TeamPbrlSAC's first feedback session
+
+Writes ``benchmarks/results/sac_speed.json`` and ``.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).parent / "results"
+LEARNING_STARTS = 1000
+#: TeamPbrlSAC's cpu PEBBLE schedule (benchmarks/pbrl_vs_sac.py, MuJoCo).
+PBRL_KWARGS = dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000)
+RUNS = {"HalfCheetah-v5": ["sac", "fastsac"], "MAHalfCheetah-v0": ["sac", "fastsac", "pbrl"]}
+LABELS = {"sac": "SB3 SAC", "fastsac": "FastSAC", "pbrl": "TeamPbrlSAC (PEBBLE)"}
+#: Update-alone profiles: (net width, depth, batch size).
+PROFILES = {"2 x 256, batch 256": (256, 2, 256), "paper: 2 x 1024, batch 1024": (1024, 2, 1024)}
+
+
+# ---------------------------------------------------------------------- part 1: learning
+def run_one(env_id: str, algo: str, steps: int) -> dict:
+    """Train one contender for ``steps`` env steps; return its timing."""
+    import gymnasium as gym
+    import torch as th
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from sb3_teampref import FastSAC, TeamPbrlSAC
+
+    th.set_num_threads(1)
+
+    class Clock(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.start = self.train_start = time.perf_counter()
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps == LEARNING_STARTS:
+                self.train_start = time.perf_counter()
+            return True
+
+    if algo == "pbrl":
+        model = TeamPbrlSAC(env_id, seed=0, learning_starts=LEARNING_STARTS, **PBRL_KWARGS)
+    else:
+        cls = FastSAC if algo == "fastsac" else SAC
+        model = cls("MlpPolicy", gym.make(env_id), seed=0, learning_starts=LEARNING_STARTS)
+    clock = Clock()
+    with warnings.catch_warnings():
+        # Short runs end in TeamPbrlSAC's pre-training, on purpose: no feedback session yet.
+        warnings.filterwarnings("ignore", message=".*before the first feedback session", category=UserWarning)
+        model.learn(steps, callback=clock)
+    end = time.perf_counter()
+    result = {
+        "env": env_id,
+        "algo": algo,
+        "steps": steps,
+        "seconds": end - clock.start,
+        "steps_per_second": steps / (end - clock.start),
+        "training_steps_per_second": (steps - LEARNING_STARTS) / (end - clock.train_start),
+        "gradient_steps": int(model._n_updates),
+        "torch_threads": th.get_num_threads(),
+    }
+    if algo == "pbrl":
+        result["feedback_sessions"] = model.feedback_sessions
+        result["feedback_seconds"] = model.feedback_seconds
+    return result
+
+
+def learn_side_by_side(steps: int) -> list[dict]:
+    """Every (env, contender) run in its own process, all started together."""
+    out = RESULTS / "sac_speed_runs"
+    out.mkdir(parents=True, exist_ok=True)
+    procs = []
+    for env_id, algos in RUNS.items():
+        for algo in algos:
+            path = out / f"{env_id}_{algo}.json"
+            cmd = [sys.executable, __file__, "--run", env_id, algo, "--steps", str(steps), "--out", str(path)]
+            procs.append((subprocess.Popen(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}), path))
+    results = []
+    for proc, path in procs:
+        if proc.wait() != 0:
+            raise SystemExit(f"benchmark run failed: {proc.args}")
+        results.append(json.loads(path.read_text()))
+        path.unlink()
+    out.rmdir()
+    return results
+
+
+# ---------------------------------------------------------------------- part 2: the update alone
+def update_gemms(obs_dim: int, act_dim: int, width: int, depth: int, batch: int, fast: bool, n_critics: int = 2) -> list:
+    """The ``(m, k, n)`` matmuls of one SAC gradient step (``fast``: FastSAC's, else SB3's)."""
+    actor = [obs_dim] + [width] * depth
+    critic = [obs_dim + act_dim] + [width] * depth + [1]
+    actor_layers = list(itertools.pairwise(actor)) + [(width, act_dim)] * 2  # trunk, mu, log_std
+    critic_layers = list(itertools.pairwise(critic))
+
+    def forward(layers):
+        return [(batch, i, o) for i, o in layers]
+
+    def backward(layers, weights=True, first_input=False):
+        g = [(o, batch, i) for i, o in layers] if weights else []  # dW
+        return g + [(batch, o, i) for j, (i, o) in enumerate(layers) if j > 0 or first_input]  # dX
+
+    gemms = forward(actor_layers) * 2  # actor on s and s'
+    gemms += forward(critic_layers) * 2 * n_critics  # target critics on s', critics on (s, a)
+    gemms += backward(critic_layers) * n_critics  # critic loss
+    if fast:
+        # Actor-loss pass: first layer split into observation and action columns, no critic dW,
+        # only the action columns differentiated.
+        first = [(batch, obs_dim, width), (batch, act_dim, width)]
+        rest = critic_layers[1:]
+        gemms += (first + forward(rest) + [(batch, width, act_dim)] + backward(rest, weights=False, first_input=True)) * n_critics
+    else:
+        gemms += (forward(critic_layers) + backward(critic_layers, first_input=True)) * n_critics
+    trunk_and_heads = actor_layers
+    gemms += [(o, batch, i) for i, o in trunk_and_heads]  # actor dW
+    gemms += [(batch, o, i) for j, (i, o) in enumerate(trunk_and_heads) if j > 0]  # actor dX
+    return gemms
+
+
+def gemm_seconds(m: int, k: int, n: int, reps: int = 5) -> float:
+    """Best time of one ``(m, k) @ (k, n)`` float32 matmul."""
+    import torch as th
+
+    a, b = th.randn(m, k), th.randn(k, n)
+    th.mm(a, b)
+    best = float("inf")
+    for _ in range(reps):
+        start = time.perf_counter()
+        th.mm(a, b)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def update_alone(rounds_small: int, rounds_paper: int) -> dict:
+    """SB3 SAC vs FastSAC, one gradient step, interleaved in rounds; FLOPs and matmul bound."""
+    import gymnasium as gym
+    import torch as th
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import configure
+
+    from sb3_teampref import FastSAC
+
+    th.set_num_threads(1)
+    env = gym.make("HalfCheetah-v5")
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    table = {}
+    for name, (width, depth, batch) in PROFILES.items():
+        models = {}
+        for algo, cls in (("sac", SAC), ("fastsac", FastSAC)):
+            model = cls("MlpPolicy", env, seed=0, buffer_size=5000, policy_kwargs=dict(net_arch=[width] * depth))
+            model.set_logger(configure(None, []))
+            rng, buf, n = np.random.default_rng(0), model.replay_buffer, 4000
+            buf.observations[:n] = rng.normal(size=(n, 1, obs_dim))
+            buf.next_observations[:n] = rng.normal(size=(n, 1, obs_dim))
+            buf.actions[:n] = rng.uniform(-1, 1, size=(n, 1, act_dim))
+            buf.rewards[:n] = rng.normal(size=(n, 1))
+            buf.pos = n
+            model.train(1, batch)  # warm-up
+            models[algo] = model
+        rounds = rounds_small if width <= 256 else rounds_paper
+        iters = 5 if width <= 256 else 1
+        times: dict[str, list[float]] = {algo: [] for algo in models}
+        for _ in range(rounds):
+            for algo, model in models.items():
+                times[algo].append(_repeat(model, batch, iters))
+        row = {"width": width, "depth": depth, "batch": batch, "rounds": rounds}
+        for algo in models:
+            gemms = update_gemms(obs_dim, act_dim, width, depth, batch, fast=algo == "fastsac")
+            flops = sum(2 * m * k * n for m, k, n in gemms)
+            bound = sum(gemm_seconds(m, k, n) for m, k, n in gemms)
+            ms = 1e3 * statistics.median(times[algo])
+            row[algo] = {
+                "ms_per_update": ms,
+                "gflop_per_update": flops / 1e9,
+                "achieved_gflops": flops / 1e6 / ms,
+                "matmul_bound_ms": 1e3 * bound,
+                "machine_matmul_gflops": flops / 1e9 / bound,
+                "share_of_matmul_bound": 1e3 * bound / ms,
+            }
+        row["speedup"] = row["sac"]["ms_per_update"] / row["fastsac"]["ms_per_update"]
+        # SB3's FLOPs over FastSAC's time: the rate at which FastSAC gets SB3's update done.
+        row["fastsac"]["sb3_equivalent_gflops"] = row["sac"]["gflop_per_update"] * 1e3 / row["fastsac"]["ms_per_update"]
+        table[name] = row
+        print(f"{name}: SB3 {row['sac']['ms_per_update']:.1f} ms, FastSAC {row['fastsac']['ms_per_update']:.1f} ms", flush=True)
+    return table
+
+
+def _repeat(model, batch: int, iters: int) -> float:
+    start = time.perf_counter()
+    for _ in range(iters):
+        model.train(1, batch)
+    return (time.perf_counter() - start) / iters
+
+
+# ---------------------------------------------------------------------- report
+def plot(result: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    colors = {"sac": "tab:orange", "fastsac": "tab:green", "pbrl": "tab:blue"}
+    envs = list(RUNS)
+    for j, algo in enumerate(LABELS):
+        xs, ys = [], []
+        for i, env_id in enumerate(envs):
+            row = result["learning"][env_id].get(algo)
+            if row is not None:
+                xs.append(i + (j - 1) * 0.27)
+                ys.append(row["training_steps_per_second"])
+        ax1.bar(xs, ys, width=0.27, color=colors[algo], label=LABELS[algo])
+    ax1.set_xticks(range(len(envs)), envs)
+    ax1.set_ylabel("env steps / s after the seed steps (1 thread)")
+    ax1.set_title(f"learn(), side by side, {result['steps']} steps")
+    ax1.legend()
+    names = list(result["update_alone"])
+    for j, (key, label, color) in enumerate(
+        [("sac", "SB3 SAC", "tab:orange"), ("fastsac", "FastSAC", "tab:green"), ("bound", "FastSAC's matmuls alone", "gray")]
+    ):
+        vals = [
+            result["update_alone"][n]["fastsac"]["matmul_bound_ms"]
+            if key == "bound"
+            else result["update_alone"][n][key]["ms_per_update"]
+            for n in names
+        ]
+        base = [result["update_alone"][n]["sac"]["ms_per_update"] for n in names]
+        ax2.bar(np.arange(len(names)) + (j - 1) * 0.27, np.array(vals) / np.array(base), width=0.27, color=color, label=label)
+    ax2.set_xticks(range(len(names)), names)
+    ax2.set_ylabel("time per gradient step / SB3 SAC's")
+    ax2.set_title("the update alone (1 thread)")
+    ax2.legend()
+    fig.tight_layout()
+    fig.savefig(RESULTS / "sac_speed.png", dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=2000, help="env steps per learning run (default 2000)")
+    parser.add_argument("--rounds", type=int, default=10, help="rounds of the 2 x 256 update timing")
+    parser.add_argument("--paper-rounds", type=int, default=3, help="rounds of the 2 x 1024 update timing")
+    parser.add_argument("--run", nargs=2, metavar=("ENV", "ALGO"), help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.steps <= LEARNING_STARTS:
+        parser.error(f"--steps must exceed the {LEARNING_STARTS} seed steps")
+    if args.run:
+        Path(args.out).write_text(json.dumps(run_one(args.run[0], args.run[1], args.steps)) + "\n")
+        return
+
+    load_before = os.getloadavg()
+    runs = learn_side_by_side(args.steps)
+    learning: dict[str, dict] = {env_id: {} for env_id in RUNS}
+    for run in runs:
+        learning[run["env"]][run["algo"]] = run
+    ratios = {}
+    for env_id, rows in learning.items():
+        for algo in ("fastsac", "pbrl"):
+            if algo in rows:
+                ratios[f"{env_id}: {algo} / sac"] = {
+                    "steps_per_second": rows[algo]["steps_per_second"] / rows["sac"]["steps_per_second"],
+                    "training_steps_per_second": rows[algo]["training_steps_per_second"]
+                    / rows["sac"]["training_steps_per_second"],
+                }
+    update = update_alone(args.rounds, args.paper_rounds)
+    result = {
+        "steps": args.steps,
+        "learning_starts": LEARNING_STARTS,
+        "pbrl_kwargs": PBRL_KWARGS,
+        "cpu_count": os.cpu_count(),
+        "load_average_before": load_before,
+        "load_average_after": os.getloadavg(),
+        "note": (
+            "Contenders ran side by side, one torch thread each; other processes may share the machine "
+            "(see the load averages), which lowers every absolute number alike, not the ratios."
+        ),
+        "learning": learning,
+        "ratios_vs_sb3_sac": ratios,
+        "update_alone": update,
+    }
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "sac_speed.json").write_text(json.dumps(result, indent=2) + "\n")
+    plot(result)
+    print(f"load average before {load_before[0]:.1f}, after {result['load_average_after'][0]:.1f} on {os.cpu_count()} cores")
+    print("| env | contender | steps/s | training steps/s | ratio vs SB3 SAC (training) |\n|---|---|---|---|---|")
+    for env_id, rows in learning.items():
+        for algo, row in rows.items():
+            ratio = row["training_steps_per_second"] / rows["sac"]["training_steps_per_second"]
+            rates = f"{row['steps_per_second']:.1f} | {row['training_steps_per_second']:.1f}"
+            print(f"| {env_id} | {LABELS[algo]} | {rates} | {ratio:.2f}x |")
+    print(
+        "\n| update alone | contender | ms / step | GFLOP / step | GFLOP/s | matmul GFLOP/s, same GEMMs | share of matmul bound |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for name, row in update.items():
+        for algo in ("sac", "fastsac"):
+            r = row[algo]
+            print(
+                f"| {name} | {LABELS[algo]} | {r['ms_per_update']:.1f} | {r['gflop_per_update']:.2f} | "
+                f"{r['achieved_gflops']:.0f} | {r['machine_matmul_gflops']:.0f} | {r['share_of_matmul_bound']:.0%} |"
+            )
+        print(f"| {name} | FastSAC speed-up | {row['speedup']:.2f}x | | | | |")
+
+
+if __name__ == "__main__":
+    main()
