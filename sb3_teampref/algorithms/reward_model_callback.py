@@ -100,6 +100,14 @@ class RewardModelCallback(BaseCallback):
         elif model.labels_left > 0 and t >= model.next_feedback_step:
             self.feedback_session(first=False)
         self._set_exploration_beta(t)
+        self._record_progress()
+
+    def _record_progress(self) -> None:
+        """Record the running counters, so that every log row has them."""
+        model = self.model
+        self.logger.record("pref/labels", len(model.preferences))
+        self.logger.record("pref/labels_queried", model.labels_queried)
+        self.logger.record("pref/sessions", model.feedback_sessions)
         if self._steps:
             self.logger.record("pref/oracle_share", self._oracle_steps / self._steps)
 
@@ -170,9 +178,7 @@ class RewardModelCallback(BaseCallback):
         n = buffer.n_stored
         predicted, true = buffer.rewards[:n].ravel(), buffer.true_rewards[:n].ravel()
         corr = float(np.corrcoef(predicted, true)[0, 1]) if predicted.std() > 0 and true.std() > 0 else float("nan")
-        self.logger.record("pref/labels", len(model.preferences))
-        self.logger.record("pref/labels_queried", model.labels_queried)
-        self.logger.record("pref/sessions", model.feedback_sessions)
+        self._record_progress()
         self.logger.record("pref/reward_loss", stats["loss"])
         self.logger.record("pref/reward_accuracy", stats["accuracy"])
         self.logger.record("pref/reward_epochs", stats["epochs"])
@@ -180,6 +186,10 @@ class RewardModelCallback(BaseCallback):
             self.logger.record("pref/pseudo_label_share", stats["pseudo_label_share"])
         self.logger.record("pref/true_reward_corr", corr)
         self.logger.record("pref/session_seconds", query_seconds + train_seconds + relabel_seconds)
+        # Every session reaches the logs (progress.csv, TensorBoard), whatever learn()'s
+        # log_interval: SB3 dumps only every log_interval episodes.
+        self.logger.record("time/total_timesteps", model.num_timesteps, exclude="tensorboard")
+        self.logger.dump(step=model.num_timesteps)
         model.last_session_stats = {
             **stats,
             "true_reward_corr": corr,

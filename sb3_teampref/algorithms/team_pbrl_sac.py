@@ -9,6 +9,8 @@ their relabeling in :class:`~sb3_teampref.data.buffers.TeamReplayBuffer`.
 
 from __future__ import annotations
 
+import difflib
+import inspect
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
@@ -18,6 +20,7 @@ import numpy as np
 from gymnasium.envs.registration import EnvSpec
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
@@ -170,6 +173,7 @@ class TeamPbrlSAC(FastSAC):
         _init_setup_model: bool = True,
         **kwargs: Any,
     ):
+        self._check_keywords(kwargs)
         if isinstance(env, str) and env in self.policy_aliases:
             raise TypeError(f"TeamPbrlSAC takes the env first: TeamPbrlSAC(env, policy={env!r}), got env={env!r}")
         # ---- validate everything cheap before any env or network is built
@@ -295,13 +299,35 @@ class TeamPbrlSAC(FastSAC):
             raise
 
     # ------------------------------------------------------------------ construction helpers
-    def _make_team_env(self, access_budget: float | None = None) -> gym.Env:
+    def _check_keywords(self, kwargs: dict[str, Any]) -> None:
+        """Raise a ``TypeError`` naming this class and the closest argument for an unknown keyword.
+
+        :param kwargs: the keywords passed on to the base class (SB3's ``SAC``).
+        """
+        base = inspect.signature(super().__init__).parameters
+        if any(p.kind is p.VAR_KEYWORD for p in base.values()):
+            return  # the base takes any keyword: nothing to check against
+        known = [name for name in (*inspect.signature(TeamPbrlSAC.__init__).parameters, *base) if name not in ("self", "kwargs")]
+        for key in kwargs:
+            if key not in base:
+                close = difflib.get_close_matches(key, known, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise TypeError(f"{type(self).__name__}() got an unexpected keyword argument {key!r}{hint}")
+
+    def _make_team_env(self, access_budget: float | None = None, n_envs: int = 1) -> gym.Env | VecEnv:
+        """The model's team env from its id and human settings.
+
+        :param access_budget: overrides the model's access budget (evaluation: 1.0).
+        :param n_envs: more than 1: a ``DummyVecEnv`` of that many (as ``make_vec_env``).
+        """
         kwargs: dict[str, Any] = {}
         if self.human_policies is not None:
             kwargs["human_policies"] = self.human_policies
         budget = self.access_budget if access_budget is None else access_budget
         if budget is not None:
             kwargs["access_budget"] = budget
+        if n_envs > 1:
+            return make_vec_env(self.team_env_id, n_envs=n_envs, env_kwargs=kwargs)
         return gym.make(self.team_env_id, **kwargs)
 
     @staticmethod
@@ -396,7 +422,21 @@ class TeamPbrlSAC(FastSAC):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> TeamPbrlSAC:
-        """SAC's ``learn()`` with the reward-model callback in front of the user's callbacks."""
+        """SAC's ``learn()`` with the reward-model callback in front of the user's callbacks.
+
+        Warns when the run ends before the first feedback session: it would query no labels.
+        """
+        end = total_timesteps + (0 if reset_num_timesteps else self.num_timesteps)
+        first_session = self.learning_starts + self.unsupervised_steps
+        if not self.feedback_started and end < first_session:
+            warnings.warn(
+                f"{type(self).__name__}.learn({total_timesteps}) ends at step {end}, before the first feedback "
+                f"session at step {first_session} (learning_starts={self.learning_starts} + "
+                f"unsupervised_steps={self.unsupervised_steps}): no labels will be queried and the reward "
+                f"model stays untrained; learn for at least {first_session} steps or lower those two",
+                UserWarning,
+                stacklevel=2,
+            )
         user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
         user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
         reward_cb = RewardModelCallback(verbose=self.verbose)
@@ -435,7 +475,8 @@ class TeamPbrlSAC(FastSAC):
 
     @classmethod
     def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False, force_reset=True, **kwargs):
-        """SB3's ``load``; without an ``env``, a model built from an id rebuilds its team env."""
+        """SB3's ``load``; without an ``env``, a model built from an id (or on an env or VecEnv
+        made from a registered id) rebuilds its team env, with as many sub-envs as it had."""
         model = super().load(
             path,
             env=env,
@@ -448,5 +489,5 @@ class TeamPbrlSAC(FastSAC):
         if model.env is None and model.team_env_id is not None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                model.set_env(model._make_team_env(), force_reset=force_reset)
+                model.set_env(model._make_team_env(n_envs=model.n_envs), force_reset=force_reset)
         return model

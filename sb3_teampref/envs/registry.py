@@ -8,11 +8,15 @@ registers every entry, so ``gym.make("MAHalfCheetah-v0")`` and
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import difflib
+import functools
+import inspect
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.envs.registration import load_env_creator
 
 from sb3_teampref.envs.team_env import TeamEnv
 from sb3_teampref.humans.policies import HumanPolicySpec
@@ -21,6 +25,7 @@ __all__ = [
     "DOMAINS",
     "FLEXIBLE",
     "TeamDomain",
+    "check_team_env_kwargs",
     "domain_human_policies",
     "make_team_env",
     "register_domain",
@@ -104,6 +109,56 @@ def domain_human_policies(
     return human_policies
 
 
+@functools.cache
+def _base_env_kwargs(base_env_id: str) -> frozenset[str] | None:
+    """Keyword arguments a base env's constructor takes; ``None`` when its signature is open.
+
+    Follows ``**kwargs`` up the class hierarchy (``HalfCheetahEnv`` -> ``MujocoEnv``) until a
+    constructor without ``**kwargs`` closes the set.
+    """
+    entry_point = gym.spec(base_env_id).entry_point
+    creator = load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+    if isinstance(creator, type):  # a class: its constructor, then its bases' while **kwargs passes on
+        functions = [vars(c)["__init__"] for c in creator.__mro__ if "__init__" in vars(c) and c is not object]
+    else:
+        functions = [creator]
+    names: set[str] = set()
+    for function in functions:
+        parameters = [p for p in inspect.signature(function).parameters.values() if p.name != "self"]
+        names.update(p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+        if not any(p.kind is p.VAR_KEYWORD for p in parameters):
+            return frozenset(names)
+    return None
+
+
+def check_team_env_kwargs(env_id: str, env_kwargs: Mapping[str, Any], gym_make: bool = True) -> None:
+    """Raise a ``TypeError`` naming any keyword a registered team env does not take.
+
+    A team env takes :func:`make_team_env`'s ``human_policies`` and ``access_budget``, its base
+    env's constructor arguments (``render_mode``, ``ctrl_cost_weight``, ...) and, through
+    ``gym.make``, ``max_episode_steps`` and ``disable_env_checker``.
+
+    :param env_id: a registered team env id, e.g. ``"MAHalfCheetah-v0"``.
+    :param env_kwargs: the keyword arguments to check.
+    :param gym_make: whether the keywords go through ``gym.make`` (else straight to
+        :func:`make_team_env`).
+    :raises TypeError: for an unknown keyword, with the closest known one.
+    """
+    domain = DOMAINS[env_id]
+    base = _base_env_kwargs(domain.base_env_id)
+    known = {"human_policies", "access_budget", *domain.base_kwargs, *(base or ())}
+    if gym_make:
+        known |= {"max_episode_steps", "disable_env_checker"}
+    for key in env_kwargs:
+        if key in known:
+            continue
+        close = difflib.get_close_matches(key, sorted(known), n=1)
+        if base is None and not close:
+            continue  # an open base signature: only a near miss is surely a typo
+        hint = f"; did you mean {close[0]!r}?" if close else f"; it takes {sorted(known)}"
+        raise TypeError(f"{env_id} got an unknown env keyword argument {key!r}{hint}")
+
+
 def make_team_env(
     domain: str,
     human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
@@ -119,6 +174,7 @@ def make_team_env(
     :param base_kwargs: passed to ``gym.make`` of the base env (e.g. ``render_mode``).
     """
     spec = DOMAINS[domain]
+    check_team_env_kwargs(domain, base_kwargs, gym_make=False)
     # The registration adds the TimeLimit, so the base env is taken unwrapped.
     base = gym.make(spec.base_env_id, **{**spec.base_kwargs, **base_kwargs}).unwrapped
     try:
@@ -129,6 +185,9 @@ def make_team_env(
             human_policies=domain_human_policies(domain, human_policies),
             access_budget=access_budget,
         )
+    except ValueError as error:  # e.g. a human policy of another env: say which team env
+        base.close()
+        raise ValueError(f"{domain}: {error}") from error
     except Exception:
         base.close()
         raise

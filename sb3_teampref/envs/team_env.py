@@ -200,10 +200,24 @@ class TeamEnv(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
     def _check_human_policies(self) -> None:
+        """Call each human policy once on a sampled observation; errors name the policy and the env."""
         obs = self.env.observation_space.sample()
         expected = self.human_action_space.shape
+        env_name = self.env.spec.id if self.env.spec is not None else type(self.env).__name__
+        obs_dim = int(np.prod(self.env.observation_space.shape))
         for i, policy in enumerate(self.human_policies):
-            out = np.asarray(policy(obs))
+            wants = getattr(policy, "obs_dim", None)
+            if wants is not None and wants != obs_dim:
+                raise ValueError(
+                    f"Human policy {i} ({policy!r}) takes observations of size {wants}, but {env_name} "
+                    f"observations have size {obs_dim}: is it the policy of another env?"
+                )
+            try:
+                out = np.asarray(policy(obs))
+            except Exception as error:
+                raise ValueError(
+                    f"Human policy {i} ({policy!r}) fails on a {env_name} observation of shape {obs.shape}: {error}"
+                ) from error
             if out.shape != expected:
                 raise ValueError(
                     f"Human policy {i} ({policy!r}) returns actions of shape {out.shape}, "

@@ -8,6 +8,7 @@ shipped as a small numpy actor (:class:`MLPActorHuman`) because it runs once per
 
 from __future__ import annotations
 
+import difflib
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -22,6 +23,7 @@ __all__ = [
     "HumanPolicySpec",
     "MLPActorHuman",
     "SB3PolicyHuman",
+    "check_human_policy_spec",
     "export_sac_actor",
     "make_human_policy",
     "oracle_path",
@@ -49,8 +51,10 @@ def oracle_path(name: str) -> Path:
     path = ORACLE_DIR / f"{name}.npz"
     if not path.exists():
         shipped = sorted(p.stem for p in ORACLE_DIR.glob("*.npz"))
+        close = difflib.get_close_matches(name, [*shipped, *scripted_humans()], n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
         raise FileNotFoundError(
-            f"No shipped oracle named {name!r}; shipped oracles: {shipped}, scripted humans: {sorted(scripted_humans())}"
+            f"No shipped oracle named {name!r}{hint} (shipped oracles: {shipped}, scripted humans: {sorted(scripted_humans())})"
         )
     return path
 
@@ -142,6 +146,7 @@ class SB3PolicyHuman:
         self.policy.set_training_mode(False)
         self.path = Path(path)
         n_out = int(np.prod(data["action_space"].shape))
+        self.obs_dim = int(np.prod(data["observation_space"].shape))
         self.dims = None if n_out == human_dim else np.asarray(dims, dtype=np.int64)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
@@ -178,13 +183,33 @@ def make_human_policy(spec: HumanPolicySpec, dims: Sequence[int]) -> HumanPolicy
     scripted = scripted_humans()
     if isinstance(spec, str) and spec in scripted:
         return scripted[spec]
+    path = _policy_file(spec)
+    if path.suffix == ".npz":
+        return MLPActorHuman(path, dims)
+    return SB3PolicyHuman(path, dims, human_dim=len(dims))
+
+
+def _policy_file(spec: str | Path) -> Path:
+    """The ``.npz`` or ``.zip`` file a human policy name or path stands for; errors name ``spec``."""
     path = Path(spec)
     if path.suffix == "" and not path.exists():
         path = oracle_path(str(spec))
     if not path.exists():
-        raise FileNotFoundError(f"Human policy file {str(spec)!r} does not exist")
-    if path.suffix == ".npz":
-        return MLPActorHuman(path, dims)
-    if path.suffix == ".zip":
-        return SB3PolicyHuman(path, dims, human_dim=len(dims))
-    raise ValueError(f"Unsupported human policy {str(spec)!r}: expected an .npz actor, an SB3 .zip, or a callable")
+        raise FileNotFoundError(f"Human policy file {str(spec)!r} does not exist (relative to {Path.cwd()})")
+    if path.suffix not in (".npz", ".zip"):
+        raise ValueError(f"Unsupported human policy {str(spec)!r}: expected an .npz actor, an SB3 .zip, or a callable")
+    return path
+
+
+def check_human_policy_spec(spec: HumanPolicySpec) -> None:
+    """Check, without loading it, that a human policy spec names something that exists.
+
+    :param spec: as for :func:`make_human_policy`.
+    :raises FileNotFoundError: for a missing file or an unknown oracle name (with the closest one).
+    :raises ValueError: for a file that is neither an ``.npz`` nor a ``.zip``.
+    """
+    if callable(spec) or (isinstance(spec, str) and spec in scripted_humans()):
+        return
+    if not isinstance(spec, (str, Path)):
+        raise TypeError(f"A human policy is a name, a path or a callable, got {spec!r}")
+    _policy_file(spec)

@@ -89,7 +89,26 @@ class RewardEnsemble(nn.Module):
         """Per-member rewards: ``(ensemble, batch, obs+act) -> (ensemble, batch)``."""
         return self.net(inputs).squeeze(-1)
 
+    def check_inputs(self, obs: np.ndarray, joint_actions: np.ndarray) -> None:
+        """Raise a ``ValueError`` naming the expected widths unless the shapes fit the model.
+
+        :param obs: observations, shape ``(*batch, obs_dim)``.
+        :param joint_actions: joint actions, shape ``(*batch, action_dim)``.
+        """
+        obs_shape, action_shape = np.shape(obs), np.shape(joint_actions)
+        if not action_shape or action_shape[-1] != self.action_dim:
+            raise ValueError(
+                f"The reward model wants the joint action (human + AI, in the base env's order) of width "
+                f"{self.action_dim}, got actions of shape {action_shape}; an AI action alone becomes a joint "
+                f"one with model.action_split.merge(ai_action, human_action)"
+            )
+        if not obs_shape or obs_shape[-1] != self.obs_dim:
+            raise ValueError(f"The reward model wants observations of width {self.obs_dim}, got shape {obs_shape}")
+        if obs_shape[:-1] != action_shape[:-1]:
+            raise ValueError(f"observations {obs_shape} and joint actions {action_shape} differ in their batch shape")
+
     def _members_np(self, obs: np.ndarray, joint_actions: np.ndarray, chunk: int = 65_536) -> np.ndarray:
+        self.check_inputs(obs, joint_actions)
         x = np.concatenate([np.asarray(obs, dtype=np.float32), np.asarray(joint_actions, dtype=np.float32)], axis=-1)
         lead = x.shape[:-1]
         x = x.reshape(-1, x.shape[-1])
