@@ -258,3 +258,36 @@ def test_sampler_and_evaluation_env_inside_rl_zoo3(tmp_path):
     assert mujoco["segment_length"] in (25, 50, 100) and "surf_tau" in mujoco and "rune_beta0" not in mujoco
     assert 0.8 <= mujoco["surf_tau"] <= 0.99 and 1e-3 <= highway["rune_beta0"] <= 0.5
     assert result["access"] == [0.0, 1.0] and result["humans"] == [3, 3]
+
+
+# ---------------------------------------------------------------------- a first-time user's flags
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["-params", "method:'pebbel'"], "unknown method 'pebbel'; did you mean 'pebble'"),
+        (["-params", "method:pebbel"], "unknown method 'pebbel'; did you mean 'pebble'"),  # a bare word is a string
+        (["--env-kwargs", "human_policies:'missing.npz'"], "Human policy file 'missing.npz' does not exist"),
+        (["--env-kwargs", "acess_budget:0.5"], "unknown env keyword argument 'acess_budget'; did you mean 'access_budget'"),
+        (["--eval-env-kwargs", "human_policies:halfcheetah_sed1"], "did you mean 'halfcheetah_seed1'"),
+        (["--env-kwargs", "access_budget:0.5.0"], "'0.5.0' is not a Python value; quote a string as access_budget:\"'0.5.0'\""),
+    ],
+)
+def test_cli_checks_flags_before_any_work(tmp_path, flags, message):
+    result = cli("train", "--env", "MAHalfCheetah-v0", "-n", "100", "-f", "logs", *flags, cwd=tmp_path, check=False, timeout=120)
+    assert result.returncode != 0
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not list(tmp_path.glob("logs/team_pbrl_sac/MAHalfCheetah-v0_*"))
+
+
+def test_cli_failed_run_prints_the_eval_env_used_and_leaves_no_run_folder(tmp_path):
+    """Unquoted ``human_policies:flexible`` builds the env; a run failing later leaves no empty folder."""
+    team = ["--env-kwargs", "human_policies:flexible", "access_budget:0.0"]
+    flags = ["--env", "MAHalfCheetah-v0", "-n", "100", "-f", "logs", *team, "-params", "segment_length:2000"]
+    result = cli("train", *flags, cwd=tmp_path, check=False, timeout=120)
+    assert result.returncode != 0
+    assert "segment_length=2000 is longer than the episode limit of 1000 steps" in result.stderr  # the model's check
+    assert "env_kwargs={'human_policies': 'flexible', 'access_budget': 0.0}" in result.stdout
+    assert "eval_env_kwargs={'human_policies': 'flexible', 'access_budget': 1.0}" in result.stdout  # what evaluation uses
+    assert "Removed logs/team_pbrl_sac/MAHalfCheetah-v0_1" in result.stdout
+    assert (tmp_path / "logs" / "team_pbrl_sac").is_dir() and not list(tmp_path.glob("logs/team_pbrl_sac/MAHalfCheetah-v0_*"))

@@ -61,7 +61,7 @@ def register_team_algos() -> None:
     import rl_zoo3.utils
 
     from sb3_teampref import TeamPbrlSAC
-    from sb3_teampref.zoo.exp_manager import ALGO_METHODS, TeamExperimentManager
+    from sb3_teampref.zoo.exp_manager import ALGO_METHODS, TeamExperimentManager, accept_bare_words
     from sb3_teampref.zoo.hyperparams_opt import convert_team_pbrl_sac_params, sample_team_pbrl_sac_params
 
     for key in ALGO_METHODS:
@@ -71,6 +71,7 @@ def register_team_algos() -> None:
     # train() builds its manager by this module-level name; the subclass changes nothing for
     # rl_zoo3's own algorithms.
     rl_zoo3.train.ExperimentManager = TeamExperimentManager
+    accept_bare_words()  # --env-kwargs human_policies:flexible, without inner quotes
     assert rl_zoo3.ALGOS is rl_zoo3.utils.ALGOS
 
 

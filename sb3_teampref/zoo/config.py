@@ -32,11 +32,14 @@ import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
-from sb3_teampref.envs.registry import DOMAINS, domain_human_policies
+from sb3_teampref.algorithms.team_pbrl_sac import METHODS, TeamPbrlSAC
+from sb3_teampref.envs.registry import DOMAINS, check_team_env_kwargs, domain_human_policies
 from sb3_teampref.envs.team_env import check_access_budget
+from sb3_teampref.feedback.query_samplers import QUERY_SAMPLERS
+from sb3_teampref.feedback.teachers import TEACHERS
+from sb3_teampref.humans.policies import check_human_policy_spec
 
-__all__ = ["PROFILES", "ZOO_KEYS", "ZooConfigError", "check_entry", "validate_zoo_config", "zoo_config_path"]
+__all__ = ["PROFILES", "ZOO_KEYS", "ZooConfigError", "check_entry", "check_env_kwargs", "validate_zoo_config", "zoo_config_path"]
 
 #: Profiles shipped in ``zoo_configs/``: ``-conf cpu`` / ``-conf paper`` picks one.
 PROFILES: dict[str, str] = {"cpu": "team_pbrl_sac.yml", "paper": "team_pbrl_sac_paper.yml"}
@@ -75,6 +78,8 @@ _FLAG_KEYS = {
     "tensorboard_log": "--tensorboard-log",
 }
 _PRIVATE = {"_init_setup_model", "kwargs", "self"}
+#: Arguments whose string value must be one of a fixed set of names.
+_CHOICES: dict[str, Sequence[str]] = {"method": list(METHODS), "query_sampler": list(QUERY_SAMPLERS), "teacher": list(TEACHERS)}
 
 
 class ZooConfigError(ValueError):
@@ -171,17 +176,32 @@ def check_entry(env_id: str, entry: Any, where: str = "") -> None:
             raise ZooConfigError(f"{at}: unknown hyperparameter {key!r}{hint}")
         if not (_accepts(value, hints[key]) or isinstance(value, _ZOO_STRING_FORMS.get(key, ()))):
             raise ZooConfigError(f"{at}: {key}={value!r} ({type(value).__name__}) must be {_type_name(hints[key])}")
-    env_kwargs = entry.get("env_kwargs") or {}
-    if "access_budget" in env_kwargs:
-        try:
+        if key in _CHOICES and isinstance(value, str) and value not in _CHOICES[key]:
+            close = difflib.get_close_matches(value, _CHOICES[key], n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ZooConfigError(f"{at}: unknown {key} {value!r}{hint} (choose one of {sorted(_CHOICES[key])})")
+    check_env_kwargs(env_id, entry.get("env_kwargs") or {}, f"{at}: env_kwargs")
+
+
+def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], where: str = "--env-kwargs") -> None:
+    """Check a team env's keyword arguments: known names, the access budget, the human policies.
+
+    :param env_id: a team env id (or ``"default"``: then only the values are checked).
+    :param env_kwargs: an entry's ``env_kwargs``, or ``--env-kwargs`` as parsed.
+    :param where: where they come from, for messages.
+    :raises ZooConfigError: naming the first bad key or value.
+    """
+    try:
+        if env_id in DOMAINS:
+            check_team_env_kwargs(env_id, env_kwargs)
+        if "access_budget" in env_kwargs:
             check_access_budget(env_kwargs["access_budget"])
-        except ValueError as error:
-            raise ZooConfigError(f"{at}: env_kwargs: {error}") from None
-    if env_id in DOMAINS and "human_policies" in env_kwargs:
-        try:
-            domain_human_policies(env_id, env_kwargs["human_policies"])
-        except ValueError as error:
-            raise ZooConfigError(f"{at}: env_kwargs: {error}") from None
+        if env_id in DOMAINS and "human_policies" in env_kwargs:
+            humans = domain_human_policies(env_id, env_kwargs["human_policies"])
+            for spec in [humans] if isinstance(humans, (str, Path)) else humans:
+                check_human_policy_spec(spec)
+    except (TypeError, ValueError, FileNotFoundError) as error:
+        raise ZooConfigError(f"{where}: {error}") from None
 
 
 def validate_zoo_config(config: str | Path | dict[str, Any]) -> dict[str, Any]:

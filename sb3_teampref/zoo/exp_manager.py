@@ -11,23 +11,39 @@ For the TeamPbrlSAC keys (:data:`ALGO_METHODS`), and only for them:
 * the evaluation env keeps the training env's human policies with full access
   (``access_budget=1``) unless ``--eval-env-kwargs`` says otherwise: evaluation, and so the
   Optuna objective, is the true team return with the real human, whatever the access budget
-  of training. The learned reward never enters it.
+  of training. The learned reward never enters it; the printed ``eval_env_kwargs`` are the ones
+  used;
+* ``--env-kwargs`` and ``--eval-env-kwargs`` are checked like the file's ``env_kwargs``;
+* a run that fails before its model is saved leaves no run folder behind, so that ``enjoy``
+  and the next run's id do not pick up an empty one.
 """
 
 from __future__ import annotations
 
+import argparse
+import shutil
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import optuna
 from rl_zoo3.exp_manager import ExperimentManager
+from rl_zoo3.utils import StoreDict
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.team_pbrl_sac import METHOD_SEGMENT_LENGTH, METHODS
 from sb3_teampref.envs.registry import DOMAINS
-from sb3_teampref.zoo.config import PROFILES, ZooConfigError, check_entry, validate_zoo_config, zoo_config_path
+from sb3_teampref.zoo.config import (
+    PROFILES,
+    ZooConfigError,
+    check_entry,
+    check_env_kwargs,
+    validate_zoo_config,
+    zoo_config_path,
+)
 
-__all__ = ["ALGO_METHODS", "TeamExperimentManager"]
+__all__ = ["ALGO_METHODS", "TeamExperimentManager", "accept_bare_words"]
 
 #: rl_zoo3 algorithm keys backed by TeamPbrlSAC, and the method each one presets.
 ALGO_METHODS: dict[str, str | None] = {"team_pbrl_sac": None, "team_pebble": "pebble", "team_surf": "surf", "team_rune": "rune"}
@@ -69,13 +85,53 @@ class TeamExperimentManager(ExperimentManager):
             hyperparams, saved = super().read_hyperparameters()
         finally:
             self.custom_hyperparams, self.trial_id = custom, trial_id
+        # The flags first: --env-kwargs replaces the file's env_kwargs in the merged entry.
+        check_env_kwargs(env_id, self.env_kwargs, "--env-kwargs")
+        check_env_kwargs(env_id, self._eval_env_kwargs_args or {}, "--eval-env-kwargs")
         check_entry(env_id, hyperparams, f"{self.config} with -params")
         return hyperparams, saved
 
-    def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:
-        if self.is_team and eval_env and self._eval_env_kwargs_args is None:
+    def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> tuple[dict[str, Any], Any, Any, Any]:
+        # rl_zoo3 takes the file's env_kwargs here; the eval env kwargs follow, so that
+        # setup_experiment prints the ones used.
+        processed = super()._preprocess_hyperparams(hyperparams)
+        self._set_team_eval_env_kwargs()
+        return processed
+
+    def _set_team_eval_env_kwargs(self) -> None:
+        """The training env kwargs with full access, unless ``--eval-env-kwargs`` was given."""
+        if self.is_team and self._eval_env_kwargs_args is None:
             self.eval_env_kwargs = {**self.env_kwargs, "access_budget": 1.0}
+
+    def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:
+        if eval_env:
+            self._set_team_eval_env_kwargs()
         return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
+
+    def create_log_folder(self) -> None:
+        self._made_run_folder = not Path(self.save_path).exists()
+        super().create_log_folder()
+
+    def setup_experiment(self) -> tuple[BaseAlgorithm, dict[str, Any]] | None:
+        try:
+            return super().setup_experiment()
+        except BaseException:
+            self._remove_empty_run_folder()
+            raise
+
+    def learn(self, model: BaseAlgorithm) -> None:
+        try:
+            super().learn(model)
+        except BaseException:
+            self._remove_empty_run_folder()
+            raise
+
+    def _remove_empty_run_folder(self) -> None:
+        """Remove the run folder this manager made when it holds no model (``.zip``) yet."""
+        run = Path(self.save_path)
+        if self.is_team and getattr(self, "_made_run_folder", False) and run.is_dir() and not any(run.rglob("*.zip")):
+            shutil.rmtree(run, ignore_errors=True)
+            print(f"Removed {run}: the run failed before saving a model")
 
     def objective(self, trial: optuna.Trial) -> float:
         if self.is_team:
@@ -86,3 +142,35 @@ class TeamExperimentManager(ExperimentManager):
                 value = self._hyperparams.get(switch)
                 trial.set_user_attr(switch, bool(default if value is None else value))
         return super().objective(trial)
+
+
+def _store_dict(
+    self: StoreDict,
+    parser: argparse.ArgumentParser,
+    namespace: argparse.Namespace,
+    values: Sequence[str],
+    option_string: str | None = None,
+) -> None:
+    """rl_zoo3's ``StoreDict`` (``key:value`` evaluated as Python), taking a bare word as a string."""
+    parsed: dict[str, Any] = {}
+    for argument in values:
+        key, colon, value = argument.partition(":")
+        if not colon:
+            parser.error(f"{option_string} {argument}: expected key:value, e.g. access_budget:0.5")
+        try:
+            parsed[key] = eval(value)  # as rl_zoo3: numbers, lists, dict(...), quoted strings
+        except NameError:
+            parsed[key] = value  # a bare word (flexible, halfcheetah_seed1, logs/human.npz) is the string
+        except SyntaxError:
+            parser.error(f"{option_string} {argument}: {value!r} is not a Python value; quote a string as {key}:\"'{value}'\"")
+    setattr(namespace, self.dest, parsed)
+
+
+def accept_bare_words() -> None:
+    """Let rl_zoo3's ``key:value`` flags (``--env-kwargs``, ``-params``, ...) take a bare word.
+
+    ``--env-kwargs human_policies:flexible`` then means ``human_policies:"'flexible'"``; any
+    value Python can evaluate keeps rl_zoo3's meaning. Patches ``rl_zoo3.utils.StoreDict`` in
+    place, so every rl_zoo3 script's parser uses it; idempotent.
+    """
+    StoreDict.__call__ = _store_dict
