@@ -69,3 +69,71 @@ def test_reward_model_early_stops_and_skipped_labels_are_dropped():
     stats = RewardEnsemble(2, 1).train_on(dataset, max_epochs=200)
     assert stats["accuracy"] > 0.97
     assert stats["epochs"] < 200
+
+
+def test_a_label_outside_0_half_1_nan_is_refused_and_nothing_is_stored():
+    import pytest
+
+    from sb3_teampref import PreferenceDataset
+
+    pairs = make_pairs(np.zeros((3, 2, 4), np.float32))
+    ds = PreferenceDataset(4, 2, 1)
+    with pytest.raises(ValueError, match=r"label 0\.7 for query 1: a label is 0 \(first segment preferred\), 1"):
+        ds.add(pairs, np.array([1.0, 0.7, 0.0]), session=0)
+    with pytest.raises(ValueError, match=r"shape \(2,\) for 3 queries"):
+        ds.add(pairs, np.array([1.0, 0.0]), session=0)
+    assert len(ds) == 0
+    ds.add(pairs, np.array([1.0, np.nan, 0.5]), session=0)
+    assert ds.labels.tolist() == [1.0, 0.5]
+
+
+def test_loading_a_truncated_or_foreign_label_file_names_the_file(tmp_path):
+    import pytest
+
+    from sb3_teampref import PreferenceDataset
+
+    ds = PreferenceDataset(4, 2, 1)
+    ds.add(make_pairs(np.ones((3, 2, 4), np.float32)), np.array([1.0, 0.0, 0.5]), session=0)
+    ds.save(tmp_path / "labels.npz")
+    data = (tmp_path / "labels.npz").read_bytes()
+    (tmp_path / "truncated.npz").write_bytes(data[: len(data) // 2])
+    np.savez(tmp_path / "foreign.npz", weights=np.zeros(3))
+    for name in ("truncated.npz", "foreign.npz"):
+        with pytest.raises(ValueError, match=rf"{name}: not a whole preference dataset"):
+            PreferenceDataset.load(tmp_path / name)
+    np.testing.assert_array_equal(PreferenceDataset.load(tmp_path / "labels.npz").labels, ds.labels)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary file left
+
+
+def test_a_save_killed_midway_keeps_the_previous_label_file(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from sb3_teampref import PreferenceDataset
+
+    # A process that saves ever larger label sets as fast as it can, killed with SIGKILL mid-save.
+    code = f"""
+import numpy as np
+from sb3_teampref import PreferenceDataset, SegmentPairs
+rng = np.random.default_rng(0)
+ds = PreferenceDataset(50, 17, 6)
+while True:
+    n = 20
+    obs, acts, rewards = rng.normal(size=(n, 2, 50, 17)), rng.normal(size=(n, 2, 50, 6)), rng.normal(size=(n, 2, 50))
+    pairs = SegmentPairs(obs, acts, rewards, np.zeros((n, 2, 2), np.int64))
+    ds.add(pairs, rng.integers(0, 2, n).astype(np.float32), session=0)
+    ds.save({str(tmp_path / "labels.npz")!r})
+"""
+    loads = 0
+    for kill in range(4):
+        proc = subprocess.Popen([sys.executable, "-c", code])
+        while not (tmp_path / "labels.npz").exists():
+            time.sleep(0.05)
+        time.sleep(0.3 + 0.2 * kill)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        loads += len(PreferenceDataset.load(tmp_path / "labels.npz")) > 0  # never truncated
+    assert loads == 4

@@ -8,6 +8,7 @@ a pair of segments; the teacher's *label* is the index of the preferred one (0 o
 
 from __future__ import annotations
 
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from sb3_teampref.data.atomic import atomic_write
 
-__all__ = ["PreferenceDataset", "SegmentPairs"]
+__all__ = ["LABEL_VALUES", "PreferenceDataset", "SegmentPairs", "check_labels"]
 
 
 @dataclass
@@ -79,9 +80,7 @@ class PreferenceDataset:
         if labels is None:
             labels, keep = np.full(len(queries), np.nan, dtype=np.float32), np.ones(len(queries), dtype=bool)
         else:
-            labels = np.asarray(labels, dtype=np.float32)
-            if len(labels) != len(queries):
-                raise ValueError(f"{len(labels)} labels for {len(queries)} queries")
+            labels = check_labels(labels, len(queries))
             keep = ~np.isnan(labels)
         self.observations = np.concatenate([self.observations, queries.observations[keep].astype(np.float32)])
         self.joint_actions = np.concatenate([self.joint_actions, queries.joint_actions[keep].astype(np.float32)])
@@ -108,10 +107,46 @@ class PreferenceDataset:
         atomic_write(path, lambda file: np.savez_compressed(file, **arrays))
 
     @classmethod
-    def load(cls, path: str) -> PreferenceDataset:
-        """Read a dataset written by :meth:`save`."""
-        data = np.load(path)
-        ds = cls(data["observations"].shape[2], data["observations"].shape[3], data["joint_actions"].shape[3])
-        for key in ("observations", "joint_actions", "true_rewards", "labels", "session"):
-            setattr(ds, key, data[key])
+    def load(cls, path: str | Path) -> PreferenceDataset:
+        """Read a dataset written by :meth:`save`.
+
+        :raises ValueError: naming the file, when it is truncated, foreign or inconsistent.
+        """
+        keys = ("observations", "joint_actions", "true_rewards", "labels", "session")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {key: data[key] for key in keys}
+        except FileNotFoundError:
+            raise
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
+            raise ValueError(f"{path}: not a whole preference dataset written by PreferenceDataset.save ({error})") from None
+        n = len(arrays["labels"])
+        obs, acts = arrays["observations"], arrays["joint_actions"]
+        if obs.ndim != 4 or acts.ndim != 4 or any(len(arrays[k]) != n for k in keys):
+            raise ValueError(f"{path}: inconsistent preference dataset (array lengths {[len(arrays[k]) for k in keys]})")
+        ds = cls(obs.shape[2], obs.shape[3], acts.shape[3])
+        for key in keys:
+            setattr(ds, key, arrays[key])
         return ds
+
+
+#: What a label may be: the first segment (0), the second (1), equally good (0.5), no label (NaN).
+LABEL_VALUES = (0.0, 0.5, 1.0)
+
+
+def check_labels(labels: np.ndarray, n_queries: int) -> np.ndarray:
+    """A teacher's labels as a float32 array, checked before any is stored.
+
+    :raises ValueError: for a wrong shape or a value other than 0, 0.5, 1 or NaN, naming it.
+    """
+    labels = np.asarray(labels, dtype=np.float32)
+    if labels.shape != (n_queries,):
+        raise ValueError(f"the teacher returned labels of shape {labels.shape} for {n_queries} queries; expected ({n_queries},)")
+    bad = ~(np.isnan(labels) | np.isin(labels, LABEL_VALUES))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(
+            f"the teacher returned label {float(labels[i]):g} for query {i}: a label is 0 (first segment preferred), "
+            "1 (second), 0.5 (equally good) or NaN (no label)"
+        )
+    return labels
