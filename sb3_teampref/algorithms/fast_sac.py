@@ -165,7 +165,7 @@ class _FastNetworks:
         latent = _run_mlp(self.trunk, obs)
         mean = F.linear(latent, self.mu.weight, self.mu.bias)
         log_std = th.clamp(F.linear(latent, self.log_std.weight, self.log_std.bias), LOG_STD_MIN, LOG_STD_MAX)
-        std = th.ones_like(mean) * log_std.exp()
+        std = log_std.exp()  # SB3: th.ones_like(mean) * log_std.exp(), the same values
         gaussian = mean + th.empty_like(mean).normal_() * std
         actions = th.tanh(gaussian)
         log_prob = (-((gaussian - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI).sum(dim=1)
