@@ -47,6 +47,7 @@ __all__ = [
     "CELL_FILES",
     "cell_hyperparams",
     "cell_is_locked",
+    "evaluate_zoo_strings",
     "read_json",
     "restore_checkpoint",
     "run_cell",
@@ -119,7 +120,7 @@ def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
     return hyperparams
 
 
-def _evaluate_zoo_strings(hyperparams: dict[str, Any]) -> dict[str, Any]:
+def evaluate_zoo_strings(hyperparams: dict[str, Any]) -> dict[str, Any]:
     """RL Zoo's string forms as objects: ``policy_kwargs`` expressions, ``lin_<x>`` rates."""
     import torch.nn as nn
 
@@ -329,7 +330,7 @@ def _build_model(spec: ExperimentSpec, cell: Cell, hyperparams: dict[str, Any], 
     import gymnasium as gym
     from stable_baselines3 import SAC
 
-    kwargs = _evaluate_zoo_strings(hyperparams)
+    kwargs = evaluate_zoo_strings(hyperparams)
     policy = _entry(spec, cell).get("policy", "MlpPolicy")
     env = gym.make(cell.env_id, **spec.env_kwargs(cell))
     if cell.is_reference:
