@@ -207,3 +207,16 @@ def test_no_path_carries_the_true_reward_to_sac_or_the_reward_model(tiny_schedul
     for pa, pb in zip(a.reward_model.parameters(), b.reward_model.parameters(), strict=True):
         np.testing.assert_array_equal(pa.detach().numpy(), pb.detach().numpy())
     assert not np.allclose(a.replay_buffer.true_rewards[:n], b.replay_buffer.true_rewards[:n])
+
+
+def test_the_same_seed_gives_the_same_labels_and_weights_another_seed_does_not(tiny_schedule):
+    def train(seed):
+        model = TeamPbrlSAC("MAHalfCheetah", seed=seed, **{**tiny_schedule, "max_labels": 16})
+        model.learn(450)
+        return model.preferences.labels.copy(), np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()])
+
+    (labels_a, weights_a), (labels_b, weights_b), (_, weights_c) = train(0), train(0), train(1)
+    assert len(labels_a) == 8
+    np.testing.assert_array_equal(labels_a, labels_b)
+    np.testing.assert_array_equal(weights_a, weights_b)
+    assert not np.array_equal(weights_a, weights_c)
