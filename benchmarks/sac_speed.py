@@ -244,7 +244,8 @@ def plot(result: dict) -> None:
     ax1.set_xticks(range(len(envs)), envs)
     ax1.set_ylabel("env steps / s after the seed steps (1 thread)")
     ax1.set_title(f"learn(), side by side, {result['steps']} steps")
-    ax1.legend()
+    ax1.set_ylim(top=1.3 * ax1.get_ylim()[1])  # room for the legend
+    ax1.legend(loc="upper left", fontsize="small")
     names = list(result["update_alone"])
     for j, (key, label, color) in enumerate(
         [("sac", "SB3 SAC", "tab:orange"), ("fastsac", "FastSAC", "tab:green"), ("bound", "FastSAC's matmuls alone", "gray")]
@@ -260,7 +261,8 @@ def plot(result: dict) -> None:
     ax2.set_xticks(range(len(names)), names)
     ax2.set_ylabel("time per gradient step / SB3 SAC's")
     ax2.set_title("the update alone (1 thread)")
-    ax2.legend()
+    ax2.set_ylim(top=1.3 * ax2.get_ylim()[1])
+    ax2.legend(loc="upper left", fontsize="small")
     fig.tight_layout()
     fig.savefig(RESULTS / "sac_speed.png", dpi=120)
 
@@ -269,7 +271,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=2000, help="env steps per learning run (default 2000)")
     parser.add_argument("--rounds", type=int, default=10, help="rounds of the 2 x 256 update timing")
-    parser.add_argument("--paper-rounds", type=int, default=3, help="rounds of the 2 x 1024 update timing")
+    parser.add_argument("--paper-rounds", type=int, default=5, help="rounds of the 2 x 1024 update timing")
     parser.add_argument("--run", nargs=2, metavar=("ENV", "ALGO"), help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
