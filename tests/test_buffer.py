@@ -2,6 +2,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_teampref import ActionSplit, TeamReplayBuffer
+from sb3_teampref.rewards.reward_source import RewardSource
 
 SPLIT = ActionSplit.build([2], [0, 1], 3)
 
@@ -14,7 +15,7 @@ def make_buffer(size=50, n_envs=1, **kwargs):
 
 def fill(buf, n_steps, episode_length=None, n_envs=1, reward_fn=None, start=0):
     """Write steps ``start .. start+n_steps-1``; obs[0] carries the step (plus 1000 per env)."""
-    buf.reward_fn = reward_fn
+    buf.reward_source = None if reward_fn is None else RewardSource(reward_fn)
     for i in range(n_steps):
         t = start + i
         obs = np.full((n_envs, 2), t, np.float32) + np.arange(n_envs)[:, None] * 1000
@@ -82,7 +83,7 @@ def test_replay_buffer_pickles_without_reward_hooks(tmp_path):
     buf = make_buffer()
     fill(buf, 10, reward_fn=obs_sum)
     copy = pickle.loads(pickle.dumps(buf))
-    assert copy.reward_fn is None
+    assert copy.reward_source is None
     np.testing.assert_array_equal(copy.human_actions, buf.human_actions)
     np.testing.assert_array_equal(copy.true_rewards, buf.true_rewards)
 
@@ -105,10 +106,11 @@ def test_sampling_draws_as_sb3_and_runes_bonus_uses_the_same_transitions():
     for field in ("observations", "actions", "next_observations", "dones", "rewards"):
         np.testing.assert_array_equal(getattr(ours, field).numpy(), getattr(theirs, field).numpy())
     # RUNE: reward + beta * std of the very transition sampled (3 envs: a wrong env index shows)
-    buf.exploration_beta = 1.0
+    buf.reward_source = RewardSource(obs_sum, phase="learned_with_bonus")
+    buf.reward_source.set_beta(1.0)
     sampled = buf.sample(512).rewards.numpy().ravel() / 3.0
     assert np.isin(sampled, values).all()
-    assert buf.last_exploration_bonus > 0
+    assert buf.reward_source.last_bonus > 0
 
 
 def test_the_state_entropy_sees_raw_states_and_norm_reward_is_refused():
@@ -119,7 +121,9 @@ def test_the_state_entropy_sees_raw_states_and_norm_reward_is_refused():
     buf = make_buffer(size=60)
     fill(buf, 40)
     seen = []
-    buf.sample_reward_fn = lambda samples: seen.append(samples.observations.numpy()) or samples.rewards
+    buf.reward_source = RewardSource(
+        obs_sum, lambda samples: seen.append(samples.observations.numpy()) or samples.rewards, "state_entropy"
+    )
     normalizer = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), norm_obs=True, norm_reward=False)
     normalizer.obs_rms.mean, normalizer.obs_rms.var = np.full(2, 500.0), np.full(2, 1e4)
     samples = buf.sample(16, env=normalizer)
@@ -128,3 +132,31 @@ def test_the_state_entropy_sees_raw_states_and_norm_reward_is_refused():
     normalizer.norm_reward = True
     with pytest.raises(ValueError, match="norm_reward=True"):
         buf.sample(16, env=normalizer)
+
+
+def test_no_learned_reward_is_computed_before_the_first_label_and_phases_are_checked():
+    import pytest
+
+    calls = []
+
+    def reward_fn(obs, joint):
+        calls.append(len(obs))
+        return obs_sum(obs, joint)
+
+    buf = make_buffer(size=50)
+    fill(buf, 15)
+    source = RewardSource(reward_fn, state_entropy=lambda samples: samples.rewards, phase="state_entropy")
+    buf.reward_source = source
+    info = [{"human_action": np.array([0.5]), "human_source": "oracle"}]
+    for _ in range(5):  # pre-training: new transitions get no learned reward
+        buf.add(
+            np.ones((1, 2), np.float32), np.ones((1, 2), np.float32), np.zeros((1, 2), np.float32), np.ones(1), np.zeros(1), info
+        )
+    assert calls == [] and (buf.rewards[:20] == 0).all()
+    source.switch("learned")
+    buf.relabel(source.reward_fn)  # what the first session does
+    assert calls and (buf.rewards[:20] != 0).all()
+    with pytest.raises(ValueError, match="unknown reward phase 'entropy'"):
+        source.switch("entropy")
+    with pytest.raises(ValueError, match="needs a state_entropy reward"):
+        RewardSource(reward_fn, phase="state_entropy")

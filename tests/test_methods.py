@@ -16,8 +16,8 @@ def test_rune_bonus_is_beta_t_times_the_ensemble_std(tiny_schedule, tmp_path):
     model.learn(800)
     buf = model.replay_buffer
     # beta_t = beta_0 (1 - rho)^t at the global step of the last gradient phase
-    assert buf.exploration_beta == pytest.approx(0.05 * (1 - 1e-3) ** model.num_timesteps)
-    assert buf.exploration_beta < 0.05 * 0.5  # decayed on schedule: (1 - 1e-3)^800 = 0.45
+    assert buf.reward_source.beta == pytest.approx(0.05 * (1 - 1e-3) ** model.num_timesteps)
+    assert buf.reward_source.beta < 0.05 * 0.5  # decayed on schedule: (1 - 1e-3)^800 = 0.45
     # The stored std is the ensemble's, relabeled with the mean.
     n = buf.n_stored
     mean, std = model.reward_model.predict_mean_std(buf.observations[:n], buf.joint_actions(slice(0, n)))
@@ -30,9 +30,11 @@ def test_rune_bonus_is_beta_t_times_the_ensemble_std(tiny_schedule, tmp_path):
     samples = buf._get_samples(inds)
     np.random.seed(123)
     env_indices = np.random.randint(0, high=2, size=len(inds))
-    expected = buf.rewards[inds, env_indices] + buf.exploration_beta * buf.reward_stds[inds, env_indices]
+    expected = buf.rewards[inds, env_indices] + buf.reward_source.beta * buf.reward_stds[inds, env_indices]
     np.testing.assert_allclose(samples.rewards.numpy().ravel(), expected, rtol=1e-5, atol=1e-7)
-    assert buf.last_exploration_bonus == pytest.approx(float((buf.exploration_beta * buf.reward_stds[inds, env_indices]).mean()))
+    assert buf.reward_source.last_bonus == pytest.approx(
+        float((buf.reward_source.beta * buf.reward_stds[inds, env_indices]).mean())
+    )
     # Save / load keeps the method and its settings.
     model.save(tmp_path / "rune.zip")
     loaded = TeamPbrlSAC.load(tmp_path / "rune.zip", env=make_vec_env("MAHalfCheetah-v0", n_envs=2, seed=0))
@@ -41,7 +43,7 @@ def test_rune_bonus_is_beta_t_times_the_ensemble_std(tiny_schedule, tmp_path):
 
 def test_pebble_has_no_bonus_and_methods_set_segment_defaults():
     pebble = TeamPbrlSAC("MAHalfCheetah", buffer_size=1000)
-    assert not pebble.exploration_bonus and pebble.replay_buffer.exploration_beta == 0.0
+    assert not pebble.exploration_bonus and pebble.replay_buffer.reward_source is None  # set by learn()
     assert TeamPbrlSAC("MAHighwayRight", method="rune", buffer_size=1000).segment_length == 20  # Table 8
     assert TeamPbrlSAC("MAHalfCheetah", method="rune", buffer_size=1000).segment_length == 50
     assert TeamPbrlSAC("MAHalfCheetah", method="pebble", exploration_bonus=True, buffer_size=1000).exploration_bonus
@@ -57,7 +59,7 @@ def test_rune_bonus_applies_in_the_updates_right_after_the_critic_reset(tiny_sch
     model = TeamPbrlSAC("MAHalfCheetah", seed=0, method="rune", **schedule)
     model.learn(300)
     assert model.feedback_sessions == 1 and model._n_updates == 10
-    assert model.replay_buffer.exploration_beta > 0 and model.replay_buffer.last_exploration_bonus > 0
+    assert model.replay_buffer.reward_source.beta > 0 and model.replay_buffer.reward_source.last_bonus > 0
 
 
 def test_vec_normalize_of_the_reward_is_refused_before_any_step(tiny_schedule):
@@ -129,4 +131,4 @@ def test_rune_and_surf_combine(tiny_schedule):
     )
     model.learn(700)  # the second session runs k-center against the stored (longer) labelled segments
     assert model.exploration_bonus and model.semi_supervised
-    assert model.replay_buffer.exploration_beta > 0 and len(model.unlabeled) == 160 and model.feedback_sessions == 2
+    assert model.replay_buffer.reward_source.beta > 0 and len(model.unlabeled) == 160 and model.feedback_sessions == 2

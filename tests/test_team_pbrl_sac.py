@@ -71,7 +71,7 @@ def test_critic_is_reset_after_pretraining_and_actor_kept(tiny_schedule):
     for before, after in zip(actor_before, model.actor.parameters(), strict=True):
         # One SAC gradient step after the reset moves the actor a little, not a re-init.
         assert (after - before).abs().max() < 0.05
-    assert model.replay_buffer.sample_reward_fn is None  # pre-training reward removed
+    assert model.replay_buffer.reward_source.phase == "learned"  # pre-training reward switched off
 
 
 def test_save_load_round_trips_reward_model_labels_and_schedule(tiny_schedule, tmp_path):

@@ -18,10 +18,13 @@ sampler scores and the teacher labels their centre; every session also keeps
 ``unlabeled_per_query`` uniformly drawn pairs per query for the reward model's
 semi-supervised loss.
 
-RUNE (``exploration_bonus=True``): the buffer keeps the ensemble's mean and std of every
-transition (both relabeled after each session) and SAC's target uses
-``mean + beta_t * std`` with ``beta_t = rune_beta0 * (1 - rune_decay) ** t``, set before each
-gradient phase.
+The reward SAC sees is the buffer's :class:`~sb3_teampref.rewards.reward_source.RewardSource`,
+switched here only: the k-NN state entropy during pre-training, then the learned reward ``r_hat``
+(no learned reward is computed before the first label; the first session relabels the whole
+buffer). RUNE (``exploration_bonus=True``): the buffer keeps the ensemble's mean and std of every
+transition (both relabeled after each session) and SAC's target uses ``mean + beta_t * std``
+with ``beta_t = rune_beta0 * (1 - rune_decay) ** t``, set before each gradient phase, the
+updates right after the critic reset included.
 
 Sessions run in ``_on_rollout_end``, after SB3 stored the step's transitions and before it
 trains, so every new label is used by the very next gradient step.
@@ -38,6 +41,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_teampref.data.buffers import NoSegmentError
 from sb3_teampref.envs.team_env import HUMAN_SOURCE_ORACLE
 from sb3_teampref.feedback.query_samplers import UniformSampler
+from sb3_teampref.rewards.reward_source import RewardSource
 from sb3_teampref.rewards.state_entropy import StateEntropyReward
 
 if TYPE_CHECKING:
@@ -70,9 +74,12 @@ class RewardModelCallback(BaseCallback):
         for i in range(n_envs):
             model.get_env().env_method("set_access_schedule", model._total_timesteps, model.num_timesteps, i, n_envs, indices=[i])
         buffer = model.replay_buffer
-        buffer.reward_fn = model.reward_model.predict_mean_std
+        self._learned_phase = "learned_with_bonus" if model.exploration_bonus else "learned"
         if not model.feedback_started and model.unsupervised_steps > 0:
-            buffer.sample_reward_fn = StateEntropyReward(buffer, k=model.state_entropy_k)
+            entropy = StateEntropyReward(buffer, k=model.state_entropy_k)
+            buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, entropy, phase="state_entropy")
+        else:
+            buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, phase=self._learned_phase)
         self._oracle_steps = 0
         self._steps = 0
         spec = model.get_env().get_attr("spec")[0]
@@ -92,7 +99,7 @@ class RewardModelCallback(BaseCallback):
         if not model.feedback_started:
             if t >= model.learning_starts + model.unsupervised_steps:
                 if self.feedback_session(first=True):
-                    model.replay_buffer.sample_reward_fn = None  # pre-training ends
+                    model.replay_buffer.reward_source.switch(self._learned_phase)  # pre-training ends
                     model.reset_critic()
                     self._set_exploration_beta(t)  # RUNE's bonus holds in the reset updates too
                     if model.reset_critic_updates > 0:
@@ -113,11 +120,11 @@ class RewardModelCallback(BaseCallback):
 
     def _set_exploration_beta(self, t: int) -> None:
         """RUNE: the critic's reward is ``r_hat_mean + beta_t * r_hat_std``, ``t`` the global env step."""
-        model = self.model
+        model, source = self.model, self.model.replay_buffer.reward_source
         if model.exploration_bonus and model.feedback_started:
-            model.replay_buffer.exploration_beta = model.rune_beta0 * (1.0 - model.rune_decay) ** t
-            self.logger.record("pref/rune_beta", model.replay_buffer.exploration_beta)
-            self.logger.record("pref/rune_bonus_mean", model.replay_buffer.last_exploration_bonus)
+            source.set_beta(model.rune_beta0 * (1.0 - model.rune_decay) ** t)
+            self.logger.record("pref/rune_beta", source.beta)
+            self.logger.record("pref/rune_bonus_mean", source.last_bonus)
 
     def feedback_session(self, first: bool) -> bool:
         """One feedback session: query, label, train the reward model, relabel the buffer.

@@ -9,18 +9,18 @@ reward column ``rewards`` only ever holds the learned reward ``r_hat(s, a_joint)
 * :meth:`relabel` rewrites every valid transition, including the wrapped part of a full ring
   buffer (B-Pref's relabeling only covers ``[0, pos)``).
 
-A reward function may return the ensemble's ``(mean, std)``; the std goes to ``reward_stds``
-and, with RUNE's exploration bonus on (``exploration_beta > 0``), sampled rewards are
-``mean + exploration_beta * std``: both are relabeled together whenever the model changes.
-* :meth:`sample_segment_pairs` cuts query segments that lie fully inside one episode.
+What SAC's reward is comes from one object, the buffer's
+:class:`~sb3_teampref.rewards.reward_source.RewardSource` (``reward_source``): it gives the
+learned reward (and the ensemble's std, kept in ``reward_stds`` for RUNE) of new transitions,
+and turns stored rewards into sampled ones: the k-NN state entropy during PEBBLE's
+pre-training, ``r_hat`` after it, ``r_hat + beta_t * std`` with RUNE's bonus. Without a source
+the reward column stays 0.
 
-During PEBBLE's unsupervised pre-training, ``sample_reward_fn`` replaces the sampled rewards
-(with the state-entropy bonus) without touching the stored ones.
+:meth:`sample_segment_pairs` cuts query segments that lie fully inside one episode.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -31,16 +31,9 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_teampref.data.preferences import SegmentPairs
 from sb3_teampref.envs.team_env import ActionSplit
+from sb3_teampref.rewards.reward_source import RewardFn, RewardSource, split_mean_std
 
 __all__ = ["RewardFn", "TeamReplayBuffer"]
-
-#: ``reward_fn(obs, joint_actions) -> rewards`` or ``-> (rewards, stds)``, batch in, batch out
-#: (e.g. ``reward_model.predict`` or ``reward_model.predict_mean_std``).
-RewardFn = Callable[[np.ndarray, np.ndarray], np.ndarray | tuple[np.ndarray, np.ndarray]]
-
-
-def _mean_std(out: np.ndarray | tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray | None]:
-    return (out[0], out[1]) if isinstance(out, tuple) else (out, None)
 
 
 class NoSegmentError(RuntimeError):
@@ -81,11 +74,8 @@ class TeamReplayBuffer(ReplayBuffer):
         self.true_rewards = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.human_from_oracle = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
         self.reward_stds = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
-        self.reward_fn: RewardFn | None = None
-        self.sample_reward_fn: Callable[[ReplayBufferSamples], Any] | None = None
-        #: RUNE's beta_t: sampled rewards are ``rewards + exploration_beta * reward_stds``.
-        self.exploration_beta = 0.0
-        self.last_exploration_bonus = 0.0  # mean bonus of the last sampled batch
+        #: What SAC's reward is (set by the reward-model callback); ``None``: zeros.
+        self.reward_source: RewardSource | None = None
 
     # ------------------------------------------------------------------ storage
     def add(
@@ -104,11 +94,15 @@ class TeamReplayBuffer(ReplayBuffer):
         self.human_from_oracle[pos] = [info.get("human_source") == "oracle" for info in infos]
         # SAC never sees the true reward: the reward column holds r_hat only.
         super().add(obs, next_obs, action, np.zeros(self.n_envs, dtype=np.float32), done, infos)
-        if self.reward_fn is not None:
-            mean, std = _mean_std(self.reward_fn(self.observations[pos], self.joint_actions(pos)))
-            self.rewards[pos] = mean
-            if std is not None:
-                self.reward_stds[pos] = std
+        learned = (
+            None
+            if self.reward_source is None
+            else self.reward_source.transition_rewards(self.observations[pos], self.joint_actions(pos))
+        )
+        if learned is not None:
+            self.rewards[pos] = learned[0]
+            if learned[1] is not None:
+                self.reward_stds[pos] = learned[1]
 
     def _unscale(self, scaled: np.ndarray) -> np.ndarray:
         """SB3 stores SAC actions rescaled to [-1, 1]; map them back to env units."""
@@ -150,7 +144,7 @@ class TeamReplayBuffer(ReplayBuffer):
         positions = np.arange(self.n_stored)
         for start in range(0, len(positions), batch_size):
             p = positions[start : start + batch_size]
-            mean, std = _mean_std(reward_fn(self.observations[p], self.joint_actions(p)))  # obs: (b, n_envs, obs)
+            mean, std = split_mean_std(reward_fn(self.observations[p], self.joint_actions(p)))  # obs: (b, n_envs, obs)
             self.rewards[p] = np.asarray(mean, dtype=np.float32).reshape(len(p), self.n_envs)
             if std is not None:
                 self.reward_stds[p] = np.asarray(std, dtype=np.float32).reshape(len(p), self.n_envs)
@@ -216,10 +210,10 @@ class TeamReplayBuffer(ReplayBuffer):
         """SB3's sampling, owned here: the same draws, then the reward SAC sees.
 
         The env index of each sample is drawn as SB3 draws it (one ``np.random.randint``), so
-        plain sampling is SB3's. The reward column is the learned reward, plus RUNE's
-        ``exploration_beta * std`` of the same transitions; during pre-training
-        ``sample_reward_fn`` replaces it, given the samples with their *raw* states (the
-        particle set of the k-NN entropy is the raw stored states too). Rewards are never
+        plain sampling is SB3's. The rewards are the reward source's: from the stored learned
+        rewards and stds of the same transitions (RUNE's bonus), or during pre-training the
+        state entropy of the samples' *raw* states (the particle set of the k-NN entropy is the
+        raw stored states too). Rewards are never
         normalised: ``VecNormalize(norm_reward=True)`` would scale them by statistics of the
         env's true reward, so it is refused.
         """
@@ -235,10 +229,9 @@ class TeamReplayBuffer(ReplayBuffer):
         else:
             raw_next_obs = self.next_observations[batch_inds, env_indices, :]
         rewards = self.rewards[batch_inds, env_indices].reshape(-1, 1)
-        if self.sample_reward_fn is None and self.exploration_beta > 0:
-            bonus = self.exploration_beta * self.reward_stds[batch_inds, env_indices].reshape(-1, 1)
-            self.last_exploration_bonus = float(bonus.mean())
-            rewards = rewards + bonus
+        source = self.reward_source
+        if source is not None and not source.uses_state_entropy:
+            rewards = source.sample_rewards(rewards, self.reward_stds[batch_inds, env_indices].reshape(-1, 1))
         data = (
             self._normalize_obs(raw_obs, env),
             self.actions[batch_inds, env_indices, :],
@@ -248,14 +241,13 @@ class TeamReplayBuffer(ReplayBuffer):
             rewards.astype(np.float32),
         )
         samples = ReplayBufferSamples(*tuple(map(self.to_torch, data)))
-        if self.sample_reward_fn is not None:
+        if source is not None and source.uses_state_entropy:
             raw = samples if env is None else samples._replace(observations=self.to_torch(raw_obs))
-            samples = samples._replace(rewards=self.sample_reward_fn(raw))
+            samples = samples._replace(rewards=source.entropy_rewards(raw))
         return samples
 
     def __getstate__(self) -> dict[str, Any]:
-        # Reward hooks belong to the model, not to the pickled buffer.
+        # The reward source belongs to the model, not to the pickled buffer.
         state = self.__dict__.copy()
-        state["reward_fn"] = None
-        state["sample_reward_fn"] = None
+        state["reward_source"] = None
         return state

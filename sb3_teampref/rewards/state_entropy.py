@@ -70,7 +70,8 @@ class StateEntropyReward:
     the whole buffer; once the ring buffer is full (old rows get overwritten), it is copied
     again on every call.
 
-    Set as ``TeamReplayBuffer.sample_reward_fn`` during unsupervised pre-training.
+    The reward of the ``"state_entropy"`` phase of :class:`~sb3_teampref.rewards.reward_source.RewardSource`
+    (PEBBLE's unsupervised pre-training).
 
     :param buffer: the replay buffer whose observations are the particle set.
     :param k: the neighbour index (PEBBLE: 5).
