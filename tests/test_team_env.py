@@ -117,3 +117,16 @@ def test_shipped_oracle_really_runs_forward():
         done = terminated or truncated
     assert total >= 4000
     assert oracle_provenance("halfcheetah_seed0")["eval_return_mean"] >= 4000
+
+
+def test_a_mujoco_domain_does_not_import_highway_env():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gymnasium as gym, sb3_teampref; "
+        "gym.make('MAHalfCheetah-v0', human_policies='flexible').reset(seed=0); print('highway_env' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "False"

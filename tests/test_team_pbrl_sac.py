@@ -220,3 +220,20 @@ def test_the_same_seed_gives_the_same_labels_and_weights_another_seed_does_not(t
     np.testing.assert_array_equal(labels_a, labels_b)
     np.testing.assert_array_equal(weights_a, weights_b)
     assert not np.array_equal(weights_a, weights_c)
+
+
+@pytest.mark.parametrize("share", [False, True])
+def test_the_critic_reset_keeps_sb3s_features_extractor_sharing(share, tiny_schedule):
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, policy_kwargs={"share_features_extractor": share}, buffer_size=500)
+    old_critic = model.policy.critic
+    model.reset_critic()
+    policy = model.policy
+    assert policy.critic is not old_critic and model.critic is policy.critic
+    assert (policy.critic.features_extractor is policy.actor.features_extractor) == share
+    optimised = {id(p) for group in policy.critic.optimizer.param_groups for p in group["params"]}
+    shared = {id(p) for p in policy.actor.features_extractor.parameters()}
+    expected = {id(p) for n, p in policy.critic.named_parameters() if not (share and "features_extractor" in n)}
+    assert optimised == expected and (not share or not optimised & shared)
+    np.testing.assert_array_equal(  # the target starts as a copy of the new critic
+        policy.critic_target.q_networks[0][0].weight.detach().numpy(), policy.critic.q_networks[0][0].weight.detach().numpy()
+    )

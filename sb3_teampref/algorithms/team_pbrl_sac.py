@@ -402,13 +402,22 @@ class TeamPbrlSAC(FastSAC):
         return self.max_labels - self.labels_queried
 
     def reset_critic(self) -> None:
-        """Re-initialise the critic, its target and its optimiser; keep the actor (PEBBLE)."""
+        """Re-initialise the critic, its target and its optimiser; keep the actor (PEBBLE).
+
+        Built as SB3's ``SACPolicy._build`` builds them: with ``share_features_extractor`` the
+        new critic uses the actor's features extractor and does not optimise it.
+        """
         policy = self.policy
-        policy.critic = policy.make_critic(features_extractor=None)
+        if policy.share_features_extractor:
+            policy.critic = policy.make_critic(features_extractor=policy.actor.features_extractor)
+            parameters = [p for name, p in policy.critic.named_parameters() if "features_extractor" not in name]
+        else:
+            policy.critic = policy.make_critic(features_extractor=None)
+            parameters = list(policy.critic.parameters())
         policy.critic_target = policy.make_critic(features_extractor=None)
         policy.critic_target.load_state_dict(policy.critic.state_dict())
         policy.critic.optimizer = policy.optimizer_class(
-            policy.critic.parameters(), lr=self.lr_schedule(self._current_progress_remaining), **policy.optimizer_kwargs
+            parameters, lr=self.lr_schedule(self._current_progress_remaining), **policy.optimizer_kwargs
         )
         policy.critic_target.set_training_mode(False)
         self._create_aliases()

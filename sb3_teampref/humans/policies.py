@@ -180,13 +180,20 @@ def make_human_policy(spec: HumanPolicySpec, dims: Sequence[int]) -> HumanPolicy
     """
     if callable(spec):
         return spec if isinstance(spec, (MLPActorHuman, SB3PolicyHuman, CallableHuman)) else CallableHuman(spec)
-    scripted = scripted_humans()
-    if isinstance(spec, str) and spec in scripted:
-        return scripted[spec]
+    if _is_scripted(spec):
+        return scripted_humans()[spec]
     path = _policy_file(spec)
     if path.suffix == ".npz":
         return MLPActorHuman(path, dims)
     return SB3PolicyHuman(path, dims, human_dim=len(dims))
+
+
+def _is_scripted(spec: HumanPolicySpec) -> bool:
+    """Whether ``spec`` names a scripted human. Oracle names and files are tried first, so that
+    a MuJoCo domain never imports the MA Highway drivers (and highway-env)."""
+    if not isinstance(spec, str) or Path(spec).exists() or (ORACLE_DIR / f"{spec}.npz").exists():
+        return False
+    return spec in scripted_humans()
 
 
 def _policy_file(spec: str | Path) -> Path:
@@ -208,7 +215,7 @@ def check_human_policy_spec(spec: HumanPolicySpec) -> None:
     :raises FileNotFoundError: for a missing file or an unknown oracle name (with the closest one).
     :raises ValueError: for a file that is neither an ``.npz`` nor a ``.zip``.
     """
-    if callable(spec) or (isinstance(spec, str) and spec in scripted_humans()):
+    if callable(spec) or _is_scripted(spec):
         return
     if not isinstance(spec, (str, Path)):
         raise TypeError(f"A human policy is a name, a path or a callable, got {spec!r}")
