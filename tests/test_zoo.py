@@ -18,6 +18,7 @@ import yaml
 
 from sb3_teampref import DOMAINS, TeamPbrlSAC
 from sb3_teampref.zoo import PROFILES, ZOO_KEYS, ZooConfigError, validate_zoo_config, zoo_config_path
+from sb3_teampref.zoo.plots import run_groups, zoo_runs
 
 ROOT = Path(__file__).parents[1]
 CLI = str(Path(sys.executable).parent / "sb3-teampref")
@@ -132,14 +133,51 @@ def test_cli_train_enjoy_and_load_on_mujoco(tmp_path):
     )  # printed rounded
     assert (tmp_path / "curves.pkl").is_file()
 
+    # A later run folder without a model (left by -optimize, or an older version) is skipped.
+    (run.parent / "MAHalfCheetah-v0_2").mkdir()
+    skipped = "Loading the latest run with a model: logs/team_pbrl_sac/MAHalfCheetah-v0_1 (skipping MAHalfCheetah-v0_2: no model)"
+
     # rl_zoo3's record_video, off-screen through EGL.
     env = {**os.environ, "MUJOCO_GL": "egl"}
-    cli("record_video", "--env", "MAHalfCheetah-v0", "-f", "logs", "-n", "50", "-o", "videos", cwd=tmp_path, env=env)
+    video = cli("record_video", "--env", "MAHalfCheetah-v0", "-f", "logs", "-n", "50", "-o", "videos", cwd=tmp_path, env=env)
     assert [p.suffix for p in (tmp_path / "videos").iterdir()] == [".mp4"]
+    assert skipped in video.stdout
 
     shown = cli("enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--no-render", "-n", "1001", "--deterministic", cwd=tmp_path)
-    assert "Episode Reward" in shown.stdout
+    assert "Episode Reward" in shown.stdout and skipped in shown.stdout
     assert "The team plays with the real human (access_budget=1.0" in shown.stdout  # trained with 0.5
+
+
+def test_cli_enjoy_without_any_model_says_so_in_one_line(tmp_path):
+    (tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_1").mkdir(parents=True)
+    result = cli("enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--no-render", cwd=tmp_path, check=False, timeout=120)
+    assert result.returncode != 0 and "Traceback" not in result.stderr
+    assert "none of the run folders under logs/team_pbrl_sac (MAHalfCheetah-v0_1) holds a model" in result.stderr
+    explicit = cli("enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--exp-id", "1", cwd=tmp_path, check=False, timeout=120)
+    assert "No model found" in explicit.stderr  # an --exp-id given is rl_zoo3's to check
+
+
+def test_plot_runs_draws_a_line_per_condition(tmp_path):
+    """Two real zoo runs of different conditions: two curves (all_plots would average them into one)."""
+    flags = "--env MAHalfCheetah-v0 -n 600 -f logs --seed 1 --eval-freq 300 --eval-episodes 1"
+    cli("train", *flags.split(), "-params", *TINY, "segment_length:20", cwd=tmp_path)
+    cli("train", *flags.split(), "--env-kwargs", "access_budget:0.0", "-params", *TINY, "segment_length:20", cwd=tmp_path)
+    (tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_3").mkdir()  # no evaluations: left out
+
+    out = cli("plot_runs", "-f", "logs", "--env", "MAHalfCheetah-v0", "-o", "figures/curves.png", cwd=tmp_path)
+    png = tmp_path / "figures" / "curves.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    runs = zoo_runs(tmp_path / "logs", "MAHalfCheetah-v0")
+    root = tmp_path / "logs" / "team_pbrl_sac"
+    assert run_groups(runs) == {
+        ("no_access", "pebble"): [str(root / "MAHalfCheetah-v0_2")],
+        ("specified", "pebble"): [str(root / "MAHalfCheetah-v0_1")],
+    }
+    assert runs.timestep.tolist() == [300, 600, 300, 600] and runs.seed.tolist() == [1, 1, 1, 1]
+    assert "pebble, no_access: 1 run(s), step 600" in out.stdout and "pebble, specified: 1 run(s), step 600" in out.stdout
+
+    empty = cli("plot_runs", "-f", "logs", "--env", "MAHopper-v0", cwd=tmp_path, check=False)
+    assert empty.returncode != 0 and "no MAHopper-v0 run under logs has an evaluations.npz" in empty.stderr
 
 
 def test_cli_method_key_on_highway_applies_the_method_defaults(tmp_path):

@@ -8,6 +8,7 @@
     sb3-teampref enjoy --env MAHalfCheetah-v0 -f logs --no-render
     sb3-teampref record_video --env MAHalfCheetah-v0 -f logs -n 1000
     sb3-teampref plot_train --algo team_pbrl_sac --env MAHalfCheetah-v0 -f logs   # needs the [plots] extra
+    sb3-teampref plot_runs -f logs --env MAHalfCheetah-v0 -o curves.png          # a line per condition and method
 
 Every rl_zoo3 flag works as documented by rl_zoo3. :func:`register_team_algos` adds the
 algorithm keys (:data:`~sb3_teampref.zoo.exp_manager.ALGO_METHODS`) to rl_zoo3's ``ALGOS`` and
@@ -24,11 +25,12 @@ import importlib
 import runpy
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from sb3_teampref.zoo.config import ZooConfigError
 
-__all__ = ["SCRIPTS", "main", "register_team_algos"]
+__all__ = ["SCRIPTS", "latest_run_with_model", "main", "register_team_algos"]
 
 #: ``sb3-teampref <script>`` -> (rl_zoo3 module, function; ``None``: the module is a script).
 SCRIPTS: dict[str, tuple[str, str | None]] = {
@@ -43,9 +45,10 @@ PLOT_SCRIPTS = ("plot_train", "plot_from_file", "all_plots")  # need the [plots]
 DEFAULT_ALGO = "team_pbrl_sac"
 USAGE = "\n".join(
     [
-        f"usage: sb3-teampref {{{','.join(['experiment', *SCRIPTS])}}} ...",
+        f"usage: sb3-teampref {{{','.join(['experiment', 'plot_runs', *SCRIPTS])}}} ...",
         "",
         "  experiment {run,status,report} SPEC  the paper's experiment grids (sb3-teampref experiment --help)",
+        "  plot_runs -f logs --env ENV -o PNG   zoo runs' curves, a line per condition and method",
         *(f"  {name:36s}rl_zoo3's {module}, with TeamPbrlSAC registered" for name, (module, _) in SCRIPTS.items()),
         "",
         "Each rl_zoo3 command takes rl_zoo3's own flags: sb3-teampref train --help.",
@@ -98,6 +101,88 @@ def _with_real_human(create_test_env: Callable[..., Any], argv: Sequence[str]) -
     return wrapped
 
 
+def latest_run_with_model(
+    folder: str,
+    algo: str,
+    env_name: str,
+    load_best: bool = False,
+    load_checkpoint: int | None = None,
+    load_last_checkpoint: bool = False,
+) -> tuple[int, list[str]] | None:
+    """The latest ``<folder>/<algo>/<env_name>_N`` run that holds the model asked for.
+
+    rl_zoo3 takes the highest ``N`` whether it holds a model or not, so a run folder left
+    empty (by ``-optimize``, or by a failed run of an older version) stops ``enjoy``.
+
+    :param folder: the log folder (rl_zoo3's ``-f``).
+    :param algo: the algorithm key, e.g. ``"team_pbrl_sac"``.
+    :param env_name: the env id as rl_zoo3 names its folders, e.g. ``"MAHalfCheetah-v0"``.
+    :param load_best: look for ``best_model.zip`` (rl_zoo3's ``--load-best``).
+    :param load_checkpoint: look for this checkpoint's steps (``--load-checkpoint``).
+    :param load_last_checkpoint: look for any checkpoint (``--load-last-checkpoint``).
+    :return: ``(N, the names of the later run folders skipped)``, or ``None`` when there is
+        no run folder at all.
+    :raises FileNotFoundError: when there are run folders but none holds the model.
+    """
+    from rl_zoo3.utils import get_model_path
+
+    prefix, log_path = f"{env_name}_", Path(folder) / algo
+    runs = [p.name[len(prefix) :] for p in log_path.iterdir() if p.name.startswith(prefix)] if log_path.is_dir() else []
+    run_ids = sorted((int(run) for run in runs if run.isdigit()), reverse=True)
+    for i, run_id in enumerate(run_ids):
+        try:
+            get_model_path(run_id, folder, algo, env_name, load_best, load_checkpoint, load_last_checkpoint)
+        except (AssertionError, ValueError):
+            continue
+        return run_id, [f"{prefix}{skipped}" for skipped in run_ids[:i]]
+    if not run_ids:
+        return None
+    names = ", ".join(f"{prefix}{run_id}" for run_id in run_ids)
+    raise FileNotFoundError(f"none of the run folders under {log_path} ({names}) holds a model for {env_name}")
+
+
+def _with_latest_model(script: str, flags: list[str]) -> list[str]:
+    """``flags`` with ``--exp-id`` set to the latest run that holds a model (enjoy, record_video).
+
+    An ``--exp-id`` the user gave is kept as given; so are flags rl_zoo3 rejects later.
+    """
+    from rl_zoo3.utils import EnvironmentName
+
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    parser.add_argument("--env", type=EnvironmentName, default="CartPole-v1")
+    parser.add_argument("-f", "--folder", default="rl-trained-agents")
+    parser.add_argument("--algo", default=DEFAULT_ALGO)
+    parser.add_argument("--exp-id", type=int, default=0)
+    parser.add_argument("--load-best", action="store_true")
+    parser.add_argument("--load-checkpoint", type=int)
+    parser.add_argument("--load-last-checkpoint", action="store_true")
+    try:
+        args = parser.parse_known_args(flags)[0]
+    except SystemExit:  # a malformed flag: rl_zoo3's own parser says what is wrong
+        return flags
+    if args.exp_id != 0:
+        return flags
+    try:
+        found = latest_run_with_model(
+            args.folder, args.algo, args.env, args.load_best, args.load_checkpoint, args.load_last_checkpoint
+        )
+    except FileNotFoundError as error:
+        raise SystemExit(f"sb3-teampref {script}: {error}") from None
+    if found is None:
+        return flags
+    run_id, skipped = found
+    note = f" (skipping {', '.join(skipped)}: no model)" if skipped else ""
+    print(f"Loading the latest run with a model: {Path(args.folder) / args.algo / f'{args.env}_{run_id}'}{note}")
+    return ["--exp-id", str(run_id), *flags]  # first, so that a later --exp-id wins
+
+
+def _require_plots_extra(script: str) -> None:
+    try:
+        importlib.import_module("seaborn")  # with pandas and matplotlib
+    except ImportError:
+        raise SystemExit(f"sb3-teampref {script} needs the plots extra: pip install 'sb3_teampref[plots]'") from None
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Run one rl_zoo3 script with TeamPbrlSAC registered.
 
@@ -112,16 +197,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     if argv and argv[0] in ("-h", "--help"):
         print(USAGE)
         return
+    if argv and argv[0] == "plot_runs":
+        _require_plots_extra("plot_runs")
+        from sb3_teampref.zoo.plots import main as plot_runs_main
+
+        plot_runs_main(argv[1:])
+        return
     if not argv or argv[0] not in SCRIPTS:
         got = f" (got {argv[0]!r})" if argv else ""
         raise SystemExit(f"{USAGE}\nsb3-teampref: choose a command{got}")
     script, flags = argv[0], argv[1:]
     module_name, function = SCRIPTS[script]
     if script in PLOT_SCRIPTS:
-        try:
-            importlib.import_module("seaborn")
-        except ImportError:
-            raise SystemExit(f"sb3-teampref {script} needs the plots extra: pip install 'sb3_teampref[plots]'") from None
+        _require_plots_extra(script)
     register_team_algos()
     if script not in PLOT_SCRIPTS and not any(flag == "--algo" or flag.startswith("--algo=") for flag in flags):
         flags = ["--algo", DEFAULT_ALGO, *flags]
@@ -129,6 +217,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     import rl_zoo3.utils
 
     if script in ("enjoy", "record_video"):
+        flags = _with_latest_model(script, flags)
+        sys.argv = [f"sb3-teampref {script}", *flags]
         rl_zoo3.utils.create_test_env = _with_real_human(rl_zoo3.utils.create_test_env, flags)
     if function is None:
         runpy.run_module(module_name, run_name="__main__", alter_sys=True)
