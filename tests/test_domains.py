@@ -1,5 +1,11 @@
 """Every registered MuJoCo team domain: registration, action split, oracles, sanity band, PbRL."""
 
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -126,3 +132,47 @@ def test_team_pbrl_sac_learns_a_few_thousand_steps(env_id, tiny_schedule):
     buf = model.replay_buffer
     predicted = model.reward_model.predict(buf.observations[: buf.n_stored], buf.joint_actions(slice(0, buf.n_stored)))
     np.testing.assert_allclose(buf.rewards[: buf.n_stored], predicted, rtol=1e-5, atol=1e-6)  # SAC trains on r_hat
+
+
+@pytest.mark.parametrize("env_id", MUJOCO_IDS)
+def test_rendering_goes_through_the_xml_tracking_camera(env_id):
+    with gym.make(env_id, render_mode="rgb_array") as env, gym.make(env_id, render_mode="rgb_array", camera_id=-1) as free:
+        renderer = env.unwrapped.mujoco_renderer
+        assert mujoco.mj_id2name(renderer.model, mujoco.mjtObj.mjOBJ_CAMERA, renderer.camera_id) == "track"
+        assert free.unwrapped.mujoco_renderer.camera_id == -1  # the user's camera replaces it
+
+
+def test_rendered_cheetah_stays_in_the_frame_as_it_runs():
+    """Off-screen (EGL) frames at step 0 and 300: the body stays near the image centre, ~30 m on."""
+    code = """
+        import json
+        import gymnasium as gym
+        import numpy as np
+        import sb3_teampref
+
+        def body_centre(frame):  # the cheetah's tan and pink geoms: red well above blue
+            r, g, b = (frame[..., i].astype(int) for i in range(3))
+            ys, xs = np.nonzero((r > b + 40) & (g > b + 10))
+            return [xs.mean() / frame.shape[1], ys.mean() / frame.shape[0]] if len(xs) > 200 else None
+
+        out = {}
+        for camera, kwargs in (("track", {}), ("fixed", {"camera_id": -1})):
+            env = gym.make("MAHalfCheetah-v0", render_mode="rgb_array", **kwargs)
+            env.reset(seed=0)
+            env.action_space.seed(0)
+            first = body_centre(env.render())
+            for _ in range(300):  # a random AI with the oracle human runs forward
+                env.step(env.action_space.sample())
+            out[camera] = [first, body_centre(env.render()), float(env.unwrapped.data.qpos[0])]
+            env.close()
+        print(json.dumps(out))
+    """
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    result = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=120, env=env)
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = json.loads(result.stdout.strip().splitlines()[-1])
+    start, end, x = out["track"]
+    assert x > 10  # metres run
+    for centre_x, centre_y in (start, end):
+        assert abs(centre_x - 0.5) < 0.1 and abs(centre_y - 0.5) < 0.2
+    assert out["fixed"][0] is not None and out["fixed"][1] is None  # the free camera stays behind

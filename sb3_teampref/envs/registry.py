@@ -24,6 +24,7 @@ from sb3_teampref.humans.policies import HumanPolicySpec
 __all__ = [
     "DOMAINS",
     "FLEXIBLE",
+    "TRACKING_CAMERA",
     "TeamDomain",
     "check_team_env_kwargs",
     "domain_human_policies",
@@ -36,6 +37,12 @@ __all__ = [
 #: ``human_policies=FLEXIBLE`` asks for a domain's Human Flexibility set: all its shipped
 #: oracles, one drawn per episode (the paper's 1-out-of-N, N = 3).
 FLEXIBLE = "flexible"
+#: The MA MuJoCo domains' base env kwargs: render through the XML's ``track`` camera, which
+#: follows the body's centre of mass. Gymnasium 1.x renders through a free camera by default,
+#: fixed in space unless ``default_camera_config`` tracks a body (not HalfCheetah's, Ant's or
+#: Swimmer's), so the body leaves a video after a few seconds. A ``camera_id`` or
+#: ``camera_name`` of the user's replaces it.
+TRACKING_CAMERA: dict[str, Any] = {"camera_name": "track"}
 
 
 @dataclass(frozen=True)
@@ -175,8 +182,11 @@ def make_team_env(
     """
     spec = DOMAINS[domain]
     check_team_env_kwargs(domain, base_kwargs, gym_make=False)
+    defaults = spec.base_kwargs
+    if {"camera_id", "camera_name"} & set(base_kwargs):  # the user's camera, not the domain's
+        defaults = {k: v for k, v in defaults.items() if k not in ("camera_id", "camera_name")}
     # The registration adds the TimeLimit, so the base env is taken unwrapped.
-    base = gym.make(spec.base_env_id, **{**spec.base_kwargs, **base_kwargs}).unwrapped
+    base = gym.make(spec.base_env_id, **{**defaults, **base_kwargs}).unwrapped
     try:
         return TeamEnv(
             base,
@@ -221,6 +231,7 @@ for _domain in (
         agent_dims=(0, 1, 2),  # back leg
         oracles=("halfcheetah_seed0", "halfcheetah_seed1", "halfcheetah_seed2"),
         actuator_names=("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"),
+        base_kwargs=dict(TRACKING_CAMERA),
     ),
     TeamDomain(
         env_id="MAHopper-v0",
@@ -229,6 +240,7 @@ for _domain in (
         agent_dims=(1, 2),  # leg, foot
         oracles=("hopper_seed0",),
         actuator_names=("thigh_joint", "leg_joint", "foot_joint"),
+        base_kwargs=dict(TRACKING_CAMERA),
     ),
     TeamDomain(
         env_id="MAWalker-v0",
@@ -237,6 +249,7 @@ for _domain in (
         agent_dims=(3, 4, 5),  # left leg
         oracles=("walker2d_seed0",),
         actuator_names=("thigh_joint", "leg_joint", "foot_joint", "thigh_left_joint", "leg_left_joint", "foot_left_joint"),
+        base_kwargs=dict(TRACKING_CAMERA),
     ),
     TeamDomain(
         env_id="MAAnt-v0",
@@ -245,6 +258,7 @@ for _domain in (
         agent_dims=(4, 5, 6, 7),  # front-right leg (hip_2, ankle_2), back leg (hip_3, ankle_3)
         oracles=("ant_seed0",),
         actuator_names=("hip_4", "ankle_4", "hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3"),
+        base_kwargs=dict(TRACKING_CAMERA),
     ),
     TeamDomain(
         env_id="MASwimmer-v0",
@@ -253,6 +267,7 @@ for _domain in (
         agent_dims=(1,),  # second rotor
         oracles=("swimmer_seed0",),
         actuator_names=("motor1_rot", "motor2_rot"),
+        base_kwargs=dict(TRACKING_CAMERA),
     ),
 ):
     register_domain(_domain)
