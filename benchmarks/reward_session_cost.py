@@ -45,25 +45,26 @@ def main() -> None:
     obs_dim, act_dim = 17, 6
     weights = rng.normal(size=obs_dim + act_dim)
 
-    def pairs(k: int, length: int) -> SegmentPairs:
+    def pairs(k: int, length: int, margin: int) -> SegmentPairs:
         obs = rng.normal(size=(k, 2, length, obs_dim)).astype(np.float32)
         acts = rng.uniform(-1, 1, size=(k, 2, length, act_dim)).astype(np.float32)
         rewards = (np.concatenate([obs, acts], -1) @ weights).astype(np.float32)
-        return SegmentPairs(obs, acts, rewards, np.zeros((k, 2, 2), dtype=np.int64))
+        return SegmentPairs(obs, acts, rewards, np.zeros((k, 2, 2), dtype=np.int64), margin)
 
     rows = []
     for n in args.labels:
         row = {"labels": n}
         for method, surf in (("pebble", None), ("surf", SurfConfig())):
-            length = 50 + (2 * surf.crop if surf else 0)
-            labelled = PreferenceDataset(length, obs_dim, act_dim)
-            queries = pairs(n, length)
+            margin = surf.crop if surf else 0
+            length = 50 + 2 * margin
+            labelled = PreferenceDataset(length, obs_dim, act_dim, margin)
+            queries = pairs(n, length, margin)
             returns = queries.true_rewards.sum(-1)
             labelled.add(queries, (returns[:, 1] > returns[:, 0]).astype(np.float32), 0)
             unlabeled = None
             if surf is not None:
-                unlabeled = PreferenceDataset(length, obs_dim, act_dim)
-                unlabeled.add(pairs(surf.unlabeled_per_query * n, length), None, 0)
+                unlabeled = PreferenceDataset(length, obs_dim, act_dim, margin)
+                unlabeled.add(pairs(surf.unlabeled_per_query * n, length, margin), None, 0)
             model = RewardEnsemble(obs_dim, act_dim)
             t0 = time.perf_counter()
             stats = model.train_on(labelled, max_epochs=args.epochs, early_stop_accuracy=2.0, surf=surf, unlabeled=unlabeled)

@@ -132,3 +132,31 @@ def test_rune_and_surf_combine(tiny_schedule):
     model.learn(700)  # the second session runs k-center against the stored (longer) labelled segments
     assert model.exploration_bonus and model.semi_supervised
     assert model.replay_buffer.reward_source.beta > 0 and len(model.unlabeled) == 160 and model.feedback_sessions == 2
+
+
+def test_surfs_margin_travels_with_the_segments_and_is_checked():
+    from sb3_teampref import PreferenceDataset, SegmentPairs
+
+    model = TeamPbrlSAC("MAHalfCheetah", method="surf", segment_length=20, buffer_size=1000)
+    assert (model.margin, model.stored_segment_length) == (5, 30)
+    assert model.preferences.margin == model.unlabeled.margin == 5
+    pairs = SegmentPairs(
+        np.zeros((2, 2, 30, 1)), np.zeros((2, 2, 30, 1)), np.arange(120.0).reshape(2, 2, 30), np.zeros((2, 2, 2)), 5
+    )
+    centre = pairs.centre()
+    assert centre.observations.shape[2] == 20 and centre.margin == 0 and centre.true_rewards[0, 0, 0] == 5.0
+    assert pairs[np.array([1])].margin == 5
+    with pytest.raises(ValueError, match="queries with margin 0 for a dataset with margin 5"):
+        model.preferences.add(
+            SegmentPairs(*(getattr(pairs, f) for f in ("observations", "joint_actions", "true_rewards", "buffer_indices"))),
+            np.zeros(2),
+            0,
+        )
+    other = PreferenceDataset(30, 1, 1, margin=4)
+    other.add(
+        SegmentPairs(np.zeros((1, 2, 30, 1)), np.zeros((1, 2, 30, 1)), np.zeros((1, 2, 30)), np.zeros((1, 2, 2)), 4),
+        np.ones(1),
+        0,
+    )
+    with pytest.raises(ValueError, match=r"SURF crops w=5 need segments stored with that margin, got margin 4"):
+        model.reward_model.train_on(other, max_epochs=1, surf=model.surf)

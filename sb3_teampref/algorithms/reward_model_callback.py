@@ -139,27 +139,34 @@ class RewardModelCallback(BaseCallback):
             return False
 
         clock = time.perf_counter()
-        margin = model.surf.crop if model.semi_supervised else 0  # SURF stores 2w longer segments
-        stored_length = model.segment_length + 2 * margin
+        margin = model.margin  # SURF cuts w more steps at each end of a segment
         # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler
         try:
             candidates = buffer.sample_segment_pairs(
-                n_queries * sampler.candidates_per_query, stored_length, model.query_rng, window=self.query_window
+                n_queries * sampler.candidates_per_query,
+                model.segment_length,
+                model.query_rng,
+                window=self.query_window,
+                margin=margin,
             )
         except NoSegmentError:
             return False  # no episode is long enough yet: try again after the next step
-        picked = sampler.select(candidates.centre(margin), n_queries, reward_model, model.query_rng, model.preferences)
+        picked = sampler.select(candidates.centre(), n_queries, reward_model, model.query_rng, model.preferences)
         queries = candidates[picked]
         # 2. teacher: labels (of the centre) from the (simulated) human, stored at once;
         #    skipped queries (NaN) still count against the label budget
         if model.ep_info_buffer:
             recent = [episode["r"] for episode in list(model.ep_info_buffer)[-10:]]
             model.teacher.set_return_scale(float(np.mean(recent)), model.segment_length, self._episode_length)
-        labels = model.teacher.label(queries.centre(margin))
+        labels = model.teacher.label(queries.centre())
         model.preferences.add(queries, labels, session=model.feedback_sessions)
         if model.semi_supervised:
             unlabeled = buffer.sample_segment_pairs(
-                n_queries * model.surf.unlabeled_per_query, stored_length, model.query_rng, window=self.query_window
+                n_queries * model.surf.unlabeled_per_query,
+                model.segment_length,
+                model.query_rng,
+                window=self.query_window,
+                margin=margin,
             )
             model.unlabeled.add(unlabeled, None, session=model.feedback_sessions)
         model.feedback_sessions += 1

@@ -377,9 +377,9 @@ class TeamPbrlSAC(FastSAC):
             device=self.device,
         )
         if self.preferences is None:
-            self.preferences = PreferenceDataset(self.stored_segment_length, obs_dim, self.action_split.joint_dim)
+            self.preferences = PreferenceDataset(self.stored_segment_length, obs_dim, self.action_split.joint_dim, self.margin)
         if self.semi_supervised and self.unlabeled is None:
-            self.unlabeled = PreferenceDataset(self.stored_segment_length, obs_dim, self.action_split.joint_dim)
+            self.unlabeled = PreferenceDataset(self.stored_segment_length, obs_dim, self.action_split.joint_dim, self.margin)
         if getattr(self, "query_rng", None) is None:
             self.query_rng = np.random.default_rng(self.seed)
 
@@ -392,9 +392,14 @@ class TeamPbrlSAC(FastSAC):
 
     # ------------------------------------------------------------------ PEBBLE pieces
     @property
+    def margin(self) -> int:
+        """Steps stored at each end of a segment beyond the labelled centre: SURF's ``w``, else 0."""
+        return self.surf.crop if self.semi_supervised else 0
+
+    @property
     def stored_segment_length(self) -> int:
-        """Steps per stored segment: ``segment_length``, plus ``2 * surf_crop`` with SURF."""
-        return self.segment_length + (2 * self.surf.crop if self.semi_supervised else 0)
+        """Steps per stored segment: ``segment_length + 2 * margin``."""
+        return self.segment_length + 2 * self.margin
 
     @property
     def labels_left(self) -> int:

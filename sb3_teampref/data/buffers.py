@@ -178,17 +178,19 @@ class TeamReplayBuffer(ReplayBuffer):
         return start_k, env, chrono
 
     def sample_segment_pairs(
-        self, n_pairs: int, segment_length: int, rng: np.random.Generator, window: int | None = None
+        self, n_pairs: int, segment_length: int, rng: np.random.Generator, window: int | None = None, margin: int = 0
     ) -> SegmentPairs:
         """Draw ``n_pairs`` pairs of segments, each segment uniformly among the valid starts.
 
         :param n_pairs: number of pairs.
-        :param segment_length: steps per segment.
+        :param segment_length: steps per segment, the labelled centre (``2 * margin`` more are cut).
+        :param margin: steps cut at each end beyond the centre (SURF's ``w``).
         :param rng: random generator.
         :param window: restrict to the most recent ``window`` transitions (B-Pref keeps the
             last 100 episodes).
         :raises NoSegmentError: when no segment fits inside one stored episode.
         """
+        segment_length = segment_length + 2 * margin
         start_k, env, chrono = self.valid_segment_starts(segment_length, window)
         if len(start_k) == 0:
             raise NoSegmentError(
@@ -203,6 +205,7 @@ class TeamReplayBuffer(ReplayBuffer):
             joint_actions=self.joint_actions(steps, envs).astype(np.float32),
             true_rewards=self.true_rewards[steps, envs],
             buffer_indices=np.stack([steps[..., 0], envs[..., 0]], axis=-1),
+            margin=margin,
         )
 
     # ------------------------------------------------------------------ sampling

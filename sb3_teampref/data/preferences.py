@@ -28,27 +28,32 @@ class SegmentPairs:
     :param true_rewards: ``(n_pairs, 2, segment_length)``: for the scripted teacher only.
     :param buffer_indices: ``(n_pairs, 2, 2)``: (buffer position of the first step, env index)
         of each segment, so a person-facing teacher can replay them.
+    :param margin: steps stored at each end beyond the labelled centre (SURF's crop range
+        ``w``; 0 for PEBBLE and RUNE): ``segment_length = centre + 2 * margin``.
     """
 
     observations: np.ndarray
     joint_actions: np.ndarray
     true_rewards: np.ndarray
     buffer_indices: np.ndarray
+    margin: int = 0
 
     def __len__(self) -> int:
         return len(self.observations)
 
     def __getitem__(self, idx: np.ndarray | slice) -> SegmentPairs:
-        return SegmentPairs(self.observations[idx], self.joint_actions[idx], self.true_rewards[idx], self.buffer_indices[idx])
+        return SegmentPairs(
+            self.observations[idx], self.joint_actions[idx], self.true_rewards[idx], self.buffer_indices[idx], self.margin
+        )
 
-    def centre(self, margin: int) -> SegmentPairs:
-        """The pairs without ``margin`` steps at each end (SURF: what the teacher labels).
+    def centre(self) -> SegmentPairs:
+        """The pairs without their ``margin`` steps at each end (SURF: what the teacher labels).
 
         ``buffer_indices`` keep pointing at the first stored step.
         """
-        if margin == 0:
+        if self.margin == 0:
             return self
-        cut = slice(margin, self.observations.shape[2] - margin)
+        cut = slice(self.margin, self.observations.shape[2] - self.margin)
         return SegmentPairs(
             self.observations[:, :, cut], self.joint_actions[:, :, cut], self.true_rewards[:, :, cut], self.buffer_indices
         )
@@ -61,8 +66,10 @@ class PreferenceDataset:
     ``model.save()`` and can be written on its own with :meth:`save` after every session.
     """
 
-    def __init__(self, segment_length: int, obs_dim: int, action_dim: int):
+    def __init__(self, segment_length: int, obs_dim: int, action_dim: int, margin: int = 0):
         self.segment_length, self.obs_dim, self.action_dim = int(segment_length), int(obs_dim), int(action_dim)
+        #: stored steps at each end beyond the labelled centre (SURF), as :class:`SegmentPairs`
+        self.margin = int(margin)
         self.observations = np.zeros((0, 2, self.segment_length, self.obs_dim), dtype=np.float32)
         self.joint_actions = np.zeros((0, 2, self.segment_length, self.action_dim), dtype=np.float32)
         self.true_rewards = np.zeros((0, 2, self.segment_length), dtype=np.float32)
@@ -77,6 +84,8 @@ class PreferenceDataset:
 
         ``labels=None`` stores the pairs unlabeled (label ``NaN``): SURF's unlabeled set.
         """
+        if queries.margin != self.margin:
+            raise ValueError(f"queries with margin {queries.margin} for a dataset with margin {self.margin}")
         if labels is None:
             labels, keep = np.full(len(queries), np.nan, dtype=np.float32), np.ones(len(queries), dtype=bool)
         else:
@@ -100,6 +109,7 @@ class PreferenceDataset:
             true_rewards=self.true_rewards,
             labels=self.labels,
             session=self.session,
+            margin=np.array(self.margin),
         )
         path = Path(path)
         if path.suffix != ".npz":  # as np.savez_compressed names it
@@ -124,7 +134,9 @@ class PreferenceDataset:
         obs, acts = arrays["observations"], arrays["joint_actions"]
         if obs.ndim != 4 or acts.ndim != 4 or any(len(arrays[k]) != n for k in keys):
             raise ValueError(f"{path}: inconsistent preference dataset (array lengths {[len(arrays[k]) for k in keys]})")
-        ds = cls(obs.shape[2], obs.shape[3], acts.shape[3])
+        with np.load(path, allow_pickle=False) as data:
+            margin = int(data["margin"]) if "margin" in data else 0  # files from before the margin was kept
+        ds = cls(obs.shape[2], obs.shape[3], acts.shape[3], margin=margin)
         for key in keys:
             setattr(ds, key, arrays[key])
         return ds

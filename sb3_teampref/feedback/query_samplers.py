@@ -161,9 +161,8 @@ class KCenterSampler(QuerySampler):
             pool = _top(scorer.scores(candidates, reward_model), max(n, len(candidates) // 2))
         centers = np.zeros((0, 1))
         if labelled is not None and len(labelled):
-            stored = labelled.observations
-            extra = stored.shape[2] - candidates.observations.shape[2]  # SURF stores 2w longer: use the centre
-            centers = _pair_states(stored[:, :, extra // 2 : stored.shape[2] - extra // 2])
+            stored, w = labelled.observations, labelled.margin  # SURF stores w more steps at each end
+            centers = _pair_states(stored[:, :, w : stored.shape[2] - w])
         return pool[k_center_greedy(_pair_states(candidates.observations[pool]), centers, n)]
 
 

@@ -170,7 +170,8 @@ class RewardEnsemble(nn.Module):
         ``batch_size``. Training stops early once the mean training accuracy across members
         exceeds ``early_stop_accuracy``.
 
-        With ``surf``, stored segments are ``2 * surf.crop`` longer than the labelled centre:
+        With ``surf``, stored segments are ``2 * surf.crop`` longer than the labelled centre
+        (``preferences.margin == surf.crop``):
         every segment is temporally cropped, and each labelled batch comes with ``surf.mu``
         times as many pairs of ``unlabeled``, trained on the confident pseudo-labels of each
         member (:mod:`sb3_teampref.rewards.surf`).
@@ -193,7 +194,9 @@ class RewardEnsemble(nn.Module):
         if semi:
             u_obs = th.as_tensor(unlabeled.observations, device=self.device)
             u_acts = th.as_tensor(unlabeled.joint_actions, device=self.device)
-        centre = obs.shape[-2] - 2 * surf.crop if surf is not None else obs.shape[-2]
+        if surf is not None and preferences.margin != surf.crop:
+            raise ValueError(f"SURF crops w={surf.crop} need segments stored with that margin, got margin {preferences.margin}")
+        centre = obs.shape[-2] - 2 * preferences.margin
         loss_value, accuracy, epochs_run, kept, seen = float("nan"), 0.0, 0, 0.0, 0
         self.train()
         for epoch in range(1, max_epochs + 1):
