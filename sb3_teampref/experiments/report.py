@@ -44,6 +44,7 @@ __all__ = [
     "final_scores",
     "load_results",
     "plot_aggregate",
+    "plot_curves",
     "plot_figure4",
     "plot_figure5",
     "render_report",
@@ -427,7 +428,15 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
     return "\n".join(lines) + "\n"
 
 
-def _curves(ax, df, env_id: str, condition: str, method: str, **style: Any) -> bool:
+def plot_curves(ax, df, env_id: str, condition: str, method: str, **style: Any) -> bool:
+    """Draw one group's evaluations on ``ax``: mean over seeds per timestep, +/- std shaded.
+
+    :param ax: a matplotlib axis.
+    :param df: a results table (:func:`collect_results`).
+    :param env_id: the group's env, ``condition`` and ``method``.
+    :param style: matplotlib line style; ``label`` gets the seed count appended.
+    :return: whether the group has any evaluation.
+    """
     sub = df[(df.env_id == env_id) & (df.condition == condition) & (df.method == method)]
     if sub.empty:
         return False
@@ -470,10 +479,10 @@ def plot_figure4(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], pat
             ax = axes[row][col]
             for method in spec.methods:
                 color = _METHOD_COLORS.get(method)
-                _curves(ax, df, env_id, condition, method, color=color, label=f"{method}, {condition}")
-                _curves(ax, df, env_id, "specified", method, color=color, ls=":", label=f"{method}, specified")
+                plot_curves(ax, df, env_id, condition, method, color=color, label=f"{method}, {condition}")
+                plot_curves(ax, df, env_id, "specified", method, color=color, ls=":", label=f"{method}, specified")
             if _REFERENCE in spec.references:
-                _curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
+                plot_curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
             _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
             ax.set_title(f"{env_id}: {title}", fontsize=9)
             ax.set_xlabel("env steps")
@@ -495,9 +504,9 @@ def plot_figure5(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], pat
     fig, axes = plt.subplots(1, len(spec.envs), figsize=(4.2 * len(spec.envs), 3.4), squeeze=False)
     for ax, env_id in zip(axes[0], spec.envs, strict=True):
         for method in spec.methods:
-            _curves(ax, df, env_id, "specified", method, color=_METHOD_COLORS.get(method), label=method)
+            plot_curves(ax, df, env_id, "specified", method, color=_METHOD_COLORS.get(method), label=method)
         if _REFERENCE in spec.references:
-            _curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
+            plot_curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
         _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
         ax.set_title(f"{env_id}, Specified Orchestration", fontsize=9)
         ax.set_xlabel("env steps")

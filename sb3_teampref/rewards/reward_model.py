@@ -3,7 +3,8 @@
 Each member maps ``concat(obs, joint_action)`` through 3 x [Linear(256) + LeakyReLU] to one
 ``tanh`` output. The members are trained with the Bradley-Terry cross-entropy over the sums of
 predicted rewards on the two segments of a labelled pair; each member draws its own shuffle of
-the labels, and one Adam optimises all members (as B-Pref does). The members are stored as
+the labels, and one Adam optimises all members (as B-Pref does): see
+:mod:`~sb3_teampref.rewards.trainer`. The members are stored as
 stacked weights so the whole ensemble runs as one batched matmul per layer, which is exactly
 equivalent to separate MLPs but several times faster on a CPU.
 """
@@ -19,7 +20,8 @@ import torch as th
 from torch import nn
 
 from sb3_teampref.data.preferences import PreferenceDataset
-from sb3_teampref.rewards.surf import SurfConfig, crop_masks, pseudo_labels
+from sb3_teampref.rewards.surf import SurfConfig
+from sb3_teampref.rewards.trainer import train_reward_model
 
 __all__ = ["EnsembleLinear", "RewardEnsemble"]
 
@@ -150,7 +152,7 @@ class RewardEnsemble(nn.Module):
         return 1.0 / (1.0 + np.exp(returns[..., 0] - returns[..., 1]))
 
     # ------------------------------------------------------------------ training
-    def _step_rewards(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
+    def step_rewards(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
         """``(E, B, 2, T, d)`` segment pairs -> ``(E, B, 2, T)`` per-step rewards of each member."""
         E, B, two, T, _ = obs.shape
         x = th.cat([obs, acts], dim=-1).reshape(E, B * two * T, -1)
@@ -164,87 +166,6 @@ class RewardEnsemble(nn.Module):
         surf: SurfConfig | None = None,
         unlabeled: PreferenceDataset | None = None,
     ) -> dict[str, Any]:
-        """Train every member on the labelled pairs, PEBBLE style (SURF with ``surf``).
-
-        Each epoch, each member sees its own permutation of the labels in batches of
-        ``batch_size``. Training stops early once the mean training accuracy across members
-        exceeds ``early_stop_accuracy``.
-
-        With ``surf``, stored segments are ``2 * surf.crop`` longer than the labelled centre
-        (``preferences.margin == surf.crop``):
-        every segment is temporally cropped, and each labelled batch comes with ``surf.mu``
-        times as many pairs of ``unlabeled``, trained on the confident pseudo-labels of each
-        member (:mod:`sb3_teampref.rewards.surf`).
-
-        :param preferences: the labelled dataset.
-        :param max_epochs: upper bound on epochs (B-Pref's ``reward_update``).
-        :param early_stop_accuracy: stop once training accuracy exceeds this.
-        :param surf: SURF's settings, or ``None`` for PEBBLE.
-        :param unlabeled: SURF's unlabeled pairs (same stored length as ``preferences``).
-        :return: ``{"loss", "accuracy", "epochs"}`` of the last epoch, plus
-            ``"pseudo_label_share"`` (share of unlabeled pairs above ``tau``) with SURF.
-        """
-        n = len(preferences)
-        if n == 0:
-            raise ValueError("No labelled preferences to train the reward model on")
-        obs = th.as_tensor(preferences.observations, device=self.device)
-        acts = th.as_tensor(preferences.joint_actions, device=self.device)
-        labels = th.as_tensor(preferences.labels, device=self.device)
-        semi = surf is not None and unlabeled is not None and len(unlabeled) > 0
-        if semi:
-            u_obs = th.as_tensor(unlabeled.observations, device=self.device)
-            u_acts = th.as_tensor(unlabeled.joint_actions, device=self.device)
-        if surf is not None and preferences.margin != surf.crop:
-            raise ValueError(f"SURF crops w={surf.crop} need segments stored with that margin, got margin {preferences.margin}")
-        centre = obs.shape[-2] - 2 * preferences.margin
-        loss_value, accuracy, epochs_run, kept, seen = float("nan"), 0.0, 0, 0.0, 0
-        self.train()
-        for epoch in range(1, max_epochs + 1):
-            epochs_run = epoch
-            perms = th.stack([th.randperm(n, device=self.device) for _ in range(self.ensemble_size)])
-            if semi:
-                u_batch = surf.mu * self.batch_size
-                u_order = self._cycled_permutations(len(unlabeled), u_batch * -(-n // self.batch_size))
-            total_loss, correct, counted = 0.0, 0.0, 0.0
-            for b, start in enumerate(range(0, n, self.batch_size)):
-                idx = perms[:, start : start + self.batch_size]  # (E, B)
-                y = labels[idx]  # (E, B), 0 = first segment preferred, 1 = second, 0.5 = equal
-                steps = self._step_rewards(obs[idx], acts[idx])
-                if surf is not None:  # temporal crop of every segment
-                    steps = steps * crop_masks(steps.shape[:3], centre, surf.crop, device=self.device)
-                logits = steps.sum(dim=-1)
-                log_p = th.log_softmax(logits, dim=-1)
-                # Soft Bradley-Terry cross-entropy; summed over members as in B-Pref.
-                loss = -((1.0 - y) * log_p[..., 0] + y * log_p[..., 1]).mean(dim=1).sum()
-                if semi:
-                    u_idx = u_order[:, b * u_batch : (b + 1) * u_batch]
-                    u_steps = self._step_rewards(u_obs[u_idx], u_acts[u_idx])
-                    pseudo, keep = pseudo_labels(u_steps, surf.crop, surf.tau)
-                    u_crop = u_steps * crop_masks(u_steps.shape[:3], centre, surf.crop, device=self.device)
-                    u_log_p = th.log_softmax(u_crop.sum(dim=-1), dim=-1)
-                    u_ce = -u_log_p.gather(-1, pseudo[..., None]).squeeze(-1)
-                    loss = loss + surf.lam * (u_ce * keep).mean(dim=1).sum()
-                    kept += keep.sum().item()
-                    seen += keep.numel()
-                self.optimizer.zero_grad()
-                loss.backward()
-                self.optimizer.step()
-                total_loss += loss.item() * idx.shape[1]
-                hard = y != 0.5
-                correct += ((logits[..., 1] > logits[..., 0]).float() == y)[hard].sum().item()
-                counted += hard.sum().item()
-            loss_value = total_loss / n / self.ensemble_size
-            accuracy = correct / max(counted, 1.0)
-            if accuracy > early_stop_accuracy:
-                break
-        self.eval()
-        stats = {"loss": loss_value, "accuracy": accuracy, "epochs": epochs_run}
-        if semi:
-            stats["pseudo_label_share"] = kept / max(seen, 1)
-        return stats
-
-    def _cycled_permutations(self, n: int, length: int) -> th.Tensor:
-        """``(E, length)`` indices: each member cycles through fresh permutations of ``range(n)``."""
-        reps = -(-length // n)
-        rows = [th.cat([th.randperm(n, device=self.device) for _ in range(reps)])[:length] for _ in range(self.ensemble_size)]
-        return th.stack(rows)
+        """Train on the labelled pairs: :func:`~sb3_teampref.rewards.trainer.train_reward_model`
+        with this model (PEBBLE; SURF with ``surf`` and ``unlabeled``)."""
+        return train_reward_model(self, preferences, max_epochs, early_stop_accuracy, surf, unlabeled)

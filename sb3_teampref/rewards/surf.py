@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import torch as th
 
-__all__ = ["SurfConfig", "crop_masks", "pseudo_labels"]
+__all__ = ["SurfConfig", "crop_masks", "pseudo_labels", "surf_unlabeled_loss"]
 
 
 @dataclass(frozen=True)
@@ -87,3 +87,22 @@ def pseudo_labels(step_rewards: th.Tensor, crop: int, tau: float) -> tuple[th.Te
         centre = step_rewards[..., crop : step_rewards.shape[-1] - crop].sum(dim=-1)
         confidence, labels = th.softmax(centre, dim=-1).max(dim=-1)
     return labels, (confidence >= tau).float()
+
+
+def surf_unlabeled_loss(step_rewards: th.Tensor, centre_length: int, surf: SurfConfig) -> tuple[th.Tensor, th.Tensor]:
+    """SURF's semi-supervised term on a batch of unlabeled pairs.
+
+    Each member pseudo-labels every pair on its uncropped centre (:func:`pseudo_labels`), then
+    is trained on a temporal crop of the pair towards its confident labels.
+
+    :param step_rewards: ``(E, B, 2, L + 2w)`` per-step rewards of each member (with gradients).
+    :param centre_length: ``L``.
+    :param surf: SURF's settings.
+    :return: ``(loss, keep)``: ``lambda`` times the cross-entropy on the kept pseudo-labels,
+        averaged over pairs and summed over members, and the ``(E, B)`` 0/1 mask of kept labels.
+    """
+    labels, keep = pseudo_labels(step_rewards, surf.crop, surf.tau)
+    cropped = step_rewards * crop_masks(step_rewards.shape[:3], centre_length, surf.crop, device=step_rewards.device)
+    log_p = th.log_softmax(cropped.sum(dim=-1), dim=-1)
+    cross_entropy = -log_p.gather(-1, labels[..., None]).squeeze(-1)
+    return surf.lam * (cross_entropy * keep).mean(dim=1).sum(), keep

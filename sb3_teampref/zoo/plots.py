@@ -137,14 +137,14 @@ def plot_zoo_runs(df, env_id: str, path: str | Path) -> dict[tuple[str, str], li
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sb3_teampref.experiments.report import _curves
+    from sb3_teampref.experiments.report import plot_curves
 
     groups = run_groups(df)
     if not groups:
         raise ValueError(f"no evaluations to plot for {env_id}")
     fig, ax = plt.subplots(figsize=(6, 4))
     for i, (condition, method) in enumerate(groups):
-        _curves(ax, df, env_id, condition, method, color=f"C{i}", label=f"{method}, {condition}")
+        plot_curves(ax, df, env_id, condition, method, color=f"C{i}", label=f"{method}, {condition}")
     ax.set_title(env_id, fontsize=9)
     ax.set_xlabel("env steps")
     ax.set_ylabel("true team return (real human)")

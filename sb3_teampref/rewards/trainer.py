@@ -1,0 +1,124 @@
+"""Training the reward model from preferences: the Bradley-Terry loss and the epoch loop.
+
+Kept apart from the model (:mod:`~sb3_teampref.rewards.reward_model`: the ensemble network and
+its predictions) and from SURF's own loss (:mod:`~sb3_teampref.rewards.surf`), as imitation
+keeps reward networks apart from their trainers.
+
+PEBBLE's recipe (B-Pref's ``train_reward``): each epoch, each member sees its own permutation
+of the labels in batches of ``model.batch_size``; the loss is the soft Bradley-Terry
+cross-entropy over the sums of predicted rewards on the two segments of a pair, summed over
+members, and one Adam steps all of them; training stops once the training accuracy exceeds
+``early_stop_accuracy``. SURF adds temporal crops and a semi-supervised term on confident
+pseudo-labels of unlabeled pairs.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import torch as th
+
+from sb3_teampref.data.preferences import PreferenceDataset
+from sb3_teampref.rewards.surf import SurfConfig, crop_masks, surf_unlabeled_loss
+
+if TYPE_CHECKING:
+    from sb3_teampref.rewards.reward_model import RewardEnsemble
+
+__all__ = ["bradley_terry_loss", "train_reward_model"]
+
+
+def bradley_terry_loss(logits: th.Tensor, labels: th.Tensor) -> th.Tensor:
+    """Soft Bradley-Terry cross-entropy, averaged over pairs and summed over members (B-Pref).
+
+    :param logits: ``(E, B, 2)`` predicted segment returns of each member.
+    :param labels: ``(E, B)``: 0 = first segment preferred, 1 = second, 0.5 = equally good.
+    """
+    log_p = th.log_softmax(logits, dim=-1)
+    return -((1.0 - labels) * log_p[..., 0] + labels * log_p[..., 1]).mean(dim=1).sum()
+
+
+def _cycled_permutations(n_members: int, n: int, length: int, device: th.device) -> th.Tensor:
+    """``(n_members, length)`` indices: each member cycles through fresh permutations of ``range(n)``."""
+    reps = -(-length // n)
+    return th.stack([th.cat([th.randperm(n, device=device) for _ in range(reps)])[:length] for _ in range(n_members)])
+
+
+def train_reward_model(
+    model: RewardEnsemble,
+    preferences: PreferenceDataset,
+    max_epochs: int = 50,
+    early_stop_accuracy: float = 0.97,
+    surf: SurfConfig | None = None,
+    unlabeled: PreferenceDataset | None = None,
+) -> dict[str, Any]:
+    """Train every member of ``model`` on the labelled pairs, PEBBLE style (SURF with ``surf``).
+
+    With ``surf``, stored segments are ``2 * surf.crop`` longer than the labelled centre
+    (``preferences.margin == surf.crop``): every segment is temporally cropped, and each
+    labelled batch comes with ``surf.mu`` times as many pairs of ``unlabeled``, trained on the
+    confident pseudo-labels of each member.
+
+    :param model: the reward ensemble (its ``optimizer`` and ``batch_size`` are used).
+    :param preferences: the labelled dataset.
+    :param max_epochs: upper bound on epochs (B-Pref's ``reward_update``).
+    :param early_stop_accuracy: stop once training accuracy exceeds this.
+    :param surf: SURF's settings, or ``None`` for PEBBLE.
+    :param unlabeled: SURF's unlabeled pairs (same stored length as ``preferences``).
+    :return: ``{"loss", "accuracy", "epochs"}`` of the last epoch, plus
+        ``"pseudo_label_share"`` (share of unlabeled pairs above ``tau``) with SURF.
+    """
+    n = len(preferences)
+    if n == 0:
+        raise ValueError("No labelled preferences to train the reward model on")
+    if surf is not None and preferences.margin != surf.crop:
+        raise ValueError(f"SURF crops w={surf.crop} need segments stored with that margin, got margin {preferences.margin}")
+    device, members, batch_size = model.device, model.ensemble_size, model.batch_size
+    obs = th.as_tensor(preferences.observations, device=device)
+    acts = th.as_tensor(preferences.joint_actions, device=device)
+    labels = th.as_tensor(preferences.labels, device=device)
+    semi = surf is not None and unlabeled is not None and len(unlabeled) > 0
+    if semi:
+        u_obs = th.as_tensor(unlabeled.observations, device=device)
+        u_acts = th.as_tensor(unlabeled.joint_actions, device=device)
+    centre = obs.shape[-2] - 2 * preferences.margin
+    loss_value, accuracy, epochs_run = float("nan"), 0.0, 0
+    kept = seen = th.zeros((), device=device)
+    model.train()
+    for epoch in range(1, max_epochs + 1):
+        epochs_run = epoch
+        perms = th.stack([th.randperm(n, device=device) for _ in range(members)])
+        if semi:
+            u_batch = surf.mu * batch_size
+            u_order = _cycled_permutations(members, len(unlabeled), u_batch * -(-n // batch_size), device)
+        # accumulated on the device: one host sync per epoch, for the early stop
+        total_loss, correct, counted = (th.zeros((), device=device) for _ in range(3))
+        for b, start in enumerate(range(0, n, batch_size)):
+            idx = perms[:, start : start + batch_size]  # (E, B)
+            y = labels[idx]  # (E, B), 0 = first segment preferred, 1 = second, 0.5 = equal
+            steps = model.step_rewards(obs[idx], acts[idx])
+            if surf is not None:  # temporal crops, one length per pair
+                steps = steps * crop_masks(steps.shape[:3], centre, surf.crop, device=device)
+            logits = steps.sum(dim=-1)
+            loss = bradley_terry_loss(logits, y)
+            if semi:
+                u_idx = u_order[:, b * u_batch : (b + 1) * u_batch]
+                u_loss, u_keep = surf_unlabeled_loss(model.step_rewards(u_obs[u_idx], u_acts[u_idx]), centre, surf)
+                loss = loss + u_loss
+                kept, seen = kept + u_keep.sum(), seen + u_keep.numel()
+            model.optimizer.zero_grad()
+            loss.backward()
+            model.optimizer.step()
+            with th.no_grad():
+                total_loss += loss * idx.shape[1]
+                hard = y != 0.5
+                correct += ((logits[..., 1] > logits[..., 0]).float() == y)[hard].sum()
+                counted += hard.sum()
+        loss_value = total_loss.item() / n / members
+        accuracy = correct.item() / max(counted.item(), 1.0)
+        if accuracy > early_stop_accuracy:
+            break
+    model.eval()
+    stats = {"loss": loss_value, "accuracy": accuracy, "epochs": epochs_run}
+    if semi:
+        stats["pseudo_label_share"] = kept.item() / max(seen.item(), 1)
+    return stats
