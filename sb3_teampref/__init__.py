@@ -9,6 +9,7 @@ from sb3_teampref.algorithms import PBRL_DEFAULTS, FastSAC, RewardModelCallback,
 from sb3_teampref.data import PreferenceDataset, SegmentPairs, TeamReplayBuffer
 from sb3_teampref.envs import DOMAINS, FLEXIBLE, ActionSplit, TeamDomain, TeamEnv, make_team_env, register_domain, team_env_ids
 from sb3_teampref.feedback import OracleTeacher, QuerySampler, Teacher
+from sb3_teampref.humans.human_model import HumanModel
 from sb3_teampref.rewards import RewardEnsemble
 
 __version__ = (Path(__file__).parent / "version.txt").read_text().strip()
@@ -19,6 +20,7 @@ __all__ = [
     "PBRL_DEFAULTS",
     "ActionSplit",
     "FastSAC",
+    "HumanModel",
     "OracleTeacher",
     "PreferenceDataset",
     "QuerySampler",

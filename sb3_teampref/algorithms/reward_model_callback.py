@@ -28,6 +28,13 @@ updates right after the critic reset included.
 
 Sessions run in ``_on_rollout_end``, after SB3 stored the step's transitions and before it
 trains, so every new label is used by the very next gradient step.
+
+``human_after_budget="bc"``: the model's :class:`~sb3_teampref.humans.human_model.HumanModel` is
+refitted on the buffer's oracle-sourced (observation, human action) pairs at every session while
+access lasts, and a last time in ``_on_step`` of the last step before the first one without
+access (with that step's own pairs, which SB3 stores only after the callback), whatever
+``train_freq``; the envs act with it from the next step on. Each fit logs its held-out error
+``pref/human_model_mse``.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_teampref.data.buffers import NoSegmentError
 from sb3_teampref.envs.team_env import HUMAN_SOURCE_ORACLE
 from sb3_teampref.feedback.query_samplers import UniformSampler
+from sb3_teampref.humans.human_model import HumanModelFit
 from sb3_teampref.rewards.reward_source import RewardSource
 from sb3_teampref.rewards.state_entropy import StateEntropyReward
 
@@ -86,11 +94,68 @@ class RewardModelCallback(BaseCallback):
         self._episode_length = spec.max_episode_steps if spec is not None and spec.max_episode_steps else 1000
         # Queries come from the most recent transitions: B-Pref keeps the last 100 episodes.
         self.query_window = model.query_window or QUERY_WINDOW_EPISODES * self._episode_length * n_envs
+        self._n_envs = n_envs
+        self._human_model_pending = False  # a final behaviour-cloning fit is still to come
+        if model.human_model is not None:
+            self._start_human_model()
+
+    def _start_human_model(self) -> None:
+        """Check that the human model will have data before it acts; give it to the envs."""
+        model, env = self.model, self.model.get_env()
+        self._access_steps = int(env.get_attr("access_steps")[0])
+        if not self._human_model_acts_next_step():
+            self._human_model_pending = True
+        elif not model.human_model.fitted:
+            raise ValueError(
+                f"human_after_budget='bc': access_budget={env.get_attr('access_budget')[0]} of "
+                f"{model._total_timesteps} steps gives {self._access_steps} step(s) with the human policy, so the "
+                f"human model would act in the first step (n_envs={self._n_envs}) with nothing to clone; "
+                "raise access_budget or total_timesteps"
+            )
+        env.env_method("set_human_model", model.human_model)
+
+    def _human_model_acts_next_step(self) -> bool:
+        """Whether the next vec step has a global step past the budget (sub-env i steps t + i)."""
+        return self.model.num_timesteps + self._n_envs - 1 >= self._access_steps
+
+    def fit_human_model(self, with_current_step: bool = False) -> HumanModelFit:
+        """Behaviour cloning: fit the human model on the oracle-sourced pairs; log the errors.
+
+        :param with_current_step: add the pairs of the step SB3 has not stored yet (``_on_step``).
+        """
+        model = self.model
+        obs, actions, time_index = model.replay_buffer.oracle_human_pairs()
+        if with_current_step:
+            infos = self.locals["infos"]
+            acted = np.array([info.get("human_source") == HUMAN_SOURCE_ORACLE for info in infos])
+            last = model._last_original_obs if model.get_vec_normalize_env() is not None else model._last_obs
+            new_obs = np.asarray(last, dtype=np.float32).reshape(len(infos), -1)[acted]
+            new_actions = np.array([info["human_action"] for info in infos], dtype=np.float32)[acted]
+            obs, actions = np.concatenate([obs, new_obs]), np.concatenate([actions, new_actions])
+            time_index = np.concatenate([time_index, np.full(int(acted.sum()), model.replay_buffer.n_stored)])
+        fit = model.human_model.fit(obs, actions, time_index)
+        model.last_human_model_fit = fit
+        self.logger.record("pref/human_model_mse", fit.holdout_mse)
+        self.logger.record("pref/human_model_train_mse", fit.train_mse)
+        self.logger.record("pref/human_model_pairs", fit.n_train + fit.n_holdout)
+        if self.verbose >= 1:
+            print(
+                f"[pref] step {model.num_timesteps}: human model fit {int(model.human_model.n_fits)} on "
+                f"{fit.n_train} + {fit.n_holdout} held-out pairs, held-out MSE {fit.holdout_mse:.4f}"
+            )
+        return fit
 
     def _on_step(self) -> bool:
         infos = self.locals["infos"]
         self._oracle_steps += sum(info.get("human_source") == HUMAN_SOURCE_ORACLE for info in infos)
         self._steps += len(infos)
+        if self._human_model_pending and self._human_model_acts_next_step():
+            # Access ends with the next step: the last fit, on every pair the human policy gave.
+            self.fit_human_model(with_current_step=True)
+            self._human_model_pending = False
+            self.model.get_env().env_method("set_human_model", self.model.human_model)  # a copy per subprocess
+            self.logger.record("time/total_timesteps", self.model.num_timesteps, exclude="tensorboard")
+            self.logger.dump(step=self.model.num_timesteps)
         return True
 
     def _on_rollout_end(self) -> None:
@@ -192,6 +257,8 @@ class RewardModelCallback(BaseCallback):
         n = buffer.n_stored
         predicted, true = buffer.rewards[:n].ravel(), buffer.true_rewards[:n].ravel()
         corr = float(np.corrcoef(predicted, true)[0, 1]) if predicted.std() > 0 and true.std() > 0 else float("nan")
+        if self._human_model_pending:  # behaviour cloning: refit while access lasts
+            self.fit_human_model()
         self._record_progress()
         self.logger.record("pref/reward_loss", stats["loss"])
         self.logger.record("pref/reward_accuracy", stats["accuracy"])

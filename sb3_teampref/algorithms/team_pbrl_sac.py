@@ -30,9 +30,10 @@ from sb3_teampref.algorithms.reward_model_callback import RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
 from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, resolve_env_id
-from sb3_teampref.envs.team_env import ActionSplit, check_access_budget
+from sb3_teampref.envs.team_env import ActionSplit, check_access_budget, check_human_after_budget
 from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sampler
 from sb3_teampref.feedback.teachers import Teacher, make_teacher
+from sb3_teampref.humans.human_model import HumanModel, HumanModelFit
 from sb3_teampref.humans.policies import HumanPolicySpec
 from sb3_teampref.rewards.reward_model import RewardEnsemble
 from sb3_teampref.rewards.surf import SurfConfig
@@ -98,6 +99,14 @@ class TeamPbrlSAC(FastSAC):
         i.e. Specified Orchestration. ``"flexible"``: the domain's three shipped oracles.
     :param access_budget: only when ``env`` is an id: the access budget ``H_B`` in ``[0, 1]``,
         the share of the ``learn()`` timesteps during which the human policy acts.
+    :param human_after_budget: only when ``env`` is an id (else the env's own setting is used):
+        who acts for the human once the budget is spent, ``"random"`` (uniform random actions,
+        the paper) or ``"bc"``: :attr:`human_model`, an MLP behaviour-cloned on the buffer's
+        oracle-sourced (observation, human action) pairs, refitted at every feedback session
+        while access lasts and a last time right before the first step without access.
+    :param human_model_kwargs: with ``"bc"``: :class:`~sb3_teampref.humans.human_model.HumanModel`
+        arguments (``net_arch``, ``learning_rate``, ``batch_size``, ``gradient_steps``,
+        ``holdout_share``).
     :param segment_length: steps per queried segment (Table 6: 50 MuJoCo, 30 Highway).
     :param feedback_freq: env steps between feedback sessions, ``K`` (10 000 / 500).
     :param queries_per_session: queries per session, ``M`` (14 / 25).
@@ -150,6 +159,8 @@ class TeamPbrlSAC(FastSAC):
         surf_unlabeled_per_query: int = 10,
         human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
         access_budget: float | None = None,
+        human_after_budget: str | None = None,
+        human_model_kwargs: dict[str, Any] | None = None,
         segment_length: int | None = None,
         feedback_freq: int | None = None,
         queries_per_session: int | None = None,
@@ -179,11 +190,14 @@ class TeamPbrlSAC(FastSAC):
         # ---- validate everything cheap before any env or network is built
         if access_budget is not None:
             check_access_budget(access_budget)
+        if human_after_budget is not None:
+            check_human_after_budget(human_after_budget, 1.0 if access_budget is None else access_budget)
+        self._check_human_model_kwargs(human_model_kwargs)
         self.team_env_id: str | None = resolve_env_id(env) if isinstance(env, str) else None
         builds_env = self.team_env_id is not None
-        if env is not None and not isinstance(env, str) and (human_policies is not None or access_budget is not None):
+        if env is not None and not isinstance(env, str) and (human_policies, access_budget, human_after_budget) != (None,) * 3:
             raise ValueError(
-                "human_policies and access_budget are TeamPbrlSAC arguments only when env is an id; "
+                "human_policies, access_budget and human_after_budget are TeamPbrlSAC arguments only when env is an id; "
                 "for an env instance, pass them to TeamEnv / gym.make instead"
             )
         if env is not None and not builds_env and (spec := self._domain_spec(env)) is not None:
@@ -239,6 +253,9 @@ class TeamPbrlSAC(FastSAC):
 
         self.human_policies = human_policies
         self.access_budget = access_budget
+        self.human_after_budget = human_after_budget or "random"
+        if builds_env and human_model_kwargs and self.human_after_budget != "bc":
+            raise ValueError(f"human_model_kwargs={human_model_kwargs} apply only with human_after_budget='bc'")
         if query_window is not None:
             _check_positive_int("query_window", query_window)
         if builds_env:
@@ -246,6 +263,20 @@ class TeamPbrlSAC(FastSAC):
         try:
             stored_length = schedule["segment_length"] + (2 * surf.crop if semi else 0)
             action_split = self._check_env(env, stored_length) if env is not None else None
+            #: The human's action box (the human model's output range).
+            self.human_action_space: gym.spaces.Box | None = None
+            if env is not None:
+                self.human_after_budget = self._env_attr(env, "human_after_budget", "random")
+                self.human_action_space = self._env_attr(env, "human_action_space", None)
+                if human_model_kwargs and self.human_after_budget != "bc":
+                    raise ValueError(
+                        f"human_model_kwargs={human_model_kwargs} apply only with human_after_budget='bc', "
+                        f"but the env has human_after_budget={self.human_after_budget!r}"
+                    )
+            self.human_model_kwargs = dict(human_model_kwargs or {})
+            #: With ``human_after_budget="bc"``: the behaviour-cloned human (built in ``_setup_model``).
+            self.human_model: HumanModel | None = None
+            self.last_human_model_fit: HumanModelFit | None = None
 
             for key, value in schedule.items():
                 setattr(self, key, int(value))
@@ -314,10 +345,37 @@ class TeamPbrlSAC(FastSAC):
                 hint = f"; did you mean {close[0]!r}?" if close else ""
                 raise TypeError(f"{type(self).__name__}() got an unexpected keyword argument {key!r}{hint}")
 
-    def _make_team_env(self, access_budget: float | None = None, n_envs: int = 1) -> gym.Env | VecEnv:
+    @staticmethod
+    def _check_human_model_kwargs(human_model_kwargs: Any) -> None:
+        """Raise a ``TypeError`` naming an argument :class:`HumanModel` does not take."""
+        if human_model_kwargs is None:
+            return
+        if not isinstance(human_model_kwargs, dict):
+            raise TypeError(f"human_model_kwargs must be a dict, got {human_model_kwargs!r}")
+        known = [n for n in inspect.signature(HumanModel.__init__).parameters if n not in ("self", "obs_dim", "action_space")]
+        known = [n for n in known if n not in ("device", "seed")]  # the model's own
+        for key in human_model_kwargs:
+            if key not in known:
+                close = difflib.get_close_matches(key, known, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else f"; it takes {known}"
+                raise TypeError(f"human_model_kwargs got an unknown HumanModel argument {key!r}{hint}")
+
+    @staticmethod
+    def _env_attr(env: gym.Env | VecEnv, name: str, default: Any) -> Any:
+        """An attribute of the (first) team env, through wrappers and VecEnvs."""
+        try:
+            return env.get_attr(name)[0] if isinstance(env, VecEnv) else env.get_wrapper_attr(name)
+        except AttributeError:
+            return default
+
+    def _make_team_env(
+        self, access_budget: float | None = None, n_envs: int = 1, human_after_budget: str | None = None
+    ) -> gym.Env | VecEnv:
         """The model's team env from its id and human settings.
 
         :param access_budget: overrides the model's access budget (evaluation: 1.0).
+        :param human_after_budget: overrides the model's (evaluation: ``"random"``, never used
+            with full access).
         :param n_envs: more than 1: a ``DummyVecEnv`` of that many (as ``make_vec_env``).
         """
         kwargs: dict[str, Any] = {}
@@ -326,6 +384,9 @@ class TeamPbrlSAC(FastSAC):
         budget = self.access_budget if access_budget is None else access_budget
         if budget is not None:
             kwargs["access_budget"] = budget
+        after = getattr(self, "human_after_budget", "random") if human_after_budget is None else human_after_budget
+        if after != "random":
+            kwargs["human_after_budget"] = after
         if n_envs > 1:
             return make_vec_env(self.team_env_id, n_envs=n_envs, env_kwargs=kwargs)
         return gym.make(self.team_env_id, **kwargs)
@@ -382,6 +443,11 @@ class TeamPbrlSAC(FastSAC):
             self.unlabeled = PreferenceDataset(self.stored_segment_length, obs_dim, self.action_split.joint_dim, self.margin)
         if getattr(self, "query_rng", None) is None:
             self.query_rng = np.random.default_rng(self.seed)
+        self.human_model = None
+        if self.human_after_budget == "bc":
+            self.human_model = HumanModel(
+                obs_dim, self.human_action_space, device=self.device, seed=self.seed, **self.human_model_kwargs
+            )
 
     def set_random_seed(self, seed: int | None = None) -> None:
         super().set_random_seed(seed)
@@ -468,7 +534,7 @@ class TeamPbrlSAC(FastSAC):
         """An evaluation env: the same domain and human policies, always with full access."""
         if self.team_env_id is None:
             raise ValueError("This model was built on an env instance: pass your own evaluation env")
-        return self._make_team_env(access_budget=1.0)
+        return self._make_team_env(access_budget=1.0, human_after_budget="random")
 
     def evaluate_team(self, n_eval_episodes: int = 10, deterministic: bool = True) -> tuple[float, float]:
         """Mean and std of the true team return with the real human policy (full access)."""
@@ -481,11 +547,12 @@ class TeamPbrlSAC(FastSAC):
 
     # ------------------------------------------------------------------ save / load
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "reward_model"]
+        return [*super()._excluded_save_params(), "reward_model", "human_model"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts, variables = super()._get_torch_save_params()
-        return [*state_dicts, "reward_model", "reward_model.optimizer"], variables
+        human = ["human_model", "human_model.optimizer"] if getattr(self, "human_model", None) is not None else []
+        return [*state_dicts, "reward_model", "reward_model.optimizer", *human], variables
 
     @classmethod
     def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False, force_reset=True, **kwargs):

@@ -1,7 +1,8 @@
 """``TeamReplayBuffer``: SB3's ``ReplayBuffer`` plus the team's data and reward relabeling.
 
-Besides SB3's arrays it stores, per transition, the human's action (``human_actions``) and the
-true team reward (``true_rewards``, for the scripted teacher and diagnostics only). The SAC
+Besides SB3's arrays it stores, per transition, the human's action (``human_actions``), whether
+the real human policy chose it (``human_from_oracle``; :meth:`oracle_human_pairs` reads them
+back for behaviour cloning) and the true team reward (``true_rewards``, for the scripted teacher and diagnostics only). The SAC
 reward column ``rewards`` only ever holds the learned reward ``r_hat(s, a_joint)``:
 
 * :meth:`add` writes ``reward_fn(obs, joint_action)`` when a reward function is attached (0
@@ -130,6 +131,21 @@ class TeamReplayBuffer(ReplayBuffer):
         order = (self.pos + np.arange(self.buffer_size)) % self.buffer_size
         # With optimize_memory_usage the oldest slot holds the newest next_obs.
         return order[1:] if self.optimize_memory_usage else order
+
+    def oracle_human_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The (observation, human action) pairs of the steps the real human policy acted on.
+
+        The behaviour-cloning data of ``human_after_budget="bc"``, oldest first.
+
+        :return: ``(observations, human_actions, time_index)``: ``(n, obs_dim)`` float32,
+            ``(n, human_dim)`` float32, and each pair's chronological step (the same for the
+            envs' pairs of one step).
+        """
+        chrono = self._chronological_positions()
+        steps, envs = np.nonzero(self.human_from_oracle[chrono])
+        positions = chrono[steps]
+        observations = self.observations[positions, envs].reshape(len(positions), -1).astype(np.float32)
+        return observations, self.human_actions[positions, envs].astype(np.float32), steps
 
     # ------------------------------------------------------------------ relabeling
     def relabel(self, reward_fn: RewardFn, batch_size: int = 16_384) -> int:

@@ -8,11 +8,12 @@ from sb3_teampref.envs.registry import (
     resolve_env_id,
     team_env_ids,
 )
-from sb3_teampref.envs.team_env import ActionSplit, TeamEnv
+from sb3_teampref.envs.team_env import HUMAN_AFTER_BUDGET, ActionSplit, TeamEnv
 
 __all__ = [
     "DOMAINS",
     "FLEXIBLE",
+    "HUMAN_AFTER_BUDGET",
     "ActionSplit",
     "TeamDomain",
     "TeamEnv",

@@ -18,7 +18,7 @@ from typing import Any
 import gymnasium as gym
 from gymnasium.envs.registration import load_env_creator
 
-from sb3_teampref.envs.team_env import TeamEnv
+from sb3_teampref.envs.team_env import TeamEnv, check_human_after_budget
 from sb3_teampref.humans.policies import HumanPolicySpec
 
 __all__ = [
@@ -141,7 +141,8 @@ def _base_env_kwargs(base_env_id: str) -> frozenset[str] | None:
 def check_team_env_kwargs(env_id: str, env_kwargs: Mapping[str, Any], gym_make: bool = True) -> None:
     """Raise a ``TypeError`` naming any keyword a registered team env does not take.
 
-    A team env takes :func:`make_team_env`'s ``human_policies`` and ``access_budget``, its base
+    A team env takes :func:`make_team_env`'s ``human_policies``, ``access_budget`` and
+    ``human_after_budget``, its base
     env's constructor arguments (``render_mode``, ``ctrl_cost_weight``, ...) and, through
     ``gym.make``, ``max_episode_steps`` and ``disable_env_checker``.
 
@@ -153,7 +154,7 @@ def check_team_env_kwargs(env_id: str, env_kwargs: Mapping[str, Any], gym_make: 
     """
     domain = DOMAINS[env_id]
     base = _base_env_kwargs(domain.base_env_id)
-    known = {"human_policies", "access_budget", *domain.base_kwargs, *(base or ())}
+    known = {"human_policies", "access_budget", "human_after_budget", *domain.base_kwargs, *(base or ())}
     if gym_make:
         known |= {"max_episode_steps", "disable_env_checker"}
     for key in env_kwargs:
@@ -170,6 +171,7 @@ def make_team_env(
     domain: str,
     human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
     access_budget: float = 1.0,
+    human_after_budget: str = "random",
     **base_kwargs: Any,
 ) -> TeamEnv:
     """Build a registered domain's :class:`TeamEnv` (the Gymnasium entry point).
@@ -178,10 +180,16 @@ def make_team_env(
     :param human_policies: human policies; default: the domain's first shipped oracle;
         ``"flexible"``: all its shipped oracles, one drawn per episode.
     :param access_budget: the access budget ``H_B`` in ``[0, 1]``.
+    :param human_after_budget: who acts for the human once the budget is spent: ``"random"``
+        (the paper) or ``"bc"`` (a behaviour-cloned model that ``TeamPbrlSAC`` fits).
     :param base_kwargs: passed to ``gym.make`` of the base env (e.g. ``render_mode``).
     """
     spec = DOMAINS[domain]
     check_team_env_kwargs(domain, base_kwargs, gym_make=False)
+    try:
+        check_human_after_budget(human_after_budget, access_budget)
+    except ValueError as error:  # before the base env is built
+        raise ValueError(f"{domain}: {error}") from None
     defaults = spec.base_kwargs
     if {"camera_id", "camera_name"} & set(base_kwargs):  # the user's camera, not the domain's
         defaults = {k: v for k, v in defaults.items() if k not in ("camera_id", "camera_name")}
@@ -194,6 +202,7 @@ def make_team_env(
             agent_dims=spec.agent_dims,
             human_policies=domain_human_policies(domain, human_policies),
             access_budget=access_budget,
+            human_after_budget=human_after_budget,
         )
     except ValueError as error:  # e.g. a human policy of another env: say which team env
         base.close()

@@ -15,16 +15,20 @@ Two dimensions of the paper are settings of this wrapper:
 * **Access to the human policy** (section 4.3): an access budget ``H_B`` in ``[0, 1]`` is the
   share of training timesteps, counted from the first step, during which the human's actions
   come from the human policy. Afterwards uniform random actions from the human's sub-box stand
-  in. The budget is turned into a step count by :meth:`TeamEnv.set_access_schedule`, which
-  ``TeamPbrlSAC.learn()`` calls with the global timestep of each sub-env, so the switch is
-  exact to the step for any ``n_envs``.
+  in (``human_after_budget="random"``, the paper's setting), or a behaviour-cloned model of the
+  human (``"bc"``, :class:`~sb3_teampref.humans.human_model.HumanModel`, set by
+  ``TeamPbrlSAC.learn()`` through :meth:`TeamEnv.set_human_model`). ``info["human_source"]``
+  says which acted: ``"oracle"``, ``"random"`` or ``"model"``. The budget is turned into a step
+  count by :meth:`TeamEnv.set_access_schedule`, which ``TeamPbrlSAC.learn()`` calls with the
+  global timestep of each sub-env, so the switch is exact to the step for any ``n_envs``.
 """
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, SupportsFloat
+from typing import Any, Protocol, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -32,10 +36,32 @@ from gymnasium import spaces
 
 from sb3_teampref.humans.policies import HumanPolicy, HumanPolicySpec, make_human_policy
 
-__all__ = ["HUMAN_SOURCE_ORACLE", "HUMAN_SOURCE_RANDOM", "ActionSplit", "TeamEnv"]
+__all__ = [
+    "HUMAN_AFTER_BUDGET",
+    "HUMAN_SOURCE_MODEL",
+    "HUMAN_SOURCE_ORACLE",
+    "HUMAN_SOURCE_RANDOM",
+    "ActionSplit",
+    "HumanActionModel",
+    "TeamEnv",
+    "check_access_budget",
+    "check_human_after_budget",
+]
 
 HUMAN_SOURCE_ORACLE = "oracle"
 HUMAN_SOURCE_RANDOM = "random"
+HUMAN_SOURCE_MODEL = "model"
+#: What stands in for the human once the access budget is spent: uniform random actions (the
+#: paper) or a behaviour-cloned model of the human.
+HUMAN_AFTER_BUDGET = ("random", "bc")
+
+
+class HumanActionModel(Protocol):
+    """What acts for the human after the budget with ``human_after_budget="bc"``."""
+
+    def predict(self, obs: np.ndarray) -> np.ndarray:
+        """The human's action for one observation."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -91,6 +117,26 @@ def check_access_budget(access_budget: Any) -> None:
         raise ValueError(f"access_budget must be a number in [0, 1], got {access_budget!r}")
 
 
+def check_human_after_budget(human_after_budget: Any, access_budget: Any = 1.0) -> None:
+    """Raise a ``ValueError`` naming the value unless it is one of :data:`HUMAN_AFTER_BUDGET`.
+
+    ``"bc"`` also needs ``access_budget > 0``: with no access the human policy never acts, so
+    there is nothing to clone.
+
+    :param human_after_budget: ``"random"`` or ``"bc"``.
+    :param access_budget: the access budget it goes with.
+    """
+    if not isinstance(human_after_budget, str) or human_after_budget not in HUMAN_AFTER_BUDGET:
+        close = difflib.get_close_matches(str(human_after_budget), HUMAN_AFTER_BUDGET, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"human_after_budget must be one of {list(HUMAN_AFTER_BUDGET)}, got {human_after_budget!r}{hint}")
+    if human_after_budget == "bc" and isinstance(access_budget, (int, float)) and access_budget <= 0:
+        raise ValueError(
+            f"human_after_budget='bc' needs access_budget > 0, got access_budget={access_budget!r}: "
+            "the human policy never acts, so there is nothing to clone"
+        )
+
+
 def _sub_box(box: spaces.Box, dims: Sequence[int]) -> spaces.Box:
     idx = list(dims)
     return spaces.Box(low=box.low[idx], high=box.high[idx], dtype=box.dtype)
@@ -107,6 +153,9 @@ class TeamEnv(gym.Wrapper):
         ``obs -> human_action``, a shipped oracle name, an ``.npz`` actor or an SB3 ``.zip``.
     :param access_budget: the access budget ``H_B`` in ``[0, 1]``: the share of the training
         timesteps during which human actions come from the human policy.
+    :param human_after_budget: who acts for the human once the budget is spent: ``"random"``
+        (uniform random actions, the paper) or ``"bc"`` (the model given to
+        :meth:`set_human_model`; ``TeamPbrlSAC`` fits and sets it).
     """
 
     def __init__(
@@ -116,16 +165,20 @@ class TeamEnv(gym.Wrapper):
         agent_dims: Sequence[int],
         human_policies: HumanPolicySpec | Sequence[HumanPolicySpec],
         access_budget: float = 1.0,
+        human_after_budget: str = "random",
     ):
         if not isinstance(env.action_space, spaces.Box):
             raise TypeError(f"TeamEnv needs a Box (continuous) action space, got {env.action_space}")
         check_access_budget(access_budget)
+        check_human_after_budget(human_after_budget, access_budget)
         super().__init__(env)
         joint_space: spaces.Box = env.action_space
         self.action_split = ActionSplit.build(human_dims, agent_dims, int(np.prod(joint_space.shape)))
         self.action_space = _sub_box(joint_space, self.action_split.agent_dims)
         self.human_action_space = _sub_box(joint_space, self.action_split.human_dims)
         self.access_budget = float(access_budget)
+        self.human_after_budget = human_after_budget
+        self.human_model: HumanActionModel | None = None
 
         specs = [human_policies] if isinstance(human_policies, (str, bytes)) or callable(human_policies) else list(human_policies)
         if not specs:
@@ -161,6 +214,14 @@ class TeamEnv(gym.Wrapper):
         """The access budget in global steps, once a schedule is set (``None`` before)."""
         return self._access_steps
 
+    def set_human_model(self, human_model: HumanActionModel | None) -> None:
+        """The model that acts for the human after the budget (``human_after_budget="bc"``).
+
+        :param human_model: anything with ``predict(obs) -> human_action``, e.g. a fitted
+            :class:`~sb3_teampref.humans.human_model.HumanModel`.
+        """
+        self.human_model = human_model
+
     def _human_has_access(self) -> bool:
         if self._access_steps is None:
             # No training schedule (e.g. an evaluation env): the budget's extremes still hold.
@@ -184,6 +245,15 @@ class TeamEnv(gym.Wrapper):
                 self.human_policies[self.human_policy_index](self._last_obs), dtype=self.human_action_space.dtype
             )
             source = HUMAN_SOURCE_ORACLE
+        elif self.human_after_budget == "bc":
+            if self.human_model is None:
+                raise RuntimeError(
+                    f"TeamEnv(human_after_budget='bc') reached global step {self._next_global_step}, after the "
+                    f"access budget of {self._access_steps} steps, with no human model: TeamPbrlSAC.learn() "
+                    "fits and sets it; for another learner call env.set_human_model(model)"
+                )
+            human_action = np.asarray(self.human_model.predict(self._last_obs), dtype=self.human_action_space.dtype)
+            source = HUMAN_SOURCE_MODEL
         else:
             human_action = self.human_action_space.sample()
             source = HUMAN_SOURCE_RANDOM

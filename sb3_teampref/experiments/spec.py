@@ -32,7 +32,7 @@ import yaml
 
 from sb3_teampref.algorithms.team_pbrl_sac import METHODS
 from sb3_teampref.envs.registry import DOMAINS, FLEXIBLE, domain_human_policies
-from sb3_teampref.envs.team_env import check_access_budget
+from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
 from sb3_teampref.zoo.config import PROFILES, ZooConfigError, check_entry, validate_zoo_config, zoo_config_path
 
 __all__ = [
@@ -48,7 +48,9 @@ __all__ = [
 ]
 
 #: The paper's experimental conditions (section 6), by name: the env kwargs of the human side,
-#: per domain family. ``partial_access`` is H_B = 0.5 on MA Highway and 0.1 on MA MuJoCo (6.4).
+#: per domain family. ``partial_access`` is H_B = 0.5 on MA Highway and 0.1 on MA MuJoCo (6.4);
+#: ``partial_access_bc`` is the same budget with a behaviour-cloned human after it instead of
+#: random actions (beyond the paper; ``human_after_budget``).
 CONDITIONS: dict[str, dict[str, dict[str, Any]]] = {
     "specified": {"mujoco": {"access_budget": 1.0}, "highway": {"access_budget": 1.0}},
     "flexible": {
@@ -57,6 +59,10 @@ CONDITIONS: dict[str, dict[str, dict[str, Any]]] = {
     },
     "no_access": {"mujoco": {"access_budget": 0.0}, "highway": {"access_budget": 0.0}},
     "partial_access": {"mujoco": {"access_budget": 0.1}, "highway": {"access_budget": 0.5}},
+    "partial_access_bc": {
+        "mujoco": {"access_budget": 0.1, "human_after_budget": "bc"},
+        "highway": {"access_budget": 0.5, "human_after_budget": "bc"},
+    },
 }
 #: Reference learners a spec may add (``references: [sac]``): SB3 SAC on the true team reward,
 #: with the default human and full access; one cell per env and seed.
@@ -76,7 +82,7 @@ _SPEC_KEYS = {
     "references": list,
 }
 _REQUIRED = ("envs", "conditions", "methods", "seeds", "n_timesteps")
-_CONDITION_KWARGS = ("human_policies", "access_budget")
+_CONDITION_KWARGS = ("human_policies", "access_budget", "human_after_budget")
 
 
 class ExperimentSpecError(ValueError):
@@ -234,9 +240,10 @@ def _check_condition(condition: Any, env_ids: Sequence[str], where: str) -> None
                 raise ExperimentSpecError(
                     f"{where}: unknown key {key!r} in condition {dict(condition)}{_closest(key, [*_CONDITION_KWARGS, 'name'])}"
                 )
-        if "access_budget" in condition:
+        if "access_budget" in condition or "human_after_budget" in condition:
             try:
-                check_access_budget(condition["access_budget"])
+                check_access_budget(condition.get("access_budget", 1.0))
+                check_human_after_budget(condition.get("human_after_budget", "random"), condition.get("access_budget", 1.0))
             except ValueError as error:
                 raise ExperimentSpecError(f"{where}: condition {dict(condition)}: {error}") from None
     else:

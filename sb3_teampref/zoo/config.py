@@ -8,7 +8,8 @@ entry each, in RL Baselines3 Zoo's format. An entry's keys are
   ones (feedback schedule, reward model, teacher, query sampler, method).
 
 The human side of an experimental condition is the env's: Human Flexibility
-(``human_policies``) and the access budget (``access_budget``) sit in the nested
+(``human_policies``), the access budget (``access_budget``) and who stands in for the human
+after it (``human_after_budget``: ``random`` or ``bc``) sit in the nested
 ``env_kwargs``; a teacher's parameters in the nested ``teacher_kwargs``.
 
 :func:`validate_zoo_config` checks a whole file (unknown env ids, unknown keys, wrong types)
@@ -34,7 +35,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.team_pbrl_sac import METHODS, TeamPbrlSAC
 from sb3_teampref.envs.registry import DOMAINS, check_team_env_kwargs, domain_human_policies
-from sb3_teampref.envs.team_env import check_access_budget
+from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
 from sb3_teampref.feedback.query_samplers import QUERY_SAMPLERS
 from sb3_teampref.feedback.teachers import TEACHERS
 from sb3_teampref.humans.policies import check_human_policy_spec
@@ -184,7 +185,8 @@ def check_entry(env_id: str, entry: Any, where: str = "") -> None:
 
 
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], where: str = "--env-kwargs") -> None:
-    """Check a team env's keyword arguments: known names, the access budget, the human policies.
+    """Check a team env's keyword arguments: known names, the access budget (and who acts after
+    it), the human policies.
 
     :param env_id: a team env id (or ``"default"``: then only the values are checked).
     :param env_kwargs: an entry's ``env_kwargs``, or ``--env-kwargs`` as parsed.
@@ -196,6 +198,8 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], where: str = "--en
             check_team_env_kwargs(env_id, env_kwargs)
         if "access_budget" in env_kwargs:
             check_access_budget(env_kwargs["access_budget"])
+        if "human_after_budget" in env_kwargs:
+            check_human_after_budget(env_kwargs["human_after_budget"], env_kwargs.get("access_budget", 1.0))
         if env_id in DOMAINS and "human_policies" in env_kwargs:
             humans = domain_human_policies(env_id, env_kwargs["human_policies"])
             for spec in [humans] if isinstance(humans, (str, Path)) else humans:
