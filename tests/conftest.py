@@ -21,3 +21,17 @@ def tiny_schedule():
         batch_size=64,
         buffer_size=5000,
     )
+
+
+#: A grid cell's PbRL schedule for tests: MAHopper teams fall within tens of steps, so
+#: evaluations are short; sessions every 100 steps from step 200, 12 labels.
+TINY_GRID_PARAMS = dict(
+    learning_starts=100,
+    unsupervised_steps=100,
+    feedback_freq=100,
+    queries_per_session=4,
+    max_labels=12,
+    segment_length=10,
+    reset_critic_updates=5,
+    batch_size=32,
+)

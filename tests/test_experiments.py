@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import TINY_GRID_PARAMS as TINY_PARAMS
 
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
 from sb3_teampref.experiments.cell import CELL_FILES, cell_hyperparams, run_cell
@@ -20,17 +21,6 @@ from sb3_teampref.experiments.runner import experiment_status, filter_cells, run
 from sb3_teampref.experiments.spec import ExperimentSpecError, load_spec, shipped_specs
 
 CLI = str(Path(sys.executable).parent / "sb3-teampref")
-# MAHopper: an untrained team falls within tens of steps, so evaluations are short.
-TINY_PARAMS = dict(
-    learning_starts=100,
-    unsupervised_steps=100,
-    feedback_freq=100,
-    queries_per_session=4,
-    max_labels=12,
-    segment_length=10,
-    reset_critic_updates=5,
-    batch_size=32,
-)
 
 
 def tiny_spec(tmp_path, **overrides):

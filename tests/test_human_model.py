@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import TINY_GRID_PARAMS
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -251,17 +252,7 @@ def test_an_env_instance_keeps_its_own_setting_and_another_learner_gets_a_clear_
 
 
 def test_a_grid_cell_of_partial_access_bc_trains_saves_and_evaluates_with_the_real_human(tmp_path):
-    params = dict(
-        learning_starts=100,
-        unsupervised_steps=100,
-        feedback_freq=100,
-        queries_per_session=4,
-        max_labels=12,
-        segment_length=10,
-        reset_critic_updates=5,
-        batch_size=32,
-        human_model_kwargs={"gradient_steps": 20},
-    )
+    params = {**TINY_GRID_PARAMS, "human_model_kwargs": {"gradient_steps": 20}}
     spec = load_spec(
         {
             "envs": ["MAHopper-v0"],
