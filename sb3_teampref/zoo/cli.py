@@ -47,9 +47,14 @@ USAGE = "\n".join(
     [
         f"usage: sb3-teampref {{{','.join(['experiment', 'plot_runs', *SCRIPTS])}}} ...",
         "",
-        "  experiment {run,status,report} SPEC  the paper's experiment grids (sb3-teampref experiment --help)",
-        "  plot_runs -f logs --env ENV -o PNG   zoo runs' curves, a line per condition and method",
-        *(f"  {name:36s}rl_zoo3's {module}, with TeamPbrlSAC registered" for name, (module, _) in SCRIPTS.items()),
+        *(
+            f"  {usage:38s}{text}"
+            for usage, text in [
+                ("experiment {run,status,report} SPEC", "the paper's experiment grids (sb3-teampref experiment --help)"),
+                ("plot_runs -f logs --env ENV -o PNG", "zoo runs' curves, a line per condition and method"),
+                *((name, f"rl_zoo3's {module}, with TeamPbrlSAC registered") for name, (module, _) in SCRIPTS.items()),
+            ]
+        ),
         "",
         "Each rl_zoo3 command takes rl_zoo3's own flags: sb3-teampref train --help.",
     ]
