@@ -237,3 +237,31 @@ def test_the_critic_reset_keeps_sb3s_features_extractor_sharing(share, tiny_sche
     np.testing.assert_array_equal(  # the target starts as a copy of the new critic
         policy.critic_target.q_networks[0][0].weight.detach().numpy(), policy.critic.q_networks[0][0].weight.detach().numpy()
     )
+
+
+def test_labels_given_after_the_last_save_are_recovered_on_resume(tiny_schedule, tmp_path):
+    labels_file = tmp_path / "labels.npz"
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, preferences_path=str(labels_file), **tiny_schedule)
+    model.learn(700)  # sessions at 300 and 600
+    model.save(tmp_path / "checkpoint.zip")
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    model.learn(300, reset_num_timesteps=False)  # a third session at 900, then "the crash": no save
+    assert model.feedback_sessions == 3 and len(PreferenceDataset.load(labels_file)) == 24
+
+    resumed = TeamPbrlSAC.load(tmp_path / "checkpoint.zip")
+    resumed.load_replay_buffer(tmp_path / "buffer.pkl")
+    assert (resumed.feedback_sessions, len(resumed.preferences), resumed.next_feedback_step) == (2, 16, 900)
+    assert resumed.recover_labels(labels_file) == 8
+    np.testing.assert_array_equal(resumed.preferences.labels, model.preferences.labels)
+    assert (resumed.feedback_sessions, resumed.labels_queried, resumed.next_feedback_step) == (3, 24, 1200)
+    n = resumed.replay_buffer.n_stored
+    expected = resumed.reward_model.predict(
+        resumed.replay_buffer.observations[:n], resumed.replay_buffer.joint_actions(slice(0, n))
+    )
+    np.testing.assert_allclose(resumed.replay_buffer.rewards[:n], expected, rtol=1e-5, atol=1e-6)  # relabeled
+    assert resumed.recover_labels(labels_file) == 0  # nothing new the second time
+    other = TeamPbrlSAC("MAHalfCheetah", seed=5, preferences_path=str(tmp_path / "other.npz"), **tiny_schedule)
+    other.learn(1000)  # 24 labels of another run
+    fresh = TeamPbrlSAC.load(tmp_path / "checkpoint.zip")
+    with pytest.raises(ValueError, match=r"other\.npz: its first 16 labels are not this model's"):
+        fresh.recover_labels(tmp_path / "other.npz")

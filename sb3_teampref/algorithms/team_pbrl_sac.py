@@ -13,6 +13,7 @@ import difflib
 import inspect
 import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -528,6 +529,42 @@ class TeamPbrlSAC(FastSAC):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+
+    def recover_labels(self, path: str | Path) -> int:
+        """Take back the labels a crash left only in the label file, after a resume.
+
+        ``preferences_path`` is written at every session, a checkpoint (``save``) only later, so
+        a run killed in between resumes from a model without its last sessions' labels. This
+        adds them to :attr:`preferences` (the file must start with the model's own labels),
+        counts them against the label budget and, once feedback has started, moves the schedule
+        past their sessions, retrains the reward model on every label and relabels the buffer.
+        SURF's unlabeled pairs of those sessions are not in the file and stay lost.
+
+        :param path: the label file (``preferences_path``).
+        :return: the number of labels recovered (0 when the file holds nothing new).
+        :raises ValueError: when the file's first labels are not this model's (another run).
+        """
+        saved, own = PreferenceDataset.load(path), self.preferences
+        n = len(own)
+        if len(saved) <= n:
+            return 0
+        same_start = np.array_equal(saved.labels[:n], own.labels) and np.array_equal(saved.observations[:n], own.observations)
+        if saved.margin != own.margin or saved.observations.shape[2:] != own.observations.shape[2:] or not same_start:
+            raise ValueError(f"{path}: its first {n} labels are not this model's, so it is the label file of another run")
+        sessions = len(np.unique(saved.session[n:]))
+        self.preferences = saved
+        self.labels_queried += len(saved) - n
+        if self.feedback_started:
+            self.feedback_sessions += sessions
+            self.next_feedback_step += sessions * self.feedback_freq
+            self.reward_model.train_on(
+                saved,
+                max_epochs=self.reward_epochs,
+                surf=self.surf if self.semi_supervised else None,
+                unlabeled=self.unlabeled,
+            )
+            self.replay_buffer.relabel(self.reward_model.predict_mean_std)
+        return len(saved) - n
 
     # ------------------------------------------------------------------ evaluation
     def make_eval_env(self) -> gym.Env:

@@ -349,6 +349,12 @@ def _load_model(cell: Cell, folder: Path) -> Any:
         model = TeamPbrlSAC.load(checkpoint / "model.zip")
         model.preferences_path = str(folder / CELL_FILES["labels"])
     model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+    labels = folder / CELL_FILES["labels"]
+    if not cell.is_reference and labels.exists():
+        # Labels given after the checkpoint (a kill between a session and its checkpoint).
+        recovered = model.recover_labels(labels)
+        if recovered:
+            print(f"[{cell.key}] recovered {recovered} labels given after the checkpoint", flush=True)
     return model
 
 
