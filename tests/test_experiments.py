@@ -187,7 +187,7 @@ def test_kill_9_mid_grid_then_the_same_command_finishes_it_without_rerun_or_lost
             )
             if state and len(state) >= 8 and (first / CELL_FILES["result"]).exists():
                 break
-            time.sleep(0.2)
+            time.sleep(0.02)  # catch the kill between a session's label write and its checkpoint, too
         else:
             pytest.fail("the grid never reached its second cell's second session")
         os.killpg(proc.pid, signal.SIGKILL)  # the runner and its worker, mid-training
