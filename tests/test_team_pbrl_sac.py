@@ -8,6 +8,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 
 from sb3_teampref import PreferenceDataset, TeamEnv, TeamPbrlSAC
+from sb3_teampref.algorithms.reward_model_callback import FeedbackSchedule
 
 
 def buffer_predictions(model):
@@ -265,3 +266,16 @@ def test_labels_given_after_the_last_save_are_recovered_on_resume(tiny_schedule,
     fresh = TeamPbrlSAC.load(tmp_path / "checkpoint.zip")
     with pytest.raises(ValueError, match=r"other\.npz: its first 16 labels are not this model's"):
         fresh.recover_labels(tmp_path / "other.npz")
+
+
+def test_a_model_saved_with_the_schedule_as_attributes_loads_into_the_schedule(tmp_path):
+    model = TeamPbrlSAC("MAHalfCheetah", seed=0, buffer_size=500)
+    legacy = {"feedback_started": True, "feedback_sessions": 3, "labels_queried": 42, "next_feedback_step": 9000}
+    legacy |= {"feedback_seconds": 12.5, "last_session_stats": {"epochs": 4}}
+    del model.__dict__["schedule"]
+    model.__dict__.update(legacy)  # how zips saved before FeedbackSchedule hold it
+    model.save(tmp_path / "old.zip")
+    loaded = TeamPbrlSAC.load(tmp_path / "old.zip")
+    assert loaded.schedule == FeedbackSchedule(True, 3, 42, 9000, 12.5, {"epochs": 4})
+    assert (loaded.feedback_sessions, loaded.labels_left, loaded.next_feedback_step) == (3, 1400 - 42, 9000)
+    assert not set(legacy) & set(loaded.__dict__)

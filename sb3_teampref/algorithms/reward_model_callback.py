@@ -40,7 +40,8 @@ access (with that step's own pairs, which SB3 stores only after the callback), w
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -55,17 +56,44 @@ from sb3_teampref.rewards.state_entropy import StateEntropyReward
 if TYPE_CHECKING:
     from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 
-__all__ = ["QUERY_WINDOW_EPISODES", "RewardModelCallback"]
+__all__ = ["QUERY_WINDOW_EPISODES", "FeedbackSchedule", "RewardModelCallback"]
 
 #: Default query window, in episodes (per env): B-Pref's buffer of the last 100 episodes.
 QUERY_WINDOW_EPISODES = 100
 
 
+@dataclass
+class FeedbackSchedule:
+    """Where the feedback schedule stands: ``model.schedule``, saved with the model.
+
+    :param started: the first session (the end of PEBBLE's pre-training) has taken place.
+    :param sessions: sessions so far.
+    :param labels_queried: queries asked so far, skipped ones included: what the label budget
+        has spent.
+    :param next_step: the global env step of the next session.
+    :param seconds: wall seconds spent in sessions (queries, reward training, relabeling).
+    :param last_session: the last session's statistics (loss, accuracy, epochs, timings, ...).
+    """
+
+    started: bool = False
+    sessions: int = 0
+    labels_queried: int = 0
+    next_step: int = 0
+    seconds: float = 0.0
+    last_session: dict[str, Any] = field(default_factory=dict)
+
+
 class RewardModelCallback(BaseCallback):
     """Runs the feedback sessions of a :class:`~sb3_teampref.TeamPbrlSAC`.
 
-    ``TeamPbrlSAC.learn()`` attaches it in front of the user's callbacks. All schedule
-    counters live on the model, so a saved and reloaded model resumes the schedule.
+    ``TeamPbrlSAC.learn()`` attaches it in front of the user's callbacks. Its contract with the
+    model: it *reads* the model's settings (the schedule's ``learning_starts``,
+    ``unsupervised_steps``, ``feedback_freq``, ``queries_per_session``, ``max_labels``,
+    ``segment_length`` and ``margin``, the sampler, the teacher, the method switches); it
+    *writes* only ``model.schedule`` (:class:`FeedbackSchedule`), the labelled (and SURF's
+    unlabeled) datasets, the reward model's weights, the buffer's rewards and reward source,
+    and, with ``human_after_budget="bc"``, the human model. Everything it writes is saved
+    with the model, so a loaded model resumes the schedule where it stopped.
     """
 
     model: TeamPbrlSAC
@@ -234,8 +262,9 @@ class RewardModelCallback(BaseCallback):
                 margin=margin,
             )
             model.unlabeled.add(unlabeled, None, session=model.feedback_sessions)
-        model.feedback_sessions += 1
-        model.labels_queried += n_queries
+        schedule = model.schedule
+        schedule.sessions += 1
+        schedule.labels_queried += n_queries
         if model.preferences_path is not None:
             model.preferences.save(model.preferences_path)
         query_seconds = time.perf_counter() - clock
@@ -250,9 +279,9 @@ class RewardModelCallback(BaseCallback):
         # 4. relabel: every transition in the buffer gets the new learned reward
         buffer.relabel(reward_model.predict_mean_std)  # mean and std: RUNE's bonus is relabeled too
         relabel_seconds = time.perf_counter() - clock - query_seconds - train_seconds
-        model.feedback_seconds += time.perf_counter() - clock
-        model.feedback_started = True
-        model.next_feedback_step = model.num_timesteps + model.feedback_freq
+        schedule.seconds += time.perf_counter() - clock
+        schedule.started = True
+        schedule.next_step = model.num_timesteps + model.feedback_freq
 
         n = buffer.n_stored
         predicted, true = buffer.rewards[:n].ravel(), buffer.true_rewards[:n].ravel()
@@ -271,7 +300,7 @@ class RewardModelCallback(BaseCallback):
         # log_interval: SB3 dumps only every log_interval episodes.
         self.logger.record("time/total_timesteps", model.num_timesteps, exclude="tensorboard")
         self.logger.dump(step=model.num_timesteps)
-        model.last_session_stats = {
+        schedule.last_session = {
             **stats,
             "true_reward_corr": corr,
             "labels": len(model.preferences),

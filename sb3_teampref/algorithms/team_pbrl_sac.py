@@ -27,7 +27,7 @@ from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.fast_sac import FastSAC
-from sb3_teampref.algorithms.reward_model_callback import RewardModelCallback
+from sb3_teampref.algorithms.reward_model_callback import FeedbackSchedule, RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
 from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, resolve_env_id
@@ -68,6 +68,17 @@ PBRL_DEFAULTS: dict[str, dict[str, int]] = {
         "max_labels": 800,
         "unsupervised_steps": 1000,
     },
+}
+
+
+#: Attributes that held the schedule's state before :class:`FeedbackSchedule` -> its fields.
+_LEGACY_SCHEDULE = {
+    "feedback_started": "started",
+    "feedback_sessions": "sessions",
+    "labels_queried": "labels_queried",
+    "next_feedback_step": "next_step",
+    "feedback_seconds": "seconds",
+    "last_session_stats": "last_session",
 }
 
 
@@ -300,13 +311,8 @@ class TeamPbrlSAC(FastSAC):
             self.preferences_path = preferences_path
             self.fast_update = bool(fast_update)
             self.action_split = action_split
-            # Schedule state: saved with the model, so learning resumes where it stopped.
-            self.feedback_started = False
-            self.feedback_sessions = 0
-            self.labels_queried = 0
-            self.next_feedback_step = 0
-            self.last_session_stats: dict[str, Any] = {}
-            self.feedback_seconds = 0.0  # wall time spent in feedback sessions
+            # The schedule's state, in one dataclass saved with the model (the callback writes it).
+            self.schedule = FeedbackSchedule()
             self.preferences: PreferenceDataset | None = None
             self.reward_model: RewardEnsemble | None = None
 
@@ -421,6 +427,13 @@ class TeamPbrlSAC(FastSAC):
         return splits[0]
 
     def _setup_model(self) -> None:
+        # A model saved before the schedule was one dataclass kept its counters as attributes.
+        legacy = {new: self.__dict__.pop(old) for old, new in _LEGACY_SCHEDULE.items() if old in self.__dict__}
+        if legacy:
+            self.schedule = FeedbackSchedule(**legacy)
+        for dataset in (getattr(self, "preferences", None), getattr(self, "unlabeled", None)):
+            if dataset is not None and "margin" not in vars(dataset):  # pickled before the margin was kept
+                dataset.margin = self.margin
         if self.action_split is None and self.env is not None:
             self.action_split = self._check_env(self.env, self.stored_segment_length)
         self.replay_buffer_kwargs["action_split"] = self.action_split
@@ -458,6 +471,37 @@ class TeamPbrlSAC(FastSAC):
                 self.teacher.seed(seed)
 
     # ------------------------------------------------------------------ PEBBLE pieces
+    # ------------------------------------------------------------------ the schedule's state
+    @property
+    def feedback_started(self) -> bool:
+        """Whether the first feedback session has taken place (``schedule.started``)."""
+        return self.schedule.started
+
+    @property
+    def feedback_sessions(self) -> int:
+        """Feedback sessions so far (``schedule.sessions``)."""
+        return self.schedule.sessions
+
+    @property
+    def labels_queried(self) -> int:
+        """Queries asked so far, skipped ones included (``schedule.labels_queried``)."""
+        return self.schedule.labels_queried
+
+    @property
+    def next_feedback_step(self) -> int:
+        """The global env step of the next session (``schedule.next_step``)."""
+        return self.schedule.next_step
+
+    @property
+    def feedback_seconds(self) -> float:
+        """Wall seconds spent in feedback sessions (``schedule.seconds``)."""
+        return self.schedule.seconds
+
+    @property
+    def last_session_stats(self) -> dict[str, Any]:
+        """The last session's statistics (``schedule.last_session``)."""
+        return self.schedule.last_session
+
     @property
     def margin(self) -> int:
         """Steps stored at each end of a segment beyond the labelled centre: SURF's ``w``, else 0."""
@@ -553,10 +597,10 @@ class TeamPbrlSAC(FastSAC):
             raise ValueError(f"{path}: its first {n} labels are not this model's, so it is the label file of another run")
         sessions = len(np.unique(saved.session[n:]))
         self.preferences = saved
-        self.labels_queried += len(saved) - n
-        if self.feedback_started:
-            self.feedback_sessions += sessions
-            self.next_feedback_step += sessions * self.feedback_freq
+        self.schedule.labels_queried += len(saved) - n
+        if self.schedule.started:
+            self.schedule.sessions += sessions
+            self.schedule.next_step += sessions * self.feedback_freq
             self.reward_model.train_on(
                 saved,
                 max_epochs=self.reward_epochs,

@@ -66,6 +66,10 @@ class PreferenceDataset:
     ``model.save()`` and can be written on its own with :meth:`save` after every session.
     """
 
+    #: stored steps at each end beyond the labelled centre (SURF); datasets pickled before it
+    #: was kept read 0 here until their model sets it on load
+    margin: int = 0
+
     def __init__(self, segment_length: int, obs_dim: int, action_dim: int, margin: int = 0):
         self.segment_length, self.obs_dim, self.action_dim = int(segment_length), int(obs_dim), int(action_dim)
         #: stored steps at each end beyond the labelled centre (SURF), as :class:`SegmentPairs`
