@@ -106,13 +106,20 @@ def test_success_flag_on_scripted_overtakes(scenario, human_y, other_y, preferre
     assert not any(info["is_success"] for info in infos)  # passed through the wrong lane
 
 
-def test_crash_ends_the_episode_with_the_crash_penalty():
+def test_a_crash_is_absorbing_and_costs_the_crash_penalty_until_the_end():
     env = gym.make("MAHighwayRight-v0", **NO_TRAFFIC)
     env.reset(seed=0)
     infos, rewards, terminated = _drive(env, lambda base: np.array([1.0, 0.0], dtype=np.float32))  # full throttle
-    assert terminated and infos[-1]["crashed"] and not infos[-1]["is_success"]
-    assert rewards[-1] == -1.0
-    assert len(infos) < 30
+    crash = next(t for t, info in enumerate(infos) if info["crashed"])
+    assert crash < 30  # the AI car runs into the human car ahead
+    assert not terminated and len(infos) == 150  # the episode goes on to its 30 s end ...
+    assert all(info["crashed"] and not info["is_success"] for info in infos[crash:])  # ... crashed ...
+    assert rewards[crash:] == [-1.0] * (150 - crash)  # ... at the lowest reward of Table 5 per step
+    # highway-env's rule on request: the crash ends the episode.
+    env = gym.make("MAHighwayRight-v0", config={**NO_TRAFFIC["config"], "crash_terminal": True})
+    env.reset(seed=0)
+    infos, rewards, terminated = _drive(env, lambda base: np.array([1.0, 0.0], dtype=np.float32))
+    assert terminated and len(infos) == crash + 1 and rewards[-1] == -1.0
 
 
 def test_leaving_the_road_is_penalised_and_the_episode_goes_on():

@@ -122,7 +122,9 @@ def overtake_reward(ai_xy: np.ndarray, human_xy: np.ndarray, scenario: OvertakeS
       episodes still hold segments of 30 steps to query.
 
     Conditions are checked in this order, so lane borders belong to the first that matches
-    (Table 5's row order). Crashes are handled by the env (``-1`` and the episode ends).
+    (Table 5's row order). Crashes are handled by the env: a crash is an absorbing state that
+    costs ``config["collision_reward"]`` (``-1``) at every step until the episode's end
+    (``config["crash_terminal"]=True`` ends the episode at the crash instead, as highway-env does).
     """
     (x1, y1), (x2, y2) = ai_xy, human_xy
     half = LANE_WIDTH / 2
@@ -273,6 +275,15 @@ class TeamHighwayEnv(HighwayEnv):
     ``overtaken_via`` (lanes where the AI car passed the human car so far), and
     ``is_success``: the AI car passed the human car only through the preferred lane, is
     ahead of it in the human's lane, and nobody crashed (SB3's evaluation reads it).
+
+    Crashes (a deviation from highway-env, where a crash ends the episode; the paper does not
+    say): a crash does not end the episode. Both cars keep their crashed state (highway-env
+    brakes a crashed car to a stop) and the team reward is ``collision_reward`` (``-1``, the
+    lowest reward of Table 5) at every step until the 30 s end, so every episode lasts 150
+    steps and a crash is the worst outcome. With a crash that ends the episode, Table 5's
+    negative rewards make crashing at once (``-1``) better than trailing the human (``-0.5``
+    per step, about ``-66`` over an episode): SAC on the team reward learns to crash.
+    ``config={"crash_terminal": True}`` restores highway-env's rule.
     """
 
     HUMAN_START_GAP = 25.0  # m between the AI car and the human car ahead of it
@@ -300,6 +311,7 @@ class TeamHighwayEnv(HighwayEnv):
                 "policy_frequency": 5,
                 "duration": 30,
                 "collision_reward": -1.0,
+                "crash_terminal": False,
                 "offroad_terminal": False,
             }
         )
@@ -403,7 +415,8 @@ class TeamHighwayEnv(HighwayEnv):
         return overtake_reward(self.ai_vehicle.position, self.human_vehicle.position, self.scenario)
 
     def _is_terminated(self) -> bool:
-        return self._crashed() or (self.config["offroad_terminal"] and self._offroad())
+        crash_ends = self.config["crash_terminal"] and self._crashed()
+        return crash_ends or (self.config["offroad_terminal"] and self._offroad())
 
     def _is_truncated(self) -> bool:
         # highway-env compares accumulated float time; count policy steps instead (150 at 30 s, 5 Hz).

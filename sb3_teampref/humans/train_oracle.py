@@ -28,11 +28,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback, StopTrainingOnRewardThreshold
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
+from sb3_teampref.algorithms.fast_sac import FastSAC
 from sb3_teampref.humans.policies import export_sac_actor
 
 __all__ = ["main"]
@@ -70,6 +70,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=300_000)
     parser.add_argument("--stop-at", type=float, default=None, help="stop early once eval return reaches this")
     parser.add_argument("--eval-freq", type=int, default=10_000)
+    parser.add_argument("--eval-episodes", type=int, default=5, help="episodes per evaluation during training")
+    parser.add_argument("--final-episodes", type=int, default=20, help="episodes of the exported actor's evaluation")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", default=str(Path(__file__).parent / "oracles"))
     parser.add_argument("--workdir", default=None)
@@ -85,18 +87,18 @@ def main(argv: list[str] | None = None) -> None:
     env = Monitor(gym.make(args.env))
     eval_env = Monitor(gym.make(args.env))
     if (workdir / "last.zip").exists():
-        model = SAC.load(workdir / "last.zip", env=env)
+        model = FastSAC.load(workdir / "last.zip", env=env)
         model.load_replay_buffer(workdir / "last_buffer.pkl")
         print(f"resuming from step {model.num_timesteps}", flush=True)
     else:
         # RL Zoo keeps SAC's 1M-transition buffer; a run shorter than that never fills it, so
         # sizing the buffer to the run changes nothing but memory and checkpoint size.
         buffer_size = min(1_000_000, args.steps)
-        model = SAC("MlpPolicy", env, seed=args.seed, verbose=0, buffer_size=buffer_size, **hyper)
+        model = FastSAC("MlpPolicy", env, seed=args.seed, verbose=0, buffer_size=buffer_size, **hyper)
     stop = StopTrainingOnRewardThreshold(args.stop_at, verbose=1) if args.stop_at is not None else None
     eval_cb = EvalCallback(
         eval_env,
-        n_eval_episodes=5,
+        n_eval_episodes=args.eval_episodes,
         eval_freq=args.eval_freq,
         best_model_save_path=str(workdir),
         log_path=str(workdir),
@@ -118,9 +120,21 @@ def main(argv: list[str] | None = None) -> None:
         model.learn(remaining, callback=[eval_cb, _Checkpoint(args.eval_freq, workdir)], reset_num_timesteps=False)
     wall = time.time() - start
 
-    best = SAC.load(workdir / "best_model.zip") if (workdir / "best_model.zip").exists() else model
+    best = FastSAC.load(workdir / "best_model.zip") if (workdir / "best_model.zip").exists() else model
+    successes: list[bool] = []
+
+    def _record_success(locals_: dict, _globals: dict) -> None:
+        info = locals_["info"]
+        if locals_["done"] and "is_success" in info:
+            successes.append(bool(info["is_success"]))
+
     returns, _ = evaluate_policy(
-        best, Monitor(gym.make(args.env)), n_eval_episodes=10, deterministic=True, return_episode_rewards=True
+        best,
+        Monitor(gym.make(args.env)),
+        n_eval_episodes=args.final_episodes,
+        deterministic=True,
+        return_episode_rewards=True,
+        callback=_record_success,
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -129,11 +143,14 @@ def main(argv: list[str] | None = None) -> None:
         "env": args.env,
         "seed": args.seed,
         "steps_trained": int(model.num_timesteps),
+        "algo": "FastSAC (SB3 SAC's update)",
         "sac_hyperparameters": {"source": "rl_zoo3 2.9 hyperparams/sac.yml", **hyper},
         "eval_return_mean": float(np.mean(returns)),
         "eval_return_std": float(np.std(returns)),
-        "eval_episodes": 10,
+        "eval_episodes": args.final_episodes,
         "eval_returns": [float(r) for r in returns],
+        # Share of evaluation episodes that ended in success, where the env reports ``is_success``.
+        "eval_success_rate": float(np.mean(successes)) if successes else None,
         "command": "python -m sb3_teampref.humans.train_oracle " + " ".join(argv if argv is not None else sys.argv[1:]),
         "wall_seconds_this_run": round(wall, 1) if remaining > 0 else None,  # None: export only, no training
         "torch_threads": args.threads,
