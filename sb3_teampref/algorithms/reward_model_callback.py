@@ -106,6 +106,7 @@ class RewardModelCallback(BaseCallback):
                 "TeamPbrlSAC: VecNormalize(norm_reward=True) would scale the learned reward by statistics "
                 "of the true env reward, which the AI agent must never see; use norm_reward=False"
             )
+        model.teacher.attach(model)  # e.g. a web teacher has the envs record the scenes to replay
         n_envs = model.get_env().num_envs
         for i in range(n_envs):
             model.get_env().env_method("set_access_schedule", model._total_timesteps, model.num_timesteps, i, n_envs, indices=[i])

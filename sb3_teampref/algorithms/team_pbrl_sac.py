@@ -134,9 +134,11 @@ class TeamPbrlSAC(FastSAC):
         :class:`~sb3_teampref.feedback.query_samplers.QuerySampler`. The first session is
         always uniform.
     :param teacher: a B-Pref teacher preset (``"oracle"``, ``"noisy"``, ``"mistake"``,
-        ``"skip"``, ``"equal"``, ``"myopic"``), a
+        ``"skip"``, ``"equal"``, ``"myopic"``), ``"web"`` (a person labels in the browser:
+        :class:`~sb3_teampref.feedback.web.WebTeacher`), a
         :class:`~sb3_teampref.feedback.teachers.Teacher`, or a callable ``queries -> labels``.
-    :param teacher_kwargs: parameters overriding the preset's, e.g. ``{"eps_mistake": 0.2}``.
+    :param teacher_kwargs: parameters overriding the preset's, e.g. ``{"eps_mistake": 0.2}``;
+        for ``"web"`` the WebTeacher's, e.g. ``{"timeout": 600, "labels_dir": "labels"}``.
     :param query_window: queries come from the most recent ``query_window`` transitions, over
         all envs (default: 100 episodes of the env's time limit per env, as B-Pref keeps).
     :param state_entropy_k: the k of the k-NN state entropy (5).
@@ -184,7 +186,7 @@ class TeamPbrlSAC(FastSAC):
         reward_epochs: int = 50,
         query_sampler: str | QuerySampler = "disagreement",
         teacher: str | Teacher | Callable[[SegmentPairs], np.ndarray] = "oracle",
-        teacher_kwargs: dict[str, float] | None = None,
+        teacher_kwargs: dict[str, Any] | None = None,
         query_window: int | None = None,
         state_entropy_k: int = 5,
         reset_critic_updates: int = 100,

@@ -77,6 +77,10 @@ class TeamReplayBuffer(ReplayBuffer):
         self.reward_stds = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         #: What SAC's reward is (set by the reward-model callback); ``None``: zeros.
         self.reward_source: RewardSource | None = None
+        #: ``info["render_state"]`` of every step, once the env records it (a web teacher asks
+        #: for it; :mod:`sb3_teampref.envs.replay`): float64 ``(buffer_size, n_envs, k)``, NaN
+        #: where nothing was recorded; ``None`` until the first recorded step.
+        self.render_states: np.ndarray | None = None
 
     # ------------------------------------------------------------------ storage
     def add(
@@ -93,6 +97,11 @@ class TeamReplayBuffer(ReplayBuffer):
         self.human_actions[pos] = human
         self.true_rewards[pos] = np.asarray(reward, dtype=np.float32)
         self.human_from_oracle[pos] = [info.get("human_source") == "oracle" for info in infos]
+        if "render_state" in infos[0]:
+            scenes = np.stack([np.asarray(info["render_state"], dtype=np.float64) for info in infos])
+            if self.render_states is None:
+                self.render_states = np.full((self.buffer_size, self.n_envs, scenes.shape[1]), np.nan)
+            self.render_states[pos] = scenes
         # SAC never sees the true reward: the reward column holds r_hat only.
         super().add(obs, next_obs, action, np.zeros(self.n_envs, dtype=np.float32), done, infos)
         learned = (
@@ -216,12 +225,17 @@ class TeamReplayBuffer(ReplayBuffer):
         pick = rng.integers(len(start_k), size=(n_pairs, 2))
         steps = chrono[start_k[pick][..., None] + np.arange(segment_length)]  # (n, 2, L) positions
         envs = np.broadcast_to(env[pick][..., None], steps.shape)
+        render_states = None
+        if self.render_states is not None:  # the recorded scene, then the raw (float64) observation
+            raw_obs = self.observations[steps, envs].reshape(*steps.shape, -1).astype(np.float64)
+            render_states = np.concatenate([self.render_states[steps, envs], raw_obs], axis=-1)
         return SegmentPairs(
             observations=self.observations[steps, envs].astype(np.float32),
             joint_actions=self.joint_actions(steps, envs).astype(np.float32),
             true_rewards=self.true_rewards[steps, envs],
             buffer_indices=np.stack([steps[..., 0], envs[..., 0]], axis=-1),
             margin=margin,
+            render_states=render_states,
         )
 
     # ------------------------------------------------------------------ sampling

@@ -30,6 +30,9 @@ class SegmentPairs:
         of each segment, so a person-facing teacher can replay them.
     :param margin: steps stored at each end beyond the labelled centre (SURF's crop range
         ``w``; 0 for PEBBLE and RUNE): ``segment_length = centre + 2 * margin``.
+    :param render_states: ``(n_pairs, 2, segment_length, k + obs_dim)`` float64, only when the
+        env recorded its scenes (a web teacher): each step's recorded scene then its raw
+        observation, what :mod:`sb3_teampref.envs.replay` draws a frame from; else ``None``.
     """
 
     observations: np.ndarray
@@ -37,13 +40,15 @@ class SegmentPairs:
     true_rewards: np.ndarray
     buffer_indices: np.ndarray
     margin: int = 0
+    render_states: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.observations)
 
     def __getitem__(self, idx: np.ndarray | slice) -> SegmentPairs:
+        scenes = None if self.render_states is None else self.render_states[idx]
         return SegmentPairs(
-            self.observations[idx], self.joint_actions[idx], self.true_rewards[idx], self.buffer_indices[idx], self.margin
+            self.observations[idx], self.joint_actions[idx], self.true_rewards[idx], self.buffer_indices[idx], self.margin, scenes
         )
 
     def centre(self) -> SegmentPairs:
@@ -55,7 +60,11 @@ class SegmentPairs:
             return self
         cut = slice(self.margin, self.observations.shape[2] - self.margin)
         return SegmentPairs(
-            self.observations[:, :, cut], self.joint_actions[:, :, cut], self.true_rewards[:, :, cut], self.buffer_indices
+            self.observations[:, :, cut],
+            self.joint_actions[:, :, cut],
+            self.true_rewards[:, :, cut],
+            self.buffer_indices,
+            render_states=None if self.render_states is None else self.render_states[:, :, cut],
         )
 
 

@@ -61,6 +61,8 @@ class TeamDomain:
     :param max_episode_steps: the episode limit.
     :param family: ``"mujoco"`` or ``"highway"``; selects the PbRL defaults (Table 6).
     :param base_kwargs: keyword arguments for the base env's ``gym.make``.
+    :param description: the task in one sentence, for a person who labels segments (the web
+        teacher's page shows it).
     """
 
     env_id: str
@@ -72,6 +74,7 @@ class TeamDomain:
     max_episode_steps: int = 1000
     family: str = "mujoco"
     base_kwargs: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
 
     def part_names(self, dims: Sequence[int]) -> list[str]:
         """Actuator names of some joint-action indices, e.g. of ``human_dims``."""
@@ -241,6 +244,7 @@ for _domain in (
         oracles=("halfcheetah_seed0", "halfcheetah_seed1", "halfcheetah_seed2"),
         actuator_names=("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"),
         base_kwargs=dict(TRACKING_CAMERA),
+        description="Run forward (to the right) as fast as possible: the human moves the front leg, the AI the back leg.",
     ),
     TeamDomain(
         env_id="MAHopper-v0",
@@ -250,6 +254,8 @@ for _domain in (
         oracles=("hopper_seed0",),
         actuator_names=("thigh_joint", "leg_joint", "foot_joint"),
         base_kwargs=dict(TRACKING_CAMERA),
+        description="Hop forward (to the right) as fast as possible without falling: "
+        "the human moves the thigh, the AI leg and foot.",
     ),
     TeamDomain(
         env_id="MAWalker-v0",
@@ -259,6 +265,8 @@ for _domain in (
         oracles=("walker2d_seed0",),
         actuator_names=("thigh_joint", "leg_joint", "foot_joint", "thigh_left_joint", "leg_left_joint", "foot_left_joint"),
         base_kwargs=dict(TRACKING_CAMERA),
+        description="Walk forward (to the right) as fast as possible without falling: "
+        "the human moves the right leg, the AI the left.",
     ),
     TeamDomain(
         env_id="MAAnt-v0",
@@ -268,6 +276,8 @@ for _domain in (
         oracles=("ant_seed0",),
         actuator_names=("hip_4", "ankle_4", "hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3"),
         base_kwargs=dict(TRACKING_CAMERA),
+        description="Walk forward (to the right) as fast as possible without flipping: "
+        "the human moves two legs, the AI the other two.",
     ),
     TeamDomain(
         env_id="MASwimmer-v0",
@@ -277,12 +287,18 @@ for _domain in (
         oracles=("swimmer_seed0",),
         actuator_names=("motor1_rot", "motor2_rot"),
         base_kwargs=dict(TRACKING_CAMERA),
+        description="Swim forward (to the right) as fast as possible: the human turns the first joint, the AI the second.",
     ),
 ):
     register_domain(_domain)
 
 # MA Highway (section 6.1, appendix C.1): base envs on highway-env, joint action
 # [human acceleration, human steering, AI acceleration, AI steering].
+_HIGHWAY_TASKS = {
+    lane: f"The AI car (green) overtakes the human car (yellow) through the {via} lane, then merges back in front of it "
+    "in its lane, without crashing."
+    for lane, via in (("Right", "bottom"), ("Left", "top"), ("Middle", "top"))
+}
 for _scenario in ("Right", "Left", "Middle"):
     gym.register(
         id=f"sb3_teampref/HighwayOvertake{_scenario}-v0",
@@ -299,5 +315,6 @@ for _scenario in ("Right", "Left", "Middle"):
             actuator_names=("human_acceleration", "human_steering", "ai_acceleration", "ai_steering"),
             max_episode_steps=150,  # 30 s at 5 Hz
             family="highway",
+            description=_HIGHWAY_TASKS[_scenario],
         )
     )

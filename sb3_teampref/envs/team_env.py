@@ -34,6 +34,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sb3_teampref.envs.replay import SceneReplay, make_scene_replay
 from sb3_teampref.humans.policies import HumanPolicy, HumanPolicySpec, make_human_policy
 
 __all__ = [
@@ -191,6 +192,8 @@ class TeamEnv(gym.Wrapper):
         self._global_stride = 1
         self._access_steps: int | None = None
         self.human_policy_index = 0
+        #: Set by :meth:`record_render_states`: what ``info["render_state"]`` holds.
+        self.scene_replay: SceneReplay | None = None
 
     # ------------------------------------------------------------------ access budget
     def set_access_schedule(self, total_timesteps: int, start_timestep: int = 0, env_index: int = 0, n_envs: int = 1) -> None:
@@ -221,6 +224,17 @@ class TeamEnv(gym.Wrapper):
             :class:`~sb3_teampref.humans.human_model.HumanModel`.
         """
         self.human_model = human_model
+
+    def record_render_states(self, record: bool = True) -> int:
+        """Put the scene before each step into ``info["render_state"]``, so that a stored
+        segment can be drawn again (:mod:`sb3_teampref.envs.replay`; a web teacher asks for it).
+
+        :param record: ``False`` stops recording.
+        :return: the length of the recorded vector (0 when not recording).
+        :raises TypeError: for a base env that cannot be replayed (neither MuJoCo nor MA Highway).
+        """
+        self.scene_replay = make_scene_replay(self.env) if record else None
+        return 0 if self.scene_replay is None else self.scene_replay.size
 
     def _human_has_access(self) -> bool:
         if self._access_steps is None:
@@ -259,8 +273,11 @@ class TeamEnv(gym.Wrapper):
             source = HUMAN_SOURCE_RANDOM
         self._next_global_step += self._global_stride
         joint_action = self.action_split.merge(np.asarray(action, dtype=self.action_space.dtype), human_action)
+        scene = None if self.scene_replay is None else self.scene_replay.capture()  # the state of this step's obs
         obs, reward, terminated, truncated, info = self.env.step(joint_action)
         self._last_obs = obs
+        if scene is not None:
+            info["render_state"] = scene
         info.update(
             human_action=human_action,
             joint_action=joint_action,

@@ -8,11 +8,21 @@ from sb3_teampref.feedback.query_samplers import (
     k_center_greedy,
     make_query_sampler,
 )
-from sb3_teampref.feedback.teachers import TEACHERS, CallableTeacher, OracleTeacher, ScriptedTeacher, Teacher, make_teacher
+from sb3_teampref.feedback.teachers import (
+    TEACHER_NAMES,
+    TEACHERS,
+    CallableTeacher,
+    OracleTeacher,
+    ScriptedTeacher,
+    Teacher,
+    make_teacher,
+)
+from sb3_teampref.feedback.web import WebTeacher, read_journal
 
 __all__ = [
     "QUERY_SAMPLERS",
     "TEACHERS",
+    "TEACHER_NAMES",
     "CallableTeacher",
     "DisagreementSampler",
     "EntropySampler",
@@ -22,7 +32,9 @@ __all__ = [
     "ScriptedTeacher",
     "Teacher",
     "UniformSampler",
+    "WebTeacher",
     "k_center_greedy",
     "make_query_sampler",
     "make_teacher",
+    "read_journal",
 ]

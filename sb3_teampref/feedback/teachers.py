@@ -10,7 +10,8 @@ or by passing any callable ``queries -> labels``.
 
 :class:`ScriptedTeacher` is the B-Pref benchmark's simulated teacher (Lee et al. 2021), and
 :data:`TEACHERS` holds its six presets (``oracle``, ``noisy``, ``mistake``, ``skip``,
-``equal``, ``myopic``).
+``equal``, ``myopic``). The preset ``web`` is a real person labelling in the browser
+(:class:`~sb3_teampref.feedback.web.WebTeacher`); :data:`TEACHER_NAMES` lists all seven.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 from sb3_teampref.data.preferences import SegmentPairs
 
-__all__ = ["TEACHERS", "CallableTeacher", "OracleTeacher", "ScriptedTeacher", "Teacher", "make_teacher"]
+__all__ = ["TEACHERS", "TEACHER_NAMES", "CallableTeacher", "OracleTeacher", "ScriptedTeacher", "Teacher", "make_teacher"]
 
 
 class Teacher(ABC):
@@ -42,6 +43,11 @@ class Teacher(ABC):
     def set_return_scale(self, mean_episode_return: float, segment_length: int, episode_length: int) -> None:
         """Called before each session with the mean true return of recent training episodes;
         teachers with return thresholds rescale them here (default: nothing to do)."""
+        return None
+
+    def attach(self, model: Any) -> None:
+        """Called by ``TeamPbrlSAC.learn()`` before the first step, with the model; a teacher
+        that needs more than the queries (e.g. to replay them) prepares here (default: nothing)."""
         return None
 
     @abstractmethod
@@ -161,6 +167,9 @@ TEACHERS: dict[str, dict[str, float]] = {
     "equal": {"eps_equal": 0.1},
     "myopic": {"gamma": 0.9},
 }
+#: Every teacher name ``make_teacher`` takes: the scripted presets and ``"web"``, a person in the
+#: browser (:class:`~sb3_teampref.feedback.web.WebTeacher`).
+TEACHER_NAMES: tuple[str, ...] = (*TEACHERS, "web")
 
 
 def make_teacher(
@@ -169,10 +178,12 @@ def make_teacher(
     """A teacher from a preset name (with optional parameter overrides), an instance or a callable.
 
     :param teacher: ``"oracle"``, ``"noisy"``, ``"mistake"``, ``"skip"``, ``"equal"``,
-        ``"myopic"``, a :class:`Teacher`, or a callable ``queries -> labels``.
+        ``"myopic"``, ``"web"``, a :class:`Teacher`, or a callable ``queries -> labels``.
     :param seed: seed of the teacher's random generator.
     :param params: :class:`ScriptedTeacher` parameters overriding the preset's, e.g.
-        ``make_teacher("mistake", eps_mistake=0.2)``.
+        ``make_teacher("mistake", eps_mistake=0.2)``; for ``"web"``,
+        :class:`~sb3_teampref.feedback.web.WebTeacher`'s (``host``, ``port``, ``token``,
+        ``timeout``, ``labels_dir``, ...).
     """
     if isinstance(teacher, Teacher):
         if params:
@@ -180,8 +191,12 @@ def make_teacher(
         return teacher
     if callable(teacher):
         return CallableTeacher(teacher, seed=seed)
+    if teacher == "web":
+        from sb3_teampref.feedback.web import WebTeacher
+
+        return WebTeacher.from_params(params, seed=seed)
     if teacher not in TEACHERS:
-        raise ValueError(f"Unknown teacher {teacher!r}; choose one of {sorted(TEACHERS)}, a Teacher or a callable")
+        raise ValueError(f"Unknown teacher {teacher!r}; choose one of {sorted(TEACHER_NAMES)}, a Teacher or a callable")
     unknown = sorted(set(params) - {"beta", "gamma", "eps_mistake", "eps_skip", "eps_equal"})
     if unknown:
         raise ValueError(

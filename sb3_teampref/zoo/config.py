@@ -37,7 +37,7 @@ from sb3_teampref.algorithms.team_pbrl_sac import METHODS, TeamPbrlSAC
 from sb3_teampref.envs.registry import DOMAINS, check_team_env_kwargs, domain_human_policies
 from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
 from sb3_teampref.feedback.query_samplers import QUERY_SAMPLERS
-from sb3_teampref.feedback.teachers import TEACHERS
+from sb3_teampref.feedback.teachers import TEACHER_NAMES
 from sb3_teampref.humans.policies import check_human_policy_spec
 
 __all__ = ["PROFILES", "ZOO_KEYS", "ZooConfigError", "check_entry", "check_env_kwargs", "validate_zoo_config", "zoo_config_path"]
@@ -80,7 +80,11 @@ _FLAG_KEYS = {
 }
 _PRIVATE = {"_init_setup_model", "kwargs", "self"}
 #: Arguments whose string value must be one of a fixed set of names.
-_CHOICES: dict[str, Sequence[str]] = {"method": list(METHODS), "query_sampler": list(QUERY_SAMPLERS), "teacher": list(TEACHERS)}
+_CHOICES: dict[str, Sequence[str]] = {
+    "method": list(METHODS),
+    "query_sampler": list(QUERY_SAMPLERS),
+    "teacher": list(TEACHER_NAMES),
+}
 
 
 class ZooConfigError(ValueError):

@@ -1,0 +1,590 @@
+"""``WebTeacher``: a person labels the queried segment pairs in a browser, while the team trains.
+
+At every feedback session :meth:`WebTeacher.label` draws the session's segments again from the
+physics (or traffic) state stored with them (:mod:`sb3_teampref.envs.replay`), serves them on a
+local web page and returns the person's answers once every query is answered, or once
+``timeout`` seconds have passed since the last query was drawn (the unanswered ones are then
+skipped, ``NaN``). Training waits meanwhile, as it waits for any teacher.
+
+The page (``static/label.html``: one HTML file with vanilla JavaScript, nothing fetched from
+elsewhere) shows one query at a time, the two segments side by side as looping animations
+played in step, the first on the left, with the buttons **Left**, **Right**, **Equal** and
+**Skip** (keys 1, 2, 3, 0: labels 0, 1, 0.5 and NaN), "Query i of n" and the session number,
+and the env's task in one sentence.
+
+Durable answers: each answer is appended, with its run, session, query and a UTC timestamp,
+to the journal ``labels_dir/answers.jsonl`` and fsynced *before* the server answers the page,
+which shows the next query only then. So a closed tab, a reload or a crashed browser loses
+nothing: the page asks the server where the session stands and resumes at the first
+unanswered query. The session's segments are written (atomically) beside it as
+``session_<run>_<session>.npz`` when the session starts, so that the journal's labels can be
+matched to their segments even if training itself dies mid-session (:func:`read_journal`).
+
+Security: the server binds ``127.0.0.1`` unless another ``host`` is given; every request must
+carry the run's random token (``?token=`` or an ``X-Token`` header) or gets 403; a label must
+be 0, 0.5, 1 or ``"skip"`` and name a query of the open session; request bodies are limited
+to :data:`MAX_BODY_BYTES`; the page is served with a content security policy that lets it load
+nothing but its own frames and API; nothing else is served.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hmac
+import inspect
+import io
+import json
+import math
+import os
+import re
+import secrets
+import socket
+import threading
+import time
+import urllib.parse
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_teampref.data.atomic import atomic_write
+from sb3_teampref.data.preferences import SegmentPairs
+from sb3_teampref.feedback.teachers import Teacher
+
+__all__ = ["JOURNAL_NAME", "MAX_BODY_BYTES", "WebTeacher", "read_journal"]
+
+#: The journal of answers in ``labels_dir``: one JSON object a line, fsynced line by line.
+JOURNAL_NAME = "answers.jsonl"
+#: Largest request body the server reads (a label is about 50 bytes).
+MAX_BODY_BYTES = 1024
+#: Tallest JPEG strip of one segment's frames (the format's limit is 65 535 pixels).
+_MAX_STRIP_HEIGHT = 65_000
+_TOKEN = re.compile(r"[A-Za-z0-9_-]{16,}")
+_FRAMES = re.compile(r"/frames/(\d+)/(\d+)/([01])\.jpg")
+_PATHS = {"/", "/api/state", "/api/label"}
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+def _parse_label(value: Any) -> float:
+    """A label as the page sends it (0, 0.5, 1 or ``"skip"``) as the teacher returns it."""
+    if value == "skip":
+        return float("nan")
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if math.isnan(value):
+            return float("nan")
+        if value in (0, 0.5, 1):
+            return float(value)
+    raise _HttpError(HTTPStatus.BAD_REQUEST, f'label must be 0 (left), 1 (right), 0.5 (equal) or "skip", got {value!r}')
+
+
+def _label_json(label: float) -> float | str:
+    return "skip" if math.isnan(label) else float(label)
+
+
+def read_journal(path: str | Path) -> list[dict[str, Any]]:
+    """The records of a web teacher's journal, oldest first.
+
+    Each record has ``event`` (``"session"``: a session started, with its ``queries`` count
+    and ``segments`` file; ``"label"``: an answer, ``label`` 0, 0.5, 1 or ``"skip"``;
+    ``"timeout"``: the session ended with ``queries`` unanswered), ``run``, ``session`` and
+    ``time`` (UTC, ISO 8601). A last line cut short by a crash is left out.
+
+    :param path: the journal, or the ``labels_dir`` that holds it.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / JOURNAL_NAME
+    records = []
+    lines = path.read_bytes().split(b"\n")
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            if number == len(lines):  # the torn tail of an interrupted write
+                break
+            raise ValueError(f"{path}: line {number} is not JSON") from None
+    return records
+
+
+class _HttpError(Exception):
+    def __init__(self, status: HTTPStatus, message: str):
+        super().__init__(message)
+        self.status, self.message = status, message
+
+
+@dataclass
+class _Session:
+    """One feedback session on the page."""
+
+    index: int
+    n: int
+    steps: int
+    labels: np.ndarray
+    answered: np.ndarray
+    strips: list[tuple[bytes, bytes]] = field(default_factory=list)
+    frame_size: tuple[int, int] = (0, 0)
+    fps: float = 1.0
+    deadline: float | None = None
+    ready: bool = False
+    closed: bool = False
+
+    def next_query(self) -> int | None:
+        missing = np.flatnonzero(~self.answered)
+        return int(missing[0]) if missing.size else None
+
+
+class _Server(ThreadingHTTPServer):
+    daemon_threads = True
+
+    def __init__(self, address: tuple[str, int], teacher: WebTeacher):
+        self.address_family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
+        self.teacher = teacher
+        super().__init__(address, _Handler)
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server: _Server
+    server_version = "sb3-teampref-web"
+    sys_version = ""
+    timeout = 30  # seconds a client may take to send its request
+
+    def log_message(self, format: str, *args: Any) -> None:
+        return None  # the page polls: no log line per request
+
+    def do_GET(self) -> None:
+        self._dispatch()
+
+    def do_POST(self) -> None:
+        self._dispatch()
+
+    do_HEAD = do_PUT = do_DELETE = do_PATCH = do_OPTIONS = do_GET
+
+    def _dispatch(self) -> None:
+        teacher = self.server.teacher
+        url = urllib.parse.urlsplit(self.path)
+        given = urllib.parse.parse_qs(url.query).get("token", [])
+        token = self.headers.get("X-Token") or (given[0] if len(given) == 1 else "")
+        if not hmac.compare_digest(token.encode(), teacher.token.encode()):
+            self._send(HTTPStatus.FORBIDDEN, b"403 Forbidden: this page needs the token of its URL\n", "text/plain")
+            return
+        try:
+            frames = _FRAMES.fullmatch(url.path)
+            if self.command == "GET" and url.path == "/":
+                nonce = secrets.token_urlsafe(16)
+                csp = (
+                    f"default-src 'none'; script-src 'nonce-{nonce}'; style-src 'nonce-{nonce}'; img-src 'self'; "
+                    "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'"
+                )
+                self._send(HTTPStatus.OK, teacher._page(nonce), "text/html; charset=utf-8", {"Content-Security-Policy": csp})
+            elif self.command == "GET" and url.path == "/api/state":
+                self._send_json(HTTPStatus.OK, teacher._state())
+            elif self.command == "GET" and frames:
+                session, query, side = (int(g) for g in frames.groups())
+                self._send(
+                    HTTPStatus.OK, teacher._strip(session, query, side), "image/jpeg", {"Cache-Control": "private, max-age=86400"}
+                )
+            elif self.command == "POST" and url.path == "/api/label":
+                self._send_json(HTTPStatus.OK, teacher._answer(self._read_json()))
+            elif url.path in _PATHS or frames:
+                raise _HttpError(HTTPStatus.METHOD_NOT_ALLOWED, f"{self.command} is not allowed on {url.path}")
+            else:
+                raise _HttpError(HTTPStatus.NOT_FOUND, f"nothing is served at {url.path}")
+        except _HttpError as error:
+            self._send_json(error.status, {"error": error.message})
+
+    def _read_json(self) -> dict[str, Any]:
+        length = self.headers.get("Content-Length")
+        if length is None:
+            raise _HttpError(HTTPStatus.LENGTH_REQUIRED, "a label request needs a Content-Length")
+        if not length.isdigit():
+            raise _HttpError(HTTPStatus.BAD_REQUEST, f"bad Content-Length {length!r}")
+        if int(length) > MAX_BODY_BYTES:
+            self.close_connection = True  # the body is not read
+            raise _HttpError(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, f"a request body may hold at most {MAX_BODY_BYTES} bytes")
+        if not (self.headers.get("Content-Type") or "").startswith("application/json"):
+            self.close_connection = True
+            raise _HttpError(HTTPStatus.UNSUPPORTED_MEDIA_TYPE, "a label request is JSON (Content-Type: application/json)")
+        try:
+            body = json.loads(self.rfile.read(int(length)))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise _HttpError(HTTPStatus.BAD_REQUEST, "the request body is not JSON") from None
+        if not isinstance(body, dict) or set(body) != {"session", "query", "label"}:
+            raise _HttpError(
+                HTTPStatus.BAD_REQUEST, 'a label request is {"session": s, "query": i, "label": 0 | 0.5 | 1 | "skip"}'
+            )
+        return body
+
+    def _send_json(self, status: HTTPStatus, payload: dict[str, Any]) -> None:
+        self._send(status, json.dumps(payload, allow_nan=False).encode(), "application/json")
+
+    def _send(self, status: HTTPStatus, body: bytes, content_type: str, headers: dict[str, str] | None = None) -> None:
+        self.send_response(status)
+        extra = {"Cache-Control": "no-store", **(headers or {})}
+        for key, value in {
+            "Content-Type": content_type,
+            "Content-Length": str(len(body)),
+            "X-Content-Type-Options": "nosniff",
+            "Referrer-Policy": "no-referrer",
+            "X-Frame-Options": "DENY",
+            **extra,
+        }.items():
+            self.send_header(key, value)
+        self.end_headers()
+        if self.command != "HEAD":
+            self.wfile.write(body)
+
+
+class WebTeacher(Teacher):
+    """A real person labels each session's segment pairs on a local web page.
+
+    It starts its server when built and prints ``Label at http://127.0.0.1:PORT/?token=...``
+    (:attr:`url`); open it in a browser (Chromium, Firefox). ``TeamPbrlSAC(...,
+    teacher=WebTeacher())`` or ``teacher="web"`` makes the training env record what the
+    replay needs (:meth:`attach`); a model saved with it and loaded again starts a new server,
+    with a new token, when it learns again.
+
+    :param host: the address to listen on; ``127.0.0.1`` keeps the page on this machine.
+    :param port: the TCP port, 0 for a free one (see :attr:`url`).
+    :param token: the secret every request must carry, at least 16 URL-safe characters;
+        default: a new random one per run (``secrets``).
+    :param timeout: seconds a person has for a session, counted from when its last query is
+        drawn; the queries still unanswered then are skipped (``NaN``). ``None``: wait.
+    :param labels_dir: the folder of the answer journal (:data:`JOURNAL_NAME`) and of each
+        session's segments, made when the first session starts.
+    :param frame_size: ``(width, height)`` of a frame in pixels; default 320 x 240 for MuJoCo,
+        480 x 120 for MA Highway.
+    :param jpeg_quality: JPEG quality of the frames, 1 to 95.
+    :param seed: unused (a person is not seeded); kept for the :class:`Teacher` interface.
+    """
+
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        token: str | None = None,
+        timeout: float | None = None,
+        labels_dir: str | os.PathLike = "web_labels",
+        frame_size: tuple[int, int] | None = None,
+        jpeg_quality: int = 80,
+        seed: int | None = None,
+    ):
+        super().__init__(seed)
+        if not isinstance(host, str) or not host:
+            raise ValueError(f"host must be a non-empty address such as '127.0.0.1', got {host!r}")
+        if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
+            raise ValueError(f"port must be an integer in [0, 65535] (0: a free port), got {port!r}")
+        if token is not None and not (isinstance(token, str) and _TOKEN.fullmatch(token)):
+            what = f"a {len(token)}-character string" if isinstance(token, str) else repr(token)
+            raise ValueError(f"token must be at least 16 URL-safe characters (letters, digits, '-', '_'), got {what}")
+        if timeout is not None and not (
+            isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and math.isfinite(timeout) and timeout > 0
+        ):
+            raise ValueError(f"timeout must be a number of seconds > 0, or None to wait for every answer, got {timeout!r}")
+        if not isinstance(labels_dir, (str, os.PathLike)):
+            raise ValueError(f"labels_dir must be a folder path, got {labels_dir!r}")
+        if frame_size is not None and not (
+            isinstance(frame_size, (tuple, list))
+            and len(frame_size) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) and 16 <= v <= 1920 for v in frame_size)
+        ):
+            raise ValueError(f"frame_size must be (width, height) in pixels, each in [16, 1920], got {frame_size!r}")
+        if not isinstance(jpeg_quality, int) or isinstance(jpeg_quality, bool) or not 1 <= jpeg_quality <= 95:
+            raise ValueError(f"jpeg_quality must be an integer in [1, 95], got {jpeg_quality!r}")
+        self.host, self.requested_port, self._given_token = host, port, token
+        self.timeout = None if timeout is None else float(timeout)
+        self.labels_dir = Path(labels_dir)
+        self.frame_size = None if frame_size is None else (int(frame_size[0]), int(frame_size[1]))
+        self.jpeg_quality = jpeg_quality
+        #: sessions labelled so far (``TeamPbrlSAC`` sets it to its own count in :meth:`attach`)
+        self.sessions = 0
+        #: the team env id and base env kwargs the segments are replayed in (:meth:`attach`)
+        self.env_id: str | None = None
+        self.env_kwargs: dict[str, Any] = {}
+        #: seconds the last session took to draw and encode its frames
+        self.last_render_seconds: float | None = None
+        self._init_runtime()
+        self.start()
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any], seed: int | None = None) -> WebTeacher:
+        """A teacher from ``teacher_kwargs`` (``teacher="web"``); unknown keys raise a ``TypeError``."""
+        known = [name for name in inspect.signature(cls.__init__).parameters if name not in ("self", "seed")]
+        for key in params:
+            if key not in known:
+                close = difflib.get_close_matches(key, known, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else f"; it takes {known}"
+                raise TypeError(f"teacher_kwargs for teacher='web' got an unknown WebTeacher argument {key!r}{hint}")
+        return cls(**params, seed=seed)
+
+    def _init_runtime(self) -> None:
+        self.token = self._given_token or secrets.token_urlsafe(24)
+        #: a short random id of this run, in every journal record and segments file name
+        self.run_id = secrets.token_hex(4)
+        self.port: int | None = None
+        self._cond = threading.Condition()
+        self._server: _Server | None = None
+        self._thread: threading.Thread | None = None
+        self._session: _Session | None = None
+        self._replay: Any = None
+        self._journal: Any = None
+        self._page_template: str | None = None
+
+    # ------------------------------------------------------------------ server
+    def start(self) -> str:
+        """Start the server (once) and print where to label; return :attr:`url`."""
+        if self._server is not None:
+            return self.url
+        try:
+            server = _Server((self.host, self.requested_port), self)
+        except OSError as error:
+            raise OSError(f"WebTeacher cannot listen on {self.host}:{self.requested_port}: {error}") from error
+        self._server, self.port = server, int(server.server_address[1])
+        self._thread = threading.Thread(target=server.serve_forever, name=f"WebTeacher:{self.port}", daemon=True)
+        self._thread.start()
+        print(f"Label at {self.url}", flush=True)
+        return self.url
+
+    @property
+    def url(self) -> str:
+        """The labelling page, token included: ``http://127.0.0.1:PORT/?token=...``."""
+        if self._server is None:
+            self.start()
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}/?token={self.token}"
+
+    def close(self) -> None:
+        """Stop the server, close the journal and the render env; a later session starts them again."""
+        with self._cond:
+            if self._session is not None:
+                self._session.closed = True
+            self._cond.notify_all()
+        if self._server is not None:
+            self._server.shutdown()
+            self._server.server_close()
+            self._thread.join(timeout=5)
+        if self._journal is not None:
+            self._journal.close()
+        if self._replay is not None:
+            self._replay.env.close()
+        self._server = self._thread = self._journal = self._replay = None
+
+    def __enter__(self) -> WebTeacher:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Saved with the model: the settings and the count, not the server, the journal or the env.
+        runtime = ("token", "run_id", "port", "_cond", "_server", "_thread", "_session", "_replay", "_journal", "_page_template")
+        return {key: value for key, value in self.__dict__.items() if key not in runtime}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._init_runtime()  # a new token and run; the server starts with the next attach() or label()
+
+    # ------------------------------------------------------------------ teacher
+    def attach(self, model: Any) -> None:
+        """Make the model's envs record the scenes to replay (``TeamPbrlSAC.learn()`` calls it).
+
+        :raises ValueError: for a model whose env is not a registered team domain.
+        """
+        from sb3_teampref.envs.registry import DOMAINS
+        from sb3_teampref.envs.replay import base_env_kwargs
+
+        env_id = getattr(model, "team_env_id", None)
+        if env_id not in DOMAINS:
+            raise ValueError(
+                "WebTeacher replays segments in the team's own env: give TeamPbrlSAC a registered team env id "
+                f"(e.g. 'MAHalfCheetah-v0') or an env made by gym.make of one, got env id {env_id!r}"
+            )
+        env = model.get_env()
+        spec = env.get_attr("spec")[0]
+        self.env_id, self.env_kwargs = env_id, base_env_kwargs(spec.kwargs if spec is not None else {})
+        env.env_method("record_render_states", True)
+        self.sessions = int(model.feedback_sessions)
+        self.start()
+
+    def label(self, queries: SegmentPairs) -> np.ndarray:
+        """Serve the session, wait for the person's answers (or the timeout), return them."""
+        if queries.render_states is None:
+            raise ValueError(
+                "WebTeacher needs the segments' recorded scenes (SegmentPairs.render_states): use it as TeamPbrlSAC's "
+                "teacher, whose learn() has the env record them from the first step"
+            )
+        replay = self._scene_replay()
+        self.start()
+        n, steps = len(queries), int(queries.render_states.shape[2])
+        index = self.sessions
+        session = _Session(index, n, steps, np.full(n, np.nan, dtype=np.float32), np.zeros(n, dtype=bool), fps=replay.fps)
+        segments = f"session_{self.run_id}_{index:04d}.npz"
+        clock = time.perf_counter()
+        self.labels_dir.mkdir(parents=True, exist_ok=True)
+        arrays = {
+            "observations": queries.observations,
+            "joint_actions": queries.joint_actions,
+            "true_rewards": queries.true_rewards,
+            "buffer_indices": queries.buffer_indices,
+        }
+        atomic_write(self.labels_dir / segments, lambda file: np.savez_compressed(file, **arrays))
+        with self._cond:
+            self._log({"event": "session", "run": self.run_id, "session": index, "queries": n, "segments": segments})
+            self._session = session
+            self._cond.notify_all()
+        print(f"[web] session {index}: {n} queries to label at {self.url}", flush=True)
+        try:
+            for i in range(n):
+                frames = [replay.draw_segment(queries.render_states[i, side]) for side in (0, 1)]
+                strips = (self._encode(frames[0]), self._encode(frames[1]))
+                with self._cond:
+                    session.frame_size = (int(frames[0].shape[2]), int(frames[0].shape[1]))
+                    session.strips.append(strips)
+                    self._cond.notify_all()
+            self.last_render_seconds = time.perf_counter() - clock
+            with self._cond:
+                session.ready = True
+                if self.timeout is not None:
+                    session.deadline = time.monotonic() + self.timeout
+                while not session.answered.all() and not session.closed:
+                    left = None if session.deadline is None else session.deadline - time.monotonic()
+                    if left is not None and left <= 0:
+                        break
+                    self._cond.wait(0.5 if left is None else min(0.5, left))
+                missing = np.flatnonzero(~session.answered)
+                if missing.size:
+                    self._log({"event": "timeout", "run": self.run_id, "session": index, "queries": missing.tolist()})
+                labels = session.labels.copy()
+        finally:
+            with self._cond:
+                session.closed = True
+                self._cond.notify_all()
+        self.sessions += 1
+        return labels
+
+    def _scene_replay(self) -> Any:
+        """The render env's scene replay, built in the labelling thread on first use."""
+        if self._replay is None:
+            from sb3_teampref.envs.replay import make_render_env, make_scene_replay
+
+            if self.env_id is None:
+                raise ValueError("WebTeacher has no env to replay segments in: TeamPbrlSAC.learn() attaches it (attach(model))")
+            self._replay = make_scene_replay(make_render_env(self.env_id, self.env_kwargs, self.frame_size))
+        return self._replay
+
+    def _encode(self, frames: np.ndarray) -> bytes:
+        """One segment's frames as a JPEG strip, the frames stacked from top to bottom."""
+        try:
+            from PIL import Image
+        except ImportError as error:  # pragma: no cover - Pillow comes with gymnasium[mujoco]'s imageio
+            raise ImportError("WebTeacher encodes frames with Pillow: pip install 'sb3_teampref[web]'") from error
+        steps, height, width = frames.shape[:3]
+        if steps * height > _MAX_STRIP_HEIGHT:
+            raise ValueError(f"{steps} frames of {height} px do not fit in one JPEG strip: lower frame_size's height")
+        out = io.BytesIO()
+        Image.fromarray(frames.reshape(steps * height, width, 3)).save(out, format="JPEG", quality=self.jpeg_quality)
+        return out.getvalue()
+
+    def _log(self, record: dict[str, Any]) -> None:
+        """Append one record to the journal and fsync it (called with the lock held)."""
+        if self._journal is None:
+            self.labels_dir.mkdir(parents=True, exist_ok=True)
+            path = self.labels_dir / JOURNAL_NAME
+            new = not path.exists()
+            self._journal = open(path, "ab")  # kept open for the run; close() closes it
+            if new:  # the new file's name is durable too
+                folder = os.open(self.labels_dir, os.O_RDONLY)
+                try:
+                    os.fsync(folder)
+                finally:
+                    os.close(folder)
+        line = json.dumps({**record, "time": _now()}, allow_nan=False) + "\n"
+        self._journal.write(line.encode())
+        self._journal.flush()
+        os.fsync(self._journal.fileno())
+
+    # ------------------------------------------------------------------ what the server asks
+    def _page(self, nonce: str) -> bytes:
+        if self._page_template is None:
+            self._page_template = resources.files("sb3_teampref.feedback").joinpath("static/label.html").read_text("utf-8")
+        return self._page_template.replace("__NONCE__", nonce).encode()
+
+    def _state(self) -> dict[str, Any]:
+        from sb3_teampref.envs.registry import DOMAINS
+
+        domain = DOMAINS.get(self.env_id) if self.env_id else None
+        state: dict[str, Any] = {
+            "run": self.run_id,
+            "env": self.env_id,
+            "description": domain.description if domain is not None else "",
+            "status": "idle",
+        }
+        with self._cond:
+            session = self._session
+            if session is None:
+                return state
+            left = None if session.deadline is None else max(0.0, session.deadline - time.monotonic())
+            status = "closed" if session.closed else ("open" if session.ready else "rendering")
+            return {
+                **state,
+                "status": status,
+                "session": session.index,
+                "n": session.n,
+                "rendered": len(session.strips),
+                "labels": [_label_json(float(v)) if a else None for v, a in zip(session.labels, session.answered, strict=True)],
+                "next": session.next_query(),
+                "steps": session.steps,
+                "width": session.frame_size[0],
+                "height": session.frame_size[1],
+                "fps": session.fps,
+                "seconds_left": left,
+            }
+
+    def _strip(self, session_index: int, query: int, side: int) -> bytes:
+        with self._cond:
+            session = self._session
+            if session is None or session.index != session_index or query >= len(session.strips):
+                raise _HttpError(HTTPStatus.NOT_FOUND, f"no frames for query {query} of session {session_index}")
+            return session.strips[query][side]
+
+    def _answer(self, body: dict[str, Any]) -> dict[str, Any]:
+        session_index, query = body["session"], body["query"]
+        label = _parse_label(body["label"])
+        for name, value in (("session", session_index), ("query", query)):
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise _HttpError(HTTPStatus.BAD_REQUEST, f"{name} must be an integer, got {value!r}")
+        with self._cond:
+            session = self._session
+            if session is None or session.index != session_index:
+                current = None if session is None else session.index
+                raise _HttpError(HTTPStatus.CONFLICT, f"session {session_index} is not the current session ({current})")
+            if session.closed:
+                raise _HttpError(HTTPStatus.CONFLICT, f"session {session_index} is closed")
+            if not 0 <= query < len(session.strips):
+                raise _HttpError(
+                    HTTPStatus.BAD_REQUEST,
+                    f"query {query} is not a shown query of session {session_index} (0 to {len(session.strips) - 1})",
+                )
+            if session.answered[query]:
+                given = float(session.labels[query])
+                if given == label or (math.isnan(given) and math.isnan(label)):
+                    return self._state()  # the same answer again (e.g. a retry): nothing to do
+                raise _HttpError(HTTPStatus.CONFLICT, f"query {query} of session {session_index} is already answered")
+            self._log(
+                {"event": "label", "run": self.run_id, "session": session_index, "query": query, "label": _label_json(label)}
+            )
+            session.labels[query], session.answered[query] = label, True
+            self._cond.notify_all()
+        return self._state()
+
+    def __repr__(self) -> str:
+        return f"WebTeacher(host={self.host!r}, port={self.port}, timeout={self.timeout}, labels_dir={str(self.labels_dir)!r})"

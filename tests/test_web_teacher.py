@@ -1,0 +1,378 @@
+"""WebTeacher: scene replay, the labelling server, and a person's clicks in headless Chromium."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import re
+import shutil
+import threading
+import time
+import urllib.parse
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from sb3_teampref import DOMAINS, PreferenceDataset, TeamPbrlSAC
+from sb3_teampref.envs.replay import HighwayReplay, make_render_env, make_scene_replay
+from sb3_teampref.feedback import WebTeacher, make_teacher, read_journal
+from sb3_teampref.feedback.web import MAX_BODY_BYTES
+from sb3_teampref.zoo.config import ZooConfigError, check_entry
+
+CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+#: One small session: 4 queries of 10 steps at step 30; training ends at step 40.
+WEB_SCHEDULE = dict(
+    learning_starts=30,
+    unsupervised_steps=0,
+    segment_length=10,
+    queries_per_session=4,
+    max_labels=4,
+    feedback_freq=10_000,
+    buffer_size=1000,
+    batch_size=32,
+    reward_epochs=2,
+    reset_critic_updates=1,
+    seed=0,
+)
+
+
+class Learner(threading.Thread):
+    """``model.learn(steps)`` in a thread; its exception, if any, is kept for the test."""
+
+    def __init__(self, model: TeamPbrlSAC, steps: int = 40):
+        super().__init__(daemon=True)
+        self.model, self.steps, self.error = model, steps, None
+
+    def run(self) -> None:
+        try:
+            self.model.learn(self.steps)
+        except BaseException as error:  # reported by the test
+            self.error = error
+
+
+def request(teacher, method, path, body=None, headers=None, token=True):
+    """(status, headers, body) of one request to the teacher's server."""
+    if token is True:
+        path += ("&" if "?" in path else "?") + "token=" + teacher.token
+    connection = http.client.HTTPConnection("127.0.0.1", teacher.port, timeout=10)
+    try:
+        connection.request(method, path, body=body, headers=headers or {})
+        response = connection.getresponse()
+        return response.status, dict(response.getheaders()), response.read()
+    finally:
+        connection.close()
+
+
+def post_label(teacher, payload, **kwargs):
+    body = payload if isinstance(payload, bytes) else json.dumps(payload).encode()
+    headers = {"Content-Type": "application/json", **kwargs.pop("headers", {})}
+    return request(teacher, "POST", "/api/label", body=body, headers=headers, **kwargs)
+
+
+def state_of(teacher):
+    status, _, body = request(teacher, "GET", "/api/state")
+    assert status == 200
+    return json.loads(body)
+
+
+def wait_for(predicate, seconds=60.0, what="a condition"):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+# ---------------------------------------------------------------------- replay
+@pytest.mark.parametrize("env_id", ["MAHalfCheetah-v0", "MAHopper-v0", "MAWalker-v0", "MAAnt-v0", "MASwimmer-v0"])
+def test_recorded_mujoco_scene_and_observation_give_back_the_exact_qpos(env_id):
+    env = gym.make(env_id)
+    size = env.get_wrapper_attr("record_render_states")()
+    base = env.get_wrapper_attr("env").unwrapped
+    assert size == base.observation_structure["skipped_qpos"]  # only what the observation leaves out
+    obs, _ = env.reset(seed=1)
+    nq = base.model.nq
+    for _ in range(30):
+        qpos_before = base.data.qpos.copy()
+        next_obs, *_, info = env.step(env.action_space.sample())
+        row = np.concatenate([info["render_state"], obs])  # as the buffer stores it
+        assert row.dtype == np.float64 and np.array_equal(row[:nq], qpos_before)
+        obs = next_obs
+    env.close()
+
+
+@pytest.mark.filterwarnings("ignore:TeamPbrlSAC.learn")
+def test_the_buffer_keeps_scenes_beside_raw_observations_and_surf_centres_cut_them():
+    model = TeamPbrlSAC("MAHalfCheetah-v0", **{**WEB_SCHEDULE, "learning_starts": 60, "unsupervised_steps": 1000})
+    assert model.replay_buffer.render_states is None  # nothing is recorded without a web teacher
+    model.get_env().env_method("record_render_states", True)
+    model.learn(60)
+    buffer = model.replay_buffer
+    assert buffer.render_states.shape == (1000, 1, 1) and not np.isnan(buffer.render_states[:60]).any()
+    pairs = buffer.sample_segment_pairs(3, 10, np.random.default_rng(0), margin=2)
+    assert pairs.render_states.shape == (3, 2, 14, 1 + 17)
+    steps, envs = pairs.buffer_indices[..., 0], pairs.buffer_indices[..., 1]
+    np.testing.assert_array_equal(pairs.render_states[:, :, 0, 1:], buffer.observations[steps, envs])  # float64, exact
+    centre = pairs.centre()
+    np.testing.assert_array_equal(centre.render_states, pairs.render_states[:, :, 2:12])
+    np.testing.assert_array_equal(pairs[[1]].render_states, pairs.render_states[[1]])
+
+
+def test_highway_replay_draws_each_stored_step_pixel_for_pixel():
+    live = make_render_env("MAHighwayRight-v0")
+    replay_env = make_render_env("MAHighwayRight-v0")
+    recorder, replay = HighwayReplay(live), make_scene_replay(replay_env)
+    assert recorder.size == replay.size == 10 + 4 * live.config["vehicles_count"]
+    live.reset(seed=3)
+    rng = np.random.default_rng(0)
+    rows, frames = [], []
+    for _ in range(25):
+        rows.append(recorder.capture())
+        live.ai_vehicle.color = None if live.ai_vehicle.crashed else (50, 200, 0)  # the replay paints the AI car green
+        frames.append(live.render().copy())
+        live.step(rng.uniform(-0.3, 0.3, 4))
+    drawn = replay.draw_segment(np.stack(rows))
+    assert drawn.shape == (25, 120, 480, 3)
+    for step, (expected, got) in enumerate(zip(frames, drawn, strict=True)):
+        assert np.array_equal(expected, got), f"step {step} differs"
+    live.close()
+    replay_env.close()
+
+
+def test_mujoco_replay_draws_the_cheetah_through_the_tracking_camera():
+    env = make_render_env("MAHalfCheetah-v0", frame_size=(160, 120))
+    replay = make_scene_replay(env)
+    assert replay.fps == 20.0  # HalfCheetah's dt is 0.05 s
+    rows = np.array([np.concatenate([[x], env.init_qpos[1:], np.zeros(9)]) for x in (0.0, 30.0)])
+    frames = replay.draw_segment(rows)
+    assert frames.shape == (2, 120, 160, 3)
+    for frame in frames:  # the cheetah's tan geoms near the centre, 30 m apart alike
+        r, g, b = (frame[..., i].astype(int) for i in range(3))
+        _, xs = np.nonzero((r > b + 40) & (g > b + 10))
+        assert len(xs) > 50 and abs(xs.mean() / 160 - 0.5) < 0.15
+    with pytest.raises(ValueError, match="no recorded render state"):
+        replay.draw_segment(np.full((1, 26), np.nan))
+    env.close()
+
+
+# ---------------------------------------------------------------------- arguments
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"port": -1}, r"port must be an integer in \[0, 65535\]"),
+        ({"port": 70000}, r"port must be an integer in \[0, 65535\]"),
+        ({"port": True}, r"port must be an integer"),
+        ({"timeout": 0}, r"timeout must be a number of seconds > 0"),
+        ({"timeout": -5.0}, r"timeout must be a number of seconds > 0"),
+        ({"timeout": float("nan")}, r"timeout must be a number of seconds > 0"),
+        ({"timeout": "60"}, r"timeout must be a number of seconds > 0"),
+        ({"token": "short"}, r"token must be at least 16 URL-safe characters.*5-character"),
+        ({"token": "x" * 15 + "/"}, r"token must be at least 16 URL-safe characters"),
+        ({"host": ""}, r"host must be a non-empty address"),
+        ({"frame_size": (8, 8)}, r"frame_size must be \(width, height\)"),
+        ({"jpeg_quality": 100}, r"jpeg_quality must be an integer in \[1, 95\]"),
+    ],
+)
+def test_bad_web_teacher_arguments_fail_before_anything_starts(kwargs, message):
+    threads = threading.active_count()
+    with pytest.raises(ValueError, match=message):
+        WebTeacher(**kwargs)
+    assert threading.active_count() == threads  # no server was started
+
+
+def test_web_preset_everywhere_teacher_names_are_taken(tmp_path):
+    with pytest.raises(TypeError, match="unknown WebTeacher argument 'prot'; did you mean 'port'"):
+        make_teacher("web", prot=8080)
+    with pytest.raises(ValueError, match="timeout must be a number of seconds > 0"):
+        TeamPbrlSAC("MAHalfCheetah-v0", teacher="web", teacher_kwargs={"timeout": 0})
+    check_entry("MAHalfCheetah-v0", {"teacher": "web", "teacher_kwargs": {"timeout": 600, "labels_dir": "labels"}})
+    with pytest.raises(ZooConfigError, match="unknown teacher 'webb'; did you mean 'web'"):
+        check_entry("MAHalfCheetah-v0", {"teacher": "webb"})
+    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher="web", teacher_kwargs={"labels_dir": str(tmp_path)})
+    teacher = model.teacher
+    try:
+        assert isinstance(teacher, WebTeacher) and teacher.labels_dir == tmp_path
+        assert re.fullmatch(rf"http://127\.0\.0\.1:{teacher.port}/\?token=[A-Za-z0-9_-]{{32}}", teacher.url)
+        with pytest.raises(OSError, match=f"cannot listen on 127.0.0.1:{teacher.port}"):
+            WebTeacher(port=teacher.port)
+        model.save(tmp_path / "model.zip")  # the server, token and journal are not saved
+    finally:
+        teacher.close()
+    loaded = TeamPbrlSAC.load(tmp_path / "model.zip")
+    assert isinstance(loaded.teacher, WebTeacher) and loaded.teacher.token != teacher.token
+
+
+def test_a_non_domain_env_is_refused_when_learning_starts(tmp_path):
+    from sb3_teampref import TeamEnv
+
+    base = gym.make("HalfCheetah-v5")
+    env = gym.wrappers.TimeLimit(TeamEnv(base.unwrapped, (3, 4, 5), (0, 1, 2), "halfcheetah_seed0"), 1000)
+    with WebTeacher(labels_dir=tmp_path) as teacher:
+        model = TeamPbrlSAC(env, teacher=teacher, **WEB_SCHEDULE)
+        with pytest.raises(ValueError, match="WebTeacher replays segments in the team's own env"):
+            model.learn(40)
+
+
+# ---------------------------------------------------------------------- the server
+def test_server_security_and_input_validation(tmp_path):
+    teacher = WebTeacher(timeout=60, labels_dir=tmp_path)
+    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=teacher, **WEB_SCHEDULE)
+    learner = Learner(model)
+    learner.start()
+    try:
+        state = wait_for(lambda: (s := state_of(teacher))["status"] == "open" and s, what="the session")
+        assert state["n"] == 4 and state["next"] == 0 and state["labels"] == [None] * 4
+        assert state["description"] == DOMAINS["MAHalfCheetah-v0"].description
+        # every path, with or without a wrong token: 403, and nothing else in the body
+        for method, path in [("GET", "/"), ("GET", "/api/state"), ("GET", "/frames/0/0/0.jpg"), ("GET", "/setup.cfg")]:
+            for token in (False, "?token=" + "A" * len(teacher.token)):
+                status, _, body = request(teacher, method, path + (token or ""), token=False)
+                assert status == 403 and b"token" in body
+        assert post_label(teacher, {"session": 0, "query": 0, "label": 0}, token=False)[0] == 403
+        # the page and the frames, with the token
+        status, headers, page = request(teacher, "GET", "/")
+        nonce = re.search(r"script-src 'nonce-([^']+)'", headers["Content-Security-Policy"]).group(1)
+        assert status == 200 and f'<script nonce="{nonce}">'.encode() in page and b"http" not in page.split(b"<body>")[1]
+        status, headers, strip = request(teacher, "GET", "/frames/0/3/1.jpg")
+        assert status == 200 and headers["Content-Type"] == "image/jpeg" and strip[:2] == b"\xff\xd8"
+        status, _, _ = request(teacher, "GET", "/api/state", token=False, headers={"X-Token": teacher.token})
+        assert status == 200
+        for path, expected in [("/frames/0/4/0.jpg", 404), ("/frames/1/0/0.jpg", 404), ("/frames/0/0/2.jpg", 404), ("/x", 404)]:
+            assert request(teacher, "GET", path)[0] == expected, path
+        assert request(teacher, "PUT", "/api/label")[0] == 405
+        # labels: only 0, 0.5, 1 or "skip", for a shown query of the open session
+        for payload, expected, message in [
+            ({"session": 0, "query": 0, "label": 2}, 400, b"label must be 0"),
+            ({"session": 0, "query": 0, "label": True}, 400, b"label must be 0"),
+            ({"session": 0, "query": 0, "label": "0"}, 400, b"label must be 0"),
+            ({"session": 0, "query": 0, "label": None}, 400, b"label must be 0"),
+            ({"session": 0, "query": 4, "label": 0}, 400, b"query 4 is not a shown query"),
+            ({"session": 0, "query": -1, "label": 0}, 400, b"query -1 is not a shown query"),
+            ({"session": 0, "query": 1.0, "label": 0}, 400, b"query must be an integer"),
+            ({"session": 1, "query": 0, "label": 0}, 409, b"not the current session"),
+            ({"session": 0, "query": 0, "label": 0, "x": 1}, 400, b"a label request is"),
+        ]:
+            status, _, body = post_label(teacher, payload)
+            assert (status, message in body) == (expected, True), (payload, body)
+        assert post_label(teacher, b"{not json")[0] == 400
+        assert post_label(teacher, b"x" * (MAX_BODY_BYTES + 1))[0] == 413
+        assert post_label(teacher, {"session": 0, "query": 0, "label": 0}, headers={"Content-Type": "text/plain"})[0] == 415
+        assert state_of(teacher)["labels"] == [None] * 4  # nothing above was taken
+        # an answer is final: the same again is fine, another is refused
+        for query, label in enumerate([1, 0.5, "skip", 0]):
+            assert post_label(teacher, {"session": 0, "query": query, "label": label})[0] == 200
+            if query == 0:
+                assert post_label(teacher, {"session": 0, "query": 0, "label": 1})[0] == 200
+                assert post_label(teacher, {"session": 0, "query": 0, "label": 0})[0] == 409
+        learner.join(60)
+        assert learner.error is None and not learner.is_alive()
+        np.testing.assert_array_equal(model.preferences.labels, [1.0, 0.5, 0.0])
+        assert post_label(teacher, {"session": 0, "query": 0, "label": 1})[:1] == (409,)  # closed
+    finally:
+        teacher.close()
+
+
+def test_timeout_turns_unanswered_queries_into_skips(tmp_path):
+    teacher = WebTeacher(timeout=4, labels_dir=tmp_path)
+    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=teacher, **WEB_SCHEDULE)
+    learner = Learner(model)
+    learner.start()
+    try:
+        wait_for(lambda: state_of(teacher)["status"] == "open", what="the session")
+        assert post_label(teacher, {"session": 0, "query": 2, "label": 1})[0] == 200
+        learner.join(60)
+        assert learner.error is None
+    finally:
+        teacher.close()
+    assert model.labels_queried == 4 and model.preferences.labels.tolist() == [1.0]
+    records = read_journal(tmp_path)
+    assert [r["event"] for r in records] == ["session", "label", "timeout"]
+    assert records[2]["queries"] == [0, 1, 3] and records[2]["session"] == 0
+
+
+# ---------------------------------------------------------------------- a person in Chromium
+@pytest.fixture
+def chromium():
+    if not (CHROMIUM and CHROMEDRIVER):
+        if os.environ.get("CI"):
+            pytest.fail("chromium and chromedriver must be installed (.ci/run installs them)")
+        pytest.skip("needs Debian's chromium and chromium-driver")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1000,700"):
+        options.add_argument(argument)
+    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
+    yield driver
+    driver.quit()
+
+
+def test_a_person_labels_a_whole_session_in_chromium(tmp_path, chromium):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    teacher = WebTeacher(timeout=120, labels_dir=tmp_path / "web")
+    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=teacher, preferences_path=str(tmp_path / "labels.npz"), **WEB_SCHEDULE)
+    learner = Learner(model)
+    learner.start()
+    wait = WebDriverWait(chromium, 60, poll_frequency=0.05)
+
+    def text(element_id):
+        return chromium.find_element(By.ID, element_id).text
+
+    def shows(query):  # "Query i of n", both segments loaded, the buttons live
+        def ready(driver):
+            return (
+                text("progress") == f"Query {query + 1} of 4"
+                and driver.find_element(By.TAG_NAME, "body").get_attribute("data-query") == str(query)
+                and driver.find_element(By.ID, "btn-left").is_enabled()
+            )
+
+        wait.until(ready)
+
+    def answered():
+        return [r["label"] for r in read_journal(tmp_path / "web") if r["event"] == "label"]
+
+    try:
+        chromium.get(teacher.url)
+        shows(0)
+        assert text("session") == "(session 0)"
+        assert text("task") == "Task: " + DOMAINS["MAHalfCheetah-v0"].description
+        assert chromium.execute_script("return document.getElementById('left').width") == 320
+        chromium.find_element(By.ID, "btn-left").click()
+        shows(1)
+        assert answered() == [0.0]  # in the journal before the next query was shown
+        chromium.find_element(By.ID, "btn-right").click()
+        shows(2)
+        chromium.refresh()  # a reload in the middle of the session loses nothing
+        shows(2)
+        assert answered() == [0.0, 1.0]
+        chromium.find_element(By.ID, "btn-equal").click()
+        shows(3)
+        chromium.find_element(By.TAG_NAME, "body").send_keys("0")  # key 0: Skip
+        wait.until(lambda _: text("progress").startswith("Session 0 done: 4 of 4 queries answered"))
+        learner.join(60)
+        assert learner.error is None and not learner.is_alive()
+    finally:
+        teacher.close()
+    assert answered() == [0.0, 1.0, 0.5, "skip"]
+    assert model.labels_queried == 4
+    np.testing.assert_array_equal(model.preferences.labels, [0.0, 1.0, 0.5])  # a skip is not stored
+    np.testing.assert_array_equal(PreferenceDataset.load(tmp_path / "labels.npz").labels, [0.0, 1.0, 0.5])
+    segments = np.load(tmp_path / "web" / read_journal(tmp_path / "web")[0]["segments"])
+    np.testing.assert_array_equal(segments["observations"][:3], model.preferences.observations)
+
+
+def test_a_request_without_the_token_gets_403_from_a_fresh_teacher(tmp_path):
+    with WebTeacher(labels_dir=tmp_path) as teacher:
+        query = urllib.parse.urlsplit(teacher.url).query
+        assert query == f"token={teacher.token}"
+        assert request(teacher, "GET", "/", token=False)[0] == 403
+        assert request(teacher, "GET", "/?" + query, token=False)[0] == 200
+        assert state_of(teacher)["status"] == "idle"
