@@ -166,6 +166,7 @@ class KCenterSampler(QuerySampler):
         return pool[k_center_greedy(_pair_states(candidates.observations[pool]), centers, n)]
 
 
+#: The query samplers by name (``query_sampler=``): a class, or a class with its arguments.
 QUERY_SAMPLERS: dict[str, type[QuerySampler] | tuple[type[QuerySampler], dict]] = {
     "uniform": UniformSampler,
     "disagreement": DisagreementSampler,

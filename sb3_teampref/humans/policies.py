@@ -31,6 +31,7 @@ __all__ = [
     "scripted_humans",
 ]
 
+#: The shipped human oracles: ``<name>.npz`` (the actor) and ``<name>.json`` (its provenance).
 ORACLE_DIR = Path(__file__).parent / "oracles"
 
 HumanPolicy = Callable[[np.ndarray], np.ndarray]
