@@ -12,9 +12,9 @@ def test_ci_runs_the_readme_test_command():
     assert test_line[0].strip() in readme
 
 
-def test_readme_lists_every_registered_domain():
+def test_the_domains_page_lists_every_registered_domain():
     from sb3_teampref import team_env_ids
 
-    readme = (ROOT / "README.md").read_text()
+    page = (ROOT / "docs" / "guide" / "domains.md").read_text()
     for env_id in team_env_ids():
-        assert re.search(rf"`{re.escape(env_id)}`", readme), env_id
+        assert re.search(rf"`{re.escape(env_id)}`", page), env_id
