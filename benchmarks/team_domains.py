@@ -1,4 +1,4 @@
-"""The team sanity band of every registered MuJoCo domain, for the README's domain table.
+"""The team sanity band of every registered MuJoCo domain, for the domains page (docs/guide/domains.md).
 
 For each domain, with the oracle human (full access) on the human's joints:
 
@@ -11,7 +11,7 @@ Usage::
 
     python benchmarks/team_domains.py --episodes 10
 
-Writes ``benchmarks/results/team_domains.json`` and ``.png`` and prints the README table.
+Writes ``benchmarks/results/team_domains.json`` and ``.png`` and prints the domains page's tables.
 """
 
 from __future__ import annotations
