@@ -149,6 +149,18 @@ def test_the_two_commands_are_the_same_in_the_readme_and_the_installation_page()
     assert commands((DOCS / "guide" / "installation.md").read_text()) == readme
 
 
+def test_the_conditions_table_is_the_same_in_the_readme_and_the_conditions_page():
+    def table(text: str) -> str:
+        return re.search(r"^\| condition \| Python \|.*?\n(?!\|)", text, re.M | re.S).group(0)
+
+    readme = table(README.read_text())
+    assert readme == table((DOCS / "guide" / "conditions.md").read_text())
+    from sb3_teampref.experiments.spec import CONDITIONS
+
+    grid_names = [row.rsplit("|", 2)[-2].strip().strip("`") for row in readme.strip().splitlines()[2:]]
+    assert sorted(grid_names) == sorted(CONDITIONS), "a row per grid condition"
+
+
 def test_the_conditions_block_builds_each_condition():
     import torch
 
