@@ -116,32 +116,6 @@ def test_vecenv_and_sb3_arguments_keep_working(tiny_schedule):
     np.testing.assert_allclose(stored, predicted, rtol=1e-5, atol=1e-6)
 
 
-def _human_of_wrong_shape(obs):
-    return np.zeros(2)
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "match"),
-    [
-        ({"env": "MAWalrus"}, "MAWalrus"),
-        ({"env": "MAHalfCheetah", "access_budget": 1.5}, "1.5"),
-        ({"env": "MAHalfCheetah", "access_budget": -0.1}, "-0.1"),
-        ({"env": "MAHalfCheetah", "human_policies": _human_of_wrong_shape}, r"shape \(2,\)"),
-        ({"env": "MAHalfCheetah", "segment_length": 1001}, "1001"),
-        ({"env": "MAHalfCheetah", "queries_per_session": 20, "max_labels": 10}, "queries_per_session=20"),
-        ({"env": "MAHalfCheetah", "query_sampler": "psychic"}, "psychic"),
-        ({"env": "MAHalfCheetah", "teacher": "lazy"}, "lazy"),
-        ({"env": "MAHalfCheetah", "segment_length": 0}, "segment_length"),
-        ({"env": "MAHalfCheetah", "human_policies": "no_such_oracle"}, "no_such_oracle"),
-        ({"env": "MAHalfCheetah", "query_window": 0}, "query_window"),
-        ({"env": "MAHalfCheetah", "gama": 0.9}, "gama"),  # a typo in an SB3 argument
-    ],
-)
-def test_bad_input_gets_a_clear_error(kwargs, match):
-    with pytest.raises((ValueError, TypeError, FileNotFoundError), match=match):
-        TeamPbrlSAC(**kwargs)
-
-
 def test_bad_team_env_construction():
     with pytest.raises(ValueError, match=r"overlap at \[2\]"):
         TeamEnv(gym.make("HalfCheetah-v5"), [2, 3, 4], [0, 1, 2, 5], human_policies=lambda o: np.zeros(3))
@@ -149,10 +123,7 @@ def test_bad_team_env_construction():
         TeamEnv(gym.make("HalfCheetah-v5"), [3, 4, 6], [0, 1, 2], human_policies=lambda o: np.zeros(3))
     with pytest.raises(TypeError, match="Box"):
         TeamEnv(gym.make("CartPole-v1"), [0], [1], human_policies=lambda o: 0)
-    with pytest.raises(TypeError, match="TeamEnv"):
-        TeamPbrlSAC(gym.make("HalfCheetah-v5"))
-    with pytest.raises(TypeError, match="env first"):
-        TeamPbrlSAC("MlpPolicy", gym.make("MAHalfCheetah-v0"))
+    # TeamPbrlSAC's own bad arguments: tests/test_bad_input.py
 
 
 def test_first_session_waits_until_a_segment_fits():

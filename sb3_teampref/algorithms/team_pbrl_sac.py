@@ -207,6 +207,8 @@ class TeamPbrlSAC(FastSAC):
         if human_after_budget is not None:
             check_human_after_budget(human_after_budget, 1.0 if access_budget is None else access_budget)
         self._check_human_model_kwargs(human_model_kwargs)
+        if not (env is None or isinstance(env, (str, gym.Env, VecEnv))):
+            raise TypeError(f"env must be a team env id, a TeamEnv (possibly wrapped) or a VecEnv of them, got {env!r}")
         self.team_env_id: str | None = resolve_env_id(env) if isinstance(env, str) else None
         builds_env = self.team_env_id is not None
         if env is not None and not isinstance(env, str) and (human_policies, access_budget, human_after_budget) != (None,) * 3:
@@ -272,6 +274,12 @@ class TeamPbrlSAC(FastSAC):
             raise ValueError(f"human_model_kwargs={human_model_kwargs} apply only with human_after_budget='bc'")
         if query_window is not None:
             _check_positive_int("query_window", query_window)
+        if not (isinstance(reward_learning_rate, (int, float)) and reward_learning_rate > 0):
+            raise ValueError(f"reward_learning_rate must be a number > 0, got {reward_learning_rate!r}")
+        if preferences_path is not None and (Path(preferences_path).is_dir() or not Path(preferences_path).parent.is_dir()):
+            raise ValueError(
+                f"preferences_path={str(preferences_path)!r} must be a file in an existing folder (the labels are written there)"
+            )
         if builds_env:
             env = self._make_team_env()
         try:
@@ -582,9 +590,11 @@ class TeamPbrlSAC(FastSAC):
         ``preferences_path`` is written at every session, a checkpoint (``save``) only later, so
         a run killed in between resumes from a model without its last sessions' labels. This
         adds them to :attr:`preferences` (the file must start with the model's own labels),
-        counts them against the label budget and, once feedback has started, moves the schedule
-        past their sessions, retrains the reward model on every label and relabels the buffer.
-        SURF's unlabeled pairs of those sessions are not in the file and stay lost.
+        counts them against the label budget, moves the schedule past their sessions, retrains
+        the reward model on every label and relabels the buffer. When the first session is among
+        them, pre-training ends here and the critic is reset (its ``reset_critic_updates`` are
+        left to SAC's regular updates). SURF's unlabeled pairs of those sessions are not in the
+        file and stay lost.
 
         :param path: the label file (``preferences_path``).
         :return: the number of labels recovered (0 when the file holds nothing new).
@@ -599,17 +609,22 @@ class TeamPbrlSAC(FastSAC):
             raise ValueError(f"{path}: its first {n} labels are not this model's, so it is the label file of another run")
         sessions = len(np.unique(saved.session[n:]))
         self.preferences = saved
-        self.schedule.labels_queried += len(saved) - n
-        if self.schedule.started:
-            self.schedule.sessions += sessions
-            self.schedule.next_step += sessions * self.feedback_freq
-            self.reward_model.train_on(
-                saved,
-                max_epochs=self.reward_epochs,
-                surf=self.surf if self.semi_supervised else None,
-                unlabeled=self.unlabeled,
-            )
-            self.replay_buffer.relabel(self.reward_model.predict_mean_std)
+        schedule = self.schedule
+        schedule.labels_queried += len(saved) - n
+        schedule.sessions += sessions
+        if schedule.started:
+            schedule.next_step += sessions * self.feedback_freq
+        else:  # the first session was among them: pre-training is over, the critic is reset
+            first = max(self.learning_starts + self.unsupervised_steps, self.num_timesteps)
+            schedule.started, schedule.next_step = True, first + sessions * self.feedback_freq
+            self.reset_critic()
+        self.reward_model.train_on(
+            saved,
+            max_epochs=self.reward_epochs,
+            surf=self.surf if self.semi_supervised else None,
+            unlabeled=self.unlabeled,
+        )
+        self.replay_buffer.relabel(self.reward_model.predict_mean_std)
         return len(saved) - n
 
     # ------------------------------------------------------------------ evaluation

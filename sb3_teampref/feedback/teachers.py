@@ -154,7 +154,10 @@ class CallableTeacher(Teacher):
     def label(self, queries: SegmentPairs) -> np.ndarray:
         labels = np.asarray(self.fn(queries), dtype=np.float32)
         if labels.shape != (len(queries),):
-            raise ValueError(f"teacher {self.fn!r} returned labels of shape {labels.shape} for {len(queries)} queries")
+            raise ValueError(
+                f"teacher {self.fn!r} returned labels of shape {labels.shape} for {len(queries)} queries; "
+                f"expected ({len(queries)},)"
+            )
         return labels
 
 

@@ -185,7 +185,25 @@ def check_entry(env_id: str, entry: Any, where: str = "") -> None:
             close = difflib.get_close_matches(value, _CHOICES[key], n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise ZooConfigError(f"{at}: unknown {key} {value!r}{hint} (choose one of {sorted(_CHOICES[key])})")
+    _check_ranges(at, entry)
     check_env_kwargs(env_id, entry.get("env_kwargs") or {}, f"{at}: env_kwargs")
+
+
+#: Entry keys that must be positive (else non-negative) integers.
+_POSITIVE_INTS = ("segment_length", "feedback_freq", "queries_per_session", "max_labels", "ensemble_size", "reward_batch_size")
+_NON_NEGATIVE_INTS = ("unsupervised_steps", "learning_starts", "reset_critic_updates")
+
+
+def _check_ranges(at: str, entry: dict[str, Any]) -> None:
+    """The schedule's integers in range, and no session asking more than the label budget."""
+    for key in (*_POSITIVE_INTS, *_NON_NEGATIVE_INTS):
+        value = entry.get(key)
+        low = 1 if key in _POSITIVE_INTS else 0
+        if isinstance(value, int) and not isinstance(value, bool) and value < low:
+            raise ZooConfigError(f"{at}: {key}={value!r} must be an integer >= {low}")
+    queries, budget = entry.get("queries_per_session"), entry.get("max_labels")
+    if isinstance(queries, int) and isinstance(budget, int) and queries > budget:
+        raise ZooConfigError(f"{at}: queries_per_session={queries} must be at most max_labels={budget}")
 
 
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], where: str = "--env-kwargs") -> None:

@@ -14,6 +14,8 @@ For the TeamPbrlSAC keys (:data:`ALGO_METHODS`), and only for them:
   of training. The learned reward never enters it; the printed ``eval_env_kwargs`` are the ones
   used;
 * ``--env-kwargs`` and ``--eval-env-kwargs`` are checked like the file's ``env_kwargs``;
+* ``--save-freq`` saves whole, crash-safe checkpoints and ``-i CHECKPOINT`` resumes one, its
+  schedule going on (:mod:`sb3_teampref.zoo.checkpoints`);
 * a run that fails before its model is saved leaves no run folder behind, so that ``enjoy``
   and the next run's id do not pick up an empty one.
 """
@@ -34,6 +36,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.team_pbrl_sac import METHOD_SEGMENT_LENGTH, METHODS
 from sb3_teampref.envs.registry import DOMAINS
+from sb3_teampref.zoo.checkpoints import CheckpointedRuns
 from sb3_teampref.zoo.config import (
     PROFILES,
     ZooConfigError,
@@ -49,7 +52,7 @@ __all__ = ["ALGO_METHODS", "TeamExperimentManager", "accept_bare_words"]
 ALGO_METHODS: dict[str, str | None] = {"team_pbrl_sac": None, "team_pebble": "pebble", "team_surf": "surf", "team_rune": "rune"}
 
 
-class TeamExperimentManager(ExperimentManager):
+class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
     """rl_zoo3's :class:`ExperimentManager`; see the module docstring for what changes."""
 
     def __init__(self, args: Any, algo: str, env_id: str, *pargs: Any, **kwargs: Any) -> None:
