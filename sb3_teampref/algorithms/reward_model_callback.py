@@ -115,6 +115,8 @@ class RewardModelCallback(BaseCallback):
         if not model.feedback_started and model.unsupervised_steps > 0:
             entropy = StateEntropyReward(buffer, k=model.state_entropy_k)
             buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, entropy, phase="state_entropy")
+        elif not model.feedback_started:  # no learned reward before the first label: the first session relabels
+            buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, phase="before_labels")
         else:
             buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, phase=self._learned_phase)
         self._oracle_steps = 0

@@ -157,23 +157,26 @@ class TeamReplayBuffer(ReplayBuffer):
         return observations, self.human_actions[positions, envs].astype(np.float32), steps
 
     # ------------------------------------------------------------------ relabeling
-    def relabel(self, reward_fn: RewardFn, batch_size: int = 16_384) -> int:
+    def relabel(self, reward_fn: RewardFn, batch_size: int = 65_536) -> int:
         """Rewrite the reward of every valid transition with ``reward_fn``.
 
-        Covers the whole ring buffer once it is full, the wrapped part included.
+        Covers the whole ring buffer once it is full, the wrapped part included. Positions
+        ``[0, n_stored)`` are read and written as slices (views, no gathered copies).
 
         :param reward_fn: ``(obs, joint_actions) -> rewards`` (or ``(rewards, stds)``) on batches.
-        :param batch_size: transitions per call of ``reward_fn``.
+        :param batch_size: buffer positions per call of ``reward_fn``.
         :return: number of relabeled transitions.
         """
-        positions = np.arange(self.n_stored)
-        for start in range(0, len(positions), batch_size):
-            p = positions[start : start + batch_size]
+        if batch_size < 1:
+            raise ValueError(f"relabel: batch_size must be a positive number of positions, got {batch_size}")
+        n = self.n_stored
+        for start in range(0, n, batch_size):
+            p = slice(start, min(start + batch_size, n))
             mean, std = split_mean_std(reward_fn(self.observations[p], self.joint_actions(p)))  # obs: (b, n_envs, obs)
-            self.rewards[p] = np.asarray(mean, dtype=np.float32).reshape(len(p), self.n_envs)
+            self.rewards[p] = np.reshape(mean, self.rewards[p].shape)
             if std is not None:
-                self.reward_stds[p] = np.asarray(std, dtype=np.float32).reshape(len(p), self.n_envs)
-        return len(positions) * self.n_envs
+                self.reward_stds[p] = np.reshape(std, self.reward_stds[p].shape)
+        return n * self.n_envs
 
     # ------------------------------------------------------------------ segments
     def valid_segment_starts(self, segment_length: int, window: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

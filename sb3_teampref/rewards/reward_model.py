@@ -109,17 +109,55 @@ class RewardEnsemble(nn.Module):
         if obs_shape[:-1] != action_shape[:-1]:
             raise ValueError(f"observations {obs_shape} and joint actions {action_shape} differ in their batch shape")
 
-    def _members_np(self, obs: np.ndarray, joint_actions: np.ndarray, chunk: int = 65_536) -> np.ndarray:
+    #: Rows per forward pass in predictions: the ensemble's activations of a chunk stay in the cache.
+    predict_chunk = 8192
+
+    def _inference_forward(self, x: th.Tensor) -> th.Tensor:
+        """``(batch, obs+act)`` rows shared by every member -> ``(ensemble, batch)``, no autograd.
+
+        The same layers as :meth:`forward`, but the first one is one ``addmm`` with the members'
+        weights side by side (the input is the same for all) and the activations are in place.
+        """
+        layers = list(self.net)
+        first = layers[0]
+        E, n_in, n_out = first.weight.shape
+        h = th.addmm(first.bias.reshape(1, E * n_out), x, first.weight.transpose(0, 1).reshape(n_in, E * n_out))
+        h = h.view(-1, E, n_out).transpose(0, 1)  # (E, batch, out), a view
+        for layer in layers[1:]:
+            if isinstance(layer, EnsembleLinear):
+                h = th.baddbmm(layer.bias, h, layer.weight)
+            elif isinstance(layer, nn.LeakyReLU):
+                h = nn.functional.leaky_relu(h, layer.negative_slope, inplace=True)
+            elif isinstance(layer, nn.Tanh):
+                h = h.tanh_()
+            else:
+                h = layer(h)
+        return h.squeeze(-1)
+
+    def _predict_np(self, obs: np.ndarray, joint_actions: np.ndarray, stats: bool) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Every member's reward ``(E, *batch)``, or with ``stats`` the ensemble's mean and std
+        (``ddof=0``), chunk by chunk in :attr:`predict_chunk` rows."""
         self.check_inputs(obs, joint_actions)
-        x = np.concatenate([np.asarray(obs, dtype=np.float32), np.asarray(joint_actions, dtype=np.float32)], axis=-1)
-        lead = x.shape[:-1]
-        x = x.reshape(-1, x.shape[-1])
-        out = np.empty((self.ensemble_size, x.shape[0]), dtype=np.float32)
-        with th.no_grad():
-            for i in range(0, x.shape[0], chunk):
-                xb = th.as_tensor(x[i : i + chunk], device=self.device)
-                out[:, i : i + chunk] = self(xb.expand(self.ensemble_size, -1, -1)).cpu().numpy()
-        return out.reshape(self.ensemble_size, *lead)
+        obs, joint_actions = np.asarray(obs, dtype=np.float32), np.asarray(joint_actions, dtype=np.float32)
+        lead = obs.shape[:-1]
+        x = th.from_numpy(np.concatenate([obs, joint_actions], axis=-1).reshape(-1, self.obs_dim + self.action_dim))
+        n = x.shape[0]
+        out = th.empty((2, n) if stats else (self.ensemble_size, n), dtype=th.float32)
+        with th.inference_mode():
+            for i in range(0, n, self.predict_chunk):
+                members = self._inference_forward(x[i : i + self.predict_chunk].to(self.device))
+                if stats:
+                    std, mean = th.std_mean(members, dim=0, correction=0)
+                    out[0, i : i + self.predict_chunk], out[1, i : i + self.predict_chunk] = mean, std
+                else:
+                    out[:, i : i + self.predict_chunk] = members
+        result = out.numpy()
+        if stats:
+            return result[0].reshape(lead), result[1].reshape(lead)
+        return result.reshape(self.ensemble_size, *lead)
+
+    def _members_np(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
+        return self._predict_np(obs, joint_actions, stats=False)
 
     def predict_members(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
         """Every member's reward for a batch: shape ``(ensemble_size, *batch)``."""
@@ -133,13 +171,12 @@ class RewardEnsemble(nn.Module):
             shape ``(*batch, action_dim)``.
         :return: rewards of shape ``batch``.
         """
-        return self._members_np(obs, joint_actions).mean(axis=0)
+        return self._predict_np(obs, joint_actions, stats=True)[0]
 
     def predict_mean_std(self, obs: np.ndarray, joint_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Ensemble mean and std (across members, ``ddof=0`` as RUNE) of the reward, batch in,
         batch out; one forward pass for both."""
-        members = self._members_np(obs, joint_actions)
-        return members.mean(axis=0), members.std(axis=0)
+        return self._predict_np(obs, joint_actions, stats=True)
 
     def preference_probabilities(self, obs: np.ndarray, joint_actions: np.ndarray) -> np.ndarray:
         """Per-member ``P[segment 1 preferred]`` for segment pairs.

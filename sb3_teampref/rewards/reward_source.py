@@ -1,7 +1,10 @@
 """The reward SAC sees, in one place: PEBBLE's pre-training reward, then the learned reward.
 
-:class:`RewardSource` is in one of three phases, switched by the reward-model callback only:
+:class:`RewardSource` is in one of four phases, switched by the reward-model callback only:
 
+* ``"before_labels"`` (no pre-training, before the first session): no learned reward is
+  computed for new transitions and SAC sees the stored zeros (the first session relabels the
+  whole buffer; SAC only trains in this phase when that session found no full segment yet);
 * ``"state_entropy"`` (PEBBLE's unsupervised pre-training): a sampled batch's rewards are the
   normalised k-NN state entropy of its raw states; no learned reward is computed for new
   transitions (the first feedback session relabels the whole buffer);
@@ -24,8 +27,8 @@ import numpy as np
 
 __all__ = ["REWARD_PHASES", "RewardFn", "RewardSource", "split_mean_std"]
 
-#: The phases of :class:`RewardSource`, in the order PEBBLE goes through them.
-REWARD_PHASES = ("state_entropy", "learned", "learned_with_bonus")
+#: The phases of :class:`RewardSource`: one of the first two until the first label, then one of the last two.
+REWARD_PHASES = ("before_labels", "state_entropy", "learned", "learned_with_bonus")
 
 #: ``reward_fn(obs, joint_actions) -> rewards`` or ``-> (rewards, stds)``, batch in, batch out
 #: (e.g. ``reward_model.predict`` or ``reward_model.predict_mean_std``).
@@ -72,9 +75,14 @@ class RewardSource:
     def uses_state_entropy(self) -> bool:
         return self.phase == "state_entropy"
 
+    @property
+    def has_labels(self) -> bool:
+        """Whether the learned reward is in use (the first label has come)."""
+        return self.phase in ("learned", "learned_with_bonus")
+
     def transition_rewards(self, obs: np.ndarray, joint_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
         """The learned reward (and std) of new transitions; ``None`` before the first label."""
-        if self.uses_state_entropy:
+        if not self.has_labels:
             return None
         return split_mean_std(self.reward_fn(obs, joint_actions))
 
