@@ -294,6 +294,24 @@ def test_timeout_turns_unanswered_queries_into_skips(tmp_path):
     assert records[2]["queries"] == [0, 1, 3] and records[2]["session"] == 0
 
 
+def test_a_first_session_with_every_query_skipped_keeps_pre_training_and_asks_again():
+    calls = []
+
+    def nobody_then_left(queries):  # as a web teacher whose first session timed out unanswered
+        calls.append(len(queries))
+        return np.full(len(queries), np.nan if len(calls) == 1 else 0.0, dtype=np.float32)
+
+    schedule = {**WEB_SCHEDULE, "learning_starts": 20, "unsupervised_steps": 10, "max_labels": 8, "feedback_freq": 10}
+    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=nobody_then_left, **schedule)
+    model.learn(35)
+    assert calls == [4] and not model.feedback_started and model.next_feedback_step == 40
+    assert model.replay_buffer.reward_source.uses_state_entropy and model.labels_queried == 4
+    model.learn(10, reset_num_timesteps=False)
+    assert calls == [4, 4] and model.feedback_started and len(model.preferences) == 4
+    assert not model.replay_buffer.reward_source.uses_state_entropy
+    assert model.feedback_sessions == 2 and model.labels_left == 0
+
+
 # ---------------------------------------------------------------------- a person in Chromium
 @pytest.fixture
 def chromium():

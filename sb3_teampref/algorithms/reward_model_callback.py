@@ -193,7 +193,7 @@ class RewardModelCallback(BaseCallback):
         model = self.model
         t = model.num_timesteps
         if not model.feedback_started:
-            if t >= model.learning_starts + model.unsupervised_steps:
+            if t >= model.learning_starts + model.unsupervised_steps and t >= model.next_feedback_step:
                 if self.feedback_session(first=True):
                     model.replay_buffer.reward_source.switch(self._learned_phase)  # pre-training ends
                     model.reset_critic()
@@ -226,7 +226,8 @@ class RewardModelCallback(BaseCallback):
         """One feedback session: query, label, train the reward model, relabel the buffer.
 
         :param first: the first session always samples uniformly.
-        :return: whether a session took place (there may not be a full segment yet).
+        :return: whether a session trained the reward model (there may not be a full segment
+            yet, or, before the first label, every query may have been skipped).
         """
         model, buffer, reward_model = self.model, self.model.replay_buffer, self.model.reward_model
         n_queries = min(model.queries_per_session, model.labels_left)
@@ -270,6 +271,15 @@ class RewardModelCallback(BaseCallback):
         schedule.labels_queried += n_queries
         if model.preferences_path is not None:
             model.preferences.save(model.preferences_path)
+        if len(model.preferences) == 0:
+            # Every query so far was skipped (a person who did not answer, a web teacher's timeout):
+            # nothing to train on yet, so pre-training goes on until a later session brings a label.
+            schedule.seconds += time.perf_counter() - clock
+            schedule.next_step = model.num_timesteps + model.feedback_freq
+            self._record_progress()
+            if self.verbose >= 1:
+                print(f"[pref] step {model.num_timesteps}: session {model.feedback_sessions}, every query skipped: no label yet")
+            return False
         query_seconds = time.perf_counter() - clock
         # 3. reward model: Bradley-Terry training on all labels so far
         stats = reward_model.train_on(

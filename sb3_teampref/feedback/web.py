@@ -310,8 +310,10 @@ class WebTeacher(Teacher):
         #: the team env id and base env kwargs the segments are replayed in (:meth:`attach`)
         self.env_id: str | None = None
         self.env_kwargs: dict[str, Any] = {}
-        #: seconds the last session took to draw and encode its frames
+        #: seconds the last session took to draw and encode all its frames (the segments
+        #: file included), and until its first query could be shown
         self.last_render_seconds: float | None = None
+        self.last_first_query_seconds: float | None = None
         self._init_runtime()
         self.start()
 
@@ -450,6 +452,8 @@ class WebTeacher(Teacher):
                     session.frame_size = (int(frames[0].shape[2]), int(frames[0].shape[1]))
                     session.strips.append(strips)
                     self._cond.notify_all()
+                if i == 0:
+                    self.last_first_query_seconds = time.perf_counter() - clock
             self.last_render_seconds = time.perf_counter() - clock
             with self._cond:
                 session.ready = True
