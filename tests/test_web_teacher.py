@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from sb3_teampref import DOMAINS, PreferenceDataset, TeamPbrlSAC
+from sb3_teampref.data.preferences import SegmentPairs
 from sb3_teampref.envs.replay import HighwayReplay, make_render_env, make_scene_replay
 from sb3_teampref.feedback import WebTeacher, make_teacher, read_journal
 from sb3_teampref.feedback.web import MAX_BODY_BYTES
@@ -50,6 +51,15 @@ class Learner(threading.Thread):
             self.model.learn(self.steps)
         except BaseException as error:  # reported by the test
             self.error = error
+
+
+def train_with_web_teacher(labels_dir, timeout, **kwargs):
+    """A WebTeacher and a TeamPbrlSAC that learns with it in a thread, up to its one session."""
+    teacher = WebTeacher(timeout=timeout, labels_dir=labels_dir)
+    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=teacher, **WEB_SCHEDULE, **kwargs)
+    learner = Learner(model)
+    learner.start()
+    return teacher, model, learner
 
 
 def request(teacher, method, path, body=None, headers=None, token=True):
@@ -217,12 +227,21 @@ def test_a_non_domain_env_is_refused_when_learning_starts(tmp_path):
             model.learn(40)
 
 
+def test_label_refuses_segments_it_cannot_draw_before_writing_anything(tmp_path):
+    pairs = SegmentPairs(np.zeros((1, 2, 3, 17)), np.zeros((1, 2, 3, 6)), np.zeros((1, 2, 3)), np.zeros((1, 2, 2), dtype=int))
+    with WebTeacher(labels_dir=tmp_path) as teacher:
+        with pytest.raises(ValueError, match="needs the segments' recorded scenes"):
+            teacher.label(pairs)  # not through TeamPbrlSAC: nothing was recorded
+        teacher.env_id = "MAHalfCheetah-v0"
+        pairs.render_states = np.concatenate([np.full((1, 2, 3, 1), np.nan), np.zeros((1, 2, 3, 17))], axis=-1)
+        with pytest.raises(ValueError, match="no recorded render state"):
+            teacher.label(pairs)  # steps stored before recording began
+        assert list(tmp_path.iterdir()) == [] and state_of(teacher)["status"] == "idle"
+
+
 # ---------------------------------------------------------------------- the server
 def test_server_security_and_input_validation(tmp_path):
-    teacher = WebTeacher(timeout=60, labels_dir=tmp_path)
-    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=teacher, **WEB_SCHEDULE)
-    learner = Learner(model)
-    learner.start()
+    teacher, model, learner = train_with_web_teacher(tmp_path, timeout=60)
     try:
         state = wait_for(lambda: (s := state_of(teacher))["status"] == "open" and s, what="the session")
         assert state["n"] == 4 and state["next"] == 0 and state["labels"] == [None] * 4
@@ -277,10 +296,7 @@ def test_server_security_and_input_validation(tmp_path):
 
 
 def test_timeout_turns_unanswered_queries_into_skips(tmp_path):
-    teacher = WebTeacher(timeout=4, labels_dir=tmp_path)
-    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=teacher, **WEB_SCHEDULE)
-    learner = Learner(model)
-    learner.start()
+    teacher, model, learner = train_with_web_teacher(tmp_path, timeout=4)
     try:
         wait_for(lambda: state_of(teacher)["status"] == "open", what="the session")
         assert post_label(teacher, {"session": 0, "query": 2, "label": 1})[0] == 200
@@ -335,10 +351,7 @@ def test_a_person_labels_a_whole_session_in_chromium(tmp_path, chromium):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
 
-    teacher = WebTeacher(timeout=120, labels_dir=tmp_path / "web")
-    model = TeamPbrlSAC("MAHalfCheetah-v0", teacher=teacher, preferences_path=str(tmp_path / "labels.npz"), **WEB_SCHEDULE)
-    learner = Learner(model)
-    learner.start()
+    teacher, model, learner = train_with_web_teacher(tmp_path / "web", timeout=120, preferences_path=str(tmp_path / "labels.npz"))
     wait = WebDriverWait(chromium, 60, poll_frequency=0.05)
 
     def text(element_id):

@@ -74,20 +74,27 @@ class SceneReplay(ABC):
         """Put a stored row (``[recorded vector, raw observation]``) into the render env and
         draw it: an ``(H, W, 3)`` uint8 frame."""
 
-    def draw_segment(self, rows: np.ndarray) -> np.ndarray:
-        """Frames of a stored segment, ``(L, H, W, 3)`` uint8 from rows ``(L, D)``.
+    def check_rows(self, rows: np.ndarray) -> np.ndarray:
+        """Stored rows (any leading shape, then ``D``) as float64, checked before any is drawn.
 
         :raises ValueError: when the rows were not recorded for this scene (another domain or
             configuration) or a step has no recorded state (NaN: stored before recording began).
         """
         rows = np.asarray(rows, dtype=np.float64)
         width = max(self.size, self.required)
-        if rows.ndim != 2 or rows.shape[1] < width:
+        if rows.ndim < 2 or rows.shape[-1] < width:
             raise ValueError(f"{type(self).__name__} needs rows of at least {width} values, got shape {rows.shape}")
-        if np.isnan(rows[:, : self.required]).any():
+        if np.isnan(rows[..., : self.required]).any():
             raise ValueError(
                 "a segment step has no recorded render state (it was stored before a web teacher asked the env to record)"
             )
+        return rows
+
+    def draw_segment(self, rows: np.ndarray) -> np.ndarray:
+        """Frames of a stored segment, ``(L, H, W, 3)`` uint8 from rows ``(L, D)`` (:meth:`check_rows`)."""
+        rows = self.check_rows(rows)
+        if rows.ndim != 2:
+            raise ValueError(f"a segment's rows are (steps, values), got shape {rows.shape}")
         return np.stack([self.draw(row) for row in rows])
 
     @property

@@ -425,6 +425,7 @@ class WebTeacher(Teacher):
                 "teacher, whose learn() has the env record them from the first step"
             )
         replay = self._scene_replay()
+        replay.check_rows(queries.render_states)  # every step drawable, before anything is shown or written
         self.start()
         n, steps = len(queries), int(queries.render_states.shape[2])
         index = self.sessions
