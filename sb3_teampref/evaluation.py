@@ -3,9 +3,13 @@
 Two reference AI agents, both teamed with the domain's default human under full access:
 
 * a uniformly **random** AI agent: the floor, what the human achieves with no help;
-* the **expert's own half** (MuJoCo domains): the AI agent plays the AI dimensions of the same
-  full-body SAC expert the human oracle comes from; the ceiling of Specified Orchestration.
-  Domains whose default human is scripted (MA Highway) have no such expert.
+* the **expert's own half**: the AI agent plays the AI dimensions of the same centralised SAC
+  expert (full body, or both cars) the default human oracle comes from; the ceiling of
+  Specified Orchestration. A scripted default human (an MA Highway IDM driver passed as
+  ``human_policies``) has no such expert.
+
+Where the env reports ``info["is_success"]`` (MA Highway), the band also gives each team's
+success rate.
 
 Usage::
 
@@ -27,17 +31,25 @@ from sb3_teampref.humans.policies import MLPActorHuman, oracle_path, scripted_hu
 __all__ = ["rollout_team_return", "team_sanity_band"]
 
 
-def rollout_team_return(env: gym.Env, agent: Callable[[np.ndarray], np.ndarray], n_episodes: int, seed: int) -> list[float]:
-    """True team returns of ``agent`` (obs -> AI action) over ``n_episodes`` seeded episodes."""
+def rollout_team_return(
+    env: gym.Env, agent: Callable[[np.ndarray], np.ndarray], n_episodes: int, seed: int, successes: list[bool] | None = None
+) -> list[float]:
+    """True team returns of ``agent`` (obs -> AI action) over ``n_episodes`` seeded episodes.
+
+    :param successes: if given, each episode's final ``info["is_success"]`` is appended to it,
+        where the env reports one.
+    """
     returns = []
     for episode in range(n_episodes):
         obs, _ = env.reset(seed=seed + episode)
         total, done = 0.0, False
         while not done:
-            obs, reward, terminated, truncated, _ = env.step(agent(obs))
+            obs, reward, terminated, truncated, info = env.step(agent(obs))
             total += float(reward)
             done = terminated or truncated
         returns.append(total)
+        if successes is not None and "is_success" in info:
+            successes.append(bool(info["is_success"]))
     return returns
 
 
@@ -47,8 +59,9 @@ def team_sanity_band(env_id: str, n_episodes: int = 5, seed: int = 100) -> dict[
     :param env_id: a registered team env id (short or versioned).
     :param n_episodes: episodes per reference agent.
     :param seed: seed of the first episode.
-    :return: ``{"random_ai": {"mean", "std"}, "expert_ai": {"mean", "std"}}`` (no
-        ``"expert_ai"`` for a scripted default human).
+    :return: ``{"random_ai": {...}, "expert_ai": {...}}``, each with the team return's
+        ``"mean"`` and ``"std"`` and, where the env reports ``is_success``, ``"success_rate"``
+        (no ``"expert_ai"`` for a scripted default human).
     """
     env_id = resolve_env_id(env_id)
     domain = DOMAINS[env_id]
@@ -60,8 +73,11 @@ def team_sanity_band(env_id: str, n_episodes: int = 5, seed: int = 100) -> dict[
     band = {}
     try:
         for name, agent in agents.items():
-            returns = rollout_team_return(env, agent, n_episodes, seed)
+            successes: list[bool] = []
+            returns = rollout_team_return(env, agent, n_episodes, seed, successes)
             band[name] = {"mean": float(np.mean(returns)), "std": float(np.std(returns))}
+            if successes:
+                band[name]["success_rate"] = float(np.mean(successes))
     finally:
         env.close()
     return band

@@ -9,7 +9,7 @@ from stable_baselines3.common.env_checker import check_env
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_teampref import TeamPbrlSAC
-from sb3_teampref.envs.highway import AI_VIEW, FEATURES, HUMAN_VIEW, PARTNER, SCENARIOS, VEHICLES_OBSERVED, overtake_reward
+from sb3_teampref.envs.highway import AI_VIEW, FEATURES, HUMAN_VIEW, PARTNER, SCENARIOS, STEERING_RANGE, VEHICLES_OBSERVED, overtake_reward
 from sb3_teampref.humans.drivers import DRIVERS, IDMDriver
 
 HIGHWAY_IDS = ["MAHighwayRight-v0", "MAHighwayLeft-v0", "MAHighwayMiddle-v0"]
@@ -86,7 +86,7 @@ def overtaker(via_lane):
         in_lane = abs(ai.position[1] - 4.0 * via_lane) < 1.0
         target_speed = 30.0 if (in_lane or passed) else human.speed
         accel = np.clip((target_speed - ai.speed) / 5.0, -1, 1)
-        steer = IDMDriver.steering(ai.position[1], ai.heading, ai.speed, lane_y) / (np.pi / 4)
+        steer = IDMDriver.steering(ai.position[1], ai.heading, ai.speed, lane_y) / STEERING_RANGE[1]
         return np.array([accel, np.clip(steer, -1, 1)], dtype=np.float32)
 
     return policy

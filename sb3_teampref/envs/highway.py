@@ -55,6 +55,7 @@ __all__ = [
     "OBS_SIZE",
     "PARTNER",
     "SCENARIOS",
+    "STEERING_RANGE",
     "VEHICLES_OBSERVED",
     "OvertakeScenario",
     "StraightRoad",
@@ -81,6 +82,11 @@ VIEW_SIZE = VEHICLES_OBSERVED * len(FEATURES)
 #: relative to the AI car (x, y, vx, vy, normalised like the views).
 AI_VIEW, HUMAN_VIEW, PARTNER = slice(0, VIEW_SIZE), slice(VIEW_SIZE, 2 * VIEW_SIZE), slice(2 * VIEW_SIZE, 2 * VIEW_SIZE + 4)
 OBS_SIZE = 2 * VIEW_SIZE + 4
+#: Steering range of both cars [rad]: ±10°, where highway-env's ``ContinuousAction`` default is
+#: ±45°. At 22 m/s a 45° wheel angle turns the car by about 45° in one 0.2 s step, so any
+#: exploration noise on the steering sends the cars off the road within a step or two; ±10°
+#: still lets a car change lanes in about a second (see TeamHighwayEnv's docstring).
+STEERING_RANGE = (-np.pi / 18, np.pi / 18)
 #: highway-env's perception distance (``AbstractEnv.PERCEPTION_DISTANCE``).
 PERCEPTION_DISTANCE = 5.0 * Vehicle.MAX_SPEED
 
@@ -284,6 +290,14 @@ class TeamHighwayEnv(HighwayEnv):
     negative rewards make crashing at once (``-1``) better than trailing the human (``-0.5``
     per step, about ``-66`` over an episode): SAC on the team reward learns to crash.
     ``config={"crash_terminal": True}`` restores highway-env's rule.
+
+    The road has barriers (an addition; ``config={"offroad_crash": False}`` removes them): a
+    car whose centre leaves the outer lanes crashes, the human car included. Without them a
+    car that leaves the road drives on across an endless plane, hundreds of metres away,
+    where the observation (clipped at ±12 m) no longer says where it is.
+
+    Steering: both cars steer within :data:`STEERING_RANGE` (±10°, highway-env's default is
+    ±45°); acceleration keeps highway-env's ±5 m/s².
     """
 
     HUMAN_START_GAP = 25.0  # m between the AI car and the human car ahead of it
@@ -303,7 +317,10 @@ class TeamHighwayEnv(HighwayEnv):
         config.update(
             {
                 "observation": {"type": "Kinematics"},  # replaced by the numpy _TeamObservation
-                "action": {"type": "MultiAgentAction", "action_config": {"type": "ContinuousAction"}},
+                "action": {
+                    "type": "MultiAgentAction",
+                    "action_config": {"type": "ContinuousAction", "steering_range": STEERING_RANGE},
+                },
                 "lanes_count": LANES,
                 "controlled_vehicles": 2,
                 "vehicles_count": 10,
@@ -312,6 +329,7 @@ class TeamHighwayEnv(HighwayEnv):
                 "duration": 30,
                 "collision_reward": -1.0,
                 "crash_terminal": False,
+                "offroad_crash": True,
                 "offroad_terminal": False,
             }
         )
@@ -387,6 +405,11 @@ class TeamHighwayEnv(HighwayEnv):
 
     def _simulate(self, action: Any = None) -> None:
         super()._simulate(action)
+        if self.config["offroad_crash"]:
+            # The road's barriers: a car whose centre leaves the outer lanes crashes.
+            for vehicle in self.controlled_vehicles:
+                if not self._on_road(vehicle.position[1]):
+                    vehicle.crashed = True
         self._track_overtake()
         back = min(self.ai_vehicle.position[0], self.human_vehicle.position[0]) - self.TRAFFIC_BEHIND_LIMIT
         self.road.vehicles = [v for v in self.road.vehicles if v in self.controlled_vehicles or v.position[0] > back]
@@ -402,9 +425,12 @@ class TeamHighwayEnv(HighwayEnv):
     def _lane_of(y: float) -> int:
         return int(np.clip(np.round(y / LANE_WIDTH), 0, LANES - 1))
 
+    @staticmethod
+    def _on_road(y: float) -> bool:
+        return -LANE_WIDTH / 2 <= y <= (LANES - 1) * LANE_WIDTH + LANE_WIDTH / 2
+
     def _offroad(self) -> bool:
-        y = self.ai_vehicle.position[1]
-        return not -LANE_WIDTH / 2 <= y <= (LANES - 1) * LANE_WIDTH + LANE_WIDTH / 2
+        return not self._on_road(self.ai_vehicle.position[1])
 
     def _crashed(self) -> bool:
         return bool(self.ai_vehicle.crashed or self.human_vehicle.crashed)

@@ -17,7 +17,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from sb3_teampref.envs.highway import FEATURE_RANGES, FEATURES, HUMAN_VIEW, LANE_WIDTH, LANES, VEHICLES_OBSERVED
+from sb3_teampref.envs.highway import FEATURE_RANGES, FEATURES, HUMAN_VIEW, LANE_WIDTH, LANES, STEERING_RANGE, VEHICLES_OBSERVED
 
 __all__ = ["DRIVERS", "IDMDriver"]
 
@@ -86,7 +86,7 @@ class IDMDriver:
             if dx > 0 and abs(dy) < LANE_WIDTH / 2 and (gap is None or dx - Vehicle.LENGTH < gap):
                 gap, approach = dx - Vehicle.LENGTH, -float(_denormalise(row[_COL["vx"]], "vx"))
         accel = self.acceleration(speed, gap, approach)
-        (a_low, a_high), (s_low, s_high) = ContinuousAction.ACCELERATION_RANGE, ContinuousAction.STEERING_RANGE
+        (a_low, a_high), (s_low, s_high) = ContinuousAction.ACCELERATION_RANGE, STEERING_RANGE
         action = [
             2.0 * (accel - a_low) / (a_high - a_low) - 1.0,
             2.0 * (self.steering(y, heading, speed) - s_low) / (s_high - s_low) - 1.0,

@@ -70,6 +70,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=300_000)
     parser.add_argument("--stop-at", type=float, default=None, help="stop early once eval return reaches this")
     parser.add_argument("--eval-freq", type=int, default=10_000)
+    parser.add_argument("--env-kwargs", type=json.loads, default={}, help="gym.make kwargs as JSON, e.g. '{\"config\": {...}}'")
     parser.add_argument("--eval-episodes", type=int, default=5, help="episodes per evaluation during training")
     parser.add_argument("--final-episodes", type=int, default=20, help="episodes of the exported actor's evaluation")
     parser.add_argument("--threads", type=int, default=1)
@@ -84,8 +85,8 @@ def main(argv: list[str] | None = None) -> None:
     workdir.mkdir(parents=True, exist_ok=True)
     hyper = ZOO_SAC.get(args.env, {})
 
-    env = Monitor(gym.make(args.env))
-    eval_env = Monitor(gym.make(args.env))
+    env = Monitor(gym.make(args.env, **args.env_kwargs))
+    eval_env = Monitor(gym.make(args.env, **args.env_kwargs))
     if (workdir / "last.zip").exists():
         model = FastSAC.load(workdir / "last.zip", env=env)
         model.load_replay_buffer(workdir / "last_buffer.pkl")
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> None:
 
     returns, _ = evaluate_policy(
         best,
-        Monitor(gym.make(args.env)),
+        Monitor(gym.make(args.env, **args.env_kwargs)),
         n_eval_episodes=args.final_episodes,
         deterministic=True,
         return_episode_rewards=True,
@@ -141,6 +142,7 @@ def main(argv: list[str] | None = None) -> None:
     export_sac_actor(best, out / f"{name}.npz")
     record = {
         "env": args.env,
+        "env_kwargs": args.env_kwargs,
         "seed": args.seed,
         "steps_trained": int(model.num_timesteps),
         "algo": "FastSAC (SB3 SAC's update)",
