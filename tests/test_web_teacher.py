@@ -347,7 +347,9 @@ def chromium():
     driver.quit()
 
 
-def test_a_person_labels_a_whole_session_in_chromium(tmp_path, chromium):
+def label_in_chromium(chromium, tmp_path, answer, interrupt):
+    """A whole session of 4 queries labelled in the page: ``answer(i)`` gives query i's answer
+    (Left, Right, Equal, Skip in turn), ``interrupt()`` comes after the second; checks all."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
 
@@ -376,17 +378,15 @@ def test_a_person_labels_a_whole_session_in_chromium(tmp_path, chromium):
         assert text("session") == "(session 0)"
         assert text("task") == "Task: " + DOMAINS["MAHalfCheetah-v0"].description
         assert chromium.execute_script("return document.getElementById('left').width") == 320
-        chromium.find_element(By.ID, "btn-left").click()
-        shows(1)
-        assert answered() == [0.0]  # in the journal before the next query was shown
-        chromium.find_element(By.ID, "btn-right").click()
-        shows(2)
-        chromium.refresh()  # a reload in the middle of the session loses nothing
-        shows(2)
-        assert answered() == [0.0, 1.0]
-        chromium.find_element(By.ID, "btn-equal").click()
-        shows(3)
-        chromium.find_element(By.TAG_NAME, "body").send_keys("0")  # key 0: Skip
+        for query, expected in enumerate([0.0, 1.0, 0.5, "skip"]):
+            answer(query)
+            if query < 3:
+                shows(query + 1)
+                assert answered()[-1] == expected  # in the journal before the next query was shown
+            if query == 1:
+                interrupt(teacher.url)  # mid-session: nothing is lost, the page resumes at query 3
+                shows(2)
+                assert answered() == [0.0, 1.0]
         wait.until(lambda _: text("progress").startswith("Session 0 done: 4 of 4 queries answered"))
         learner.join(60)
         assert learner.error is None and not learner.is_alive()
@@ -398,6 +398,39 @@ def test_a_person_labels_a_whole_session_in_chromium(tmp_path, chromium):
     np.testing.assert_array_equal(PreferenceDataset.load(tmp_path / "labels.npz").labels, [0.0, 1.0, 0.5])
     segments = np.load(tmp_path / "web" / read_journal(tmp_path / "web")[0]["segments"])
     np.testing.assert_array_equal(segments["observations"][:3], model.preferences.observations)
+
+
+def test_a_person_clicks_through_a_whole_session_in_chromium_and_reloads_midway(tmp_path, chromium):
+    from selenium.webdriver.common.by import By
+
+    buttons = ["btn-left", "btn-right", "btn-equal", "btn-skip"]
+    label_in_chromium(
+        chromium,
+        tmp_path,
+        answer=lambda query: chromium.find_element(By.ID, buttons[query]).click(),
+        interrupt=lambda _: chromium.refresh(),
+    )
+
+
+def test_keys_1_2_3_0_answer_and_a_closed_tab_loses_nothing(tmp_path, chromium):
+    from selenium.webdriver.common.by import By
+
+    def reopen(url):  # close the tab, open the page in a new one
+        old = chromium.current_window_handle
+        chromium.switch_to.new_window("tab")
+        new = chromium.current_window_handle
+        chromium.switch_to.window(old)
+        chromium.close()
+        chromium.switch_to.window(new)
+        chromium.get(url)
+
+    keys = ["1", "2", "3", "0"]
+    label_in_chromium(
+        chromium,
+        tmp_path,
+        answer=lambda query: chromium.find_element(By.TAG_NAME, "body").send_keys(keys[query]),
+        interrupt=reopen,
+    )
 
 
 def test_a_request_without_the_token_gets_403_from_a_fresh_teacher(tmp_path):
