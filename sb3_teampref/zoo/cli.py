@@ -5,6 +5,8 @@
     sb3-teampref train --env MAHalfCheetah-v0 -n 100000          # --algo team_pbrl_sac is the default
     sb3-teampref train --algo team_rune --env MAHighwayRight-v0 -conf paper
     sb3-teampref train --env MAHalfCheetah-v0 -optimize --n-trials 20 --storage logs/study.log --study-name cheetah
+    sb3-teampref train --env MAHalfCheetah-v0 -optimize --max-total-trials 40 --storage postgresql://u:pw@db:5432/optuna \
+        --study-name cheetah --seed 3 --heartbeat-interval 60 --grace-period 120 --max-retry 3
     sb3-teampref enjoy --env MAHalfCheetah-v0 -f logs --no-render
     sb3-teampref record_video --env MAHalfCheetah-v0 -f logs -n 1000
     sb3-teampref plot_train --algo team_pbrl_sac --env MAHalfCheetah-v0 -f logs   # needs the [plots] extra
@@ -16,11 +18,16 @@ to its sampler and converter dicts in place, and lets ``train`` build a
 :class:`~sb3_teampref.zoo.exp_manager.TeamExperimentManager`. Importing rl_zoo3 patches
 Gymnasium's ``TimeLimit`` and NumPy globally, so only this module imports it: a plain
 ``import sb3_teampref`` does not.
+
+``train`` also takes the heartbeat flags of :data:`~sb3_teampref.zoo.distributed.HEARTBEAT_PARSER`
+(``--heartbeat-interval``, ``--grace-period``, ``--max-retry``), listed at the end of
+``sb3-teampref train --help``.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import runpy
 import sys
@@ -232,9 +239,30 @@ def main(argv: Sequence[str] | None = None) -> None:
     if hasattr(module, "create_test_env"):
         module.create_test_env = rl_zoo3.utils.create_test_env
     try:
-        getattr(module, function)()
-    except ZooConfigError as error:  # a bad file or -params: the message, not a traceback
+        if script == "train":
+            _train(module, flags)
+        else:
+            getattr(module, function)()
+    except ZooConfigError as error:  # a bad file, -params or --storage: the message, not a traceback
         raise SystemExit(f"sb3-teampref {script}: {error}") from None
+
+
+def _train(module: Any, flags: list[str]) -> None:
+    """rl_zoo3's ``train()`` with the heartbeat flags taken out and handed to the manager."""
+    from sb3_teampref.zoo.distributed import HEARTBEAT_PARSER, parse_heartbeat_flags
+    from sb3_teampref.zoo.exp_manager import TeamExperimentManager
+
+    heartbeat, flags = parse_heartbeat_flags(flags)
+    sys.argv = [sys.argv[0], *flags]
+    module.ExperimentManager = functools.partial(TeamExperimentManager, heartbeat=heartbeat)
+    try:
+        module.train()
+    except SystemExit as done:
+        if done.code in (0, None) and any(flag in ("-h", "--help") for flag in flags):
+            print("\n" + HEARTBEAT_PARSER.format_help().split("\n", 2)[-1].strip())  # without its usage line
+        raise
+    finally:
+        module.ExperimentManager = TeamExperimentManager
 
 
 if __name__ == "__main__":

@@ -17,13 +17,20 @@ For the TeamPbrlSAC keys (:data:`ALGO_METHODS`), and only for them:
 * ``--save-freq`` saves whole, crash-safe checkpoints and ``-i CHECKPOINT`` resumes one, its
   schedule going on (:mod:`sb3_teampref.zoo.checkpoints`);
 * a run that fails before its model is saved leaves no run folder behind, so that ``enjoy``
-  and the next run's id do not pick up an empty one.
+  and the next run's id do not pick up an empty one;
+* a database ``--storage`` URL is opened before any env is built (one line when it cannot be);
+  ``-optimize`` on it runs with Optuna's heartbeat, fails and retries the trials of dead
+  workers, and holds ``--max-total-trials`` trials at the end
+  (:mod:`sb3_teampref.zoo.distributed`);
+* each trial records the worker that ran it (user attribute ``worker``: ``host:pid``).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
+import socket
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -45,6 +52,14 @@ from sb3_teampref.zoo.config import (
     validate_zoo_config,
     zoo_config_path,
 )
+from sb3_teampref.zoo.distributed import (
+    POLL_SECONDS,
+    CappedStudy,
+    Heartbeat,
+    optimize_until,
+    redact_url,
+    storage_for_run,
+)
 
 __all__ = ["ALGO_METHODS", "TeamExperimentManager", "accept_bare_words"]
 
@@ -53,10 +68,17 @@ ALGO_METHODS: dict[str, str | None] = {"team_pbrl_sac": None, "team_pebble": "pe
 
 
 class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
-    """rl_zoo3's :class:`ExperimentManager`; see the module docstring for what changes."""
+    """rl_zoo3's :class:`ExperimentManager`; see the module docstring for what changes.
 
-    def __init__(self, args: Any, algo: str, env_id: str, *pargs: Any, **kwargs: Any) -> None:
+    :param heartbeat: the heartbeat flags given (``sb3-teampref train --heartbeat-interval``
+        ...); ``None``: none given, so a database storage gets :class:`Heartbeat`'s defaults.
+        The other arguments are rl_zoo3's.
+    """
+
+    def __init__(self, args: Any, algo: str, env_id: str, *pargs: Any, heartbeat: Heartbeat | None = None, **kwargs: Any) -> None:
         super().__init__(args, algo, env_id, *pargs, **kwargs)
+        self.heartbeat = heartbeat
+        self._optuna_storage: optuna.storages.RDBStorage | None = None
         self.is_team = algo in ALGO_METHODS
         if self.is_team:
             config = kwargs.get("config")
@@ -116,6 +138,7 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
         super().create_log_folder()
 
     def setup_experiment(self) -> tuple[BaseAlgorithm, dict[str, Any]] | None:
+        self._open_storage()
         try:
             return super().setup_experiment()
         except BaseException:
@@ -136,7 +159,45 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
             shutil.rmtree(run, ignore_errors=True)
             print(f"Removed {run}: the run failed before saving a model")
 
+    def _open_storage(self) -> None:
+        """Open a database ``--storage`` now, so that a bad URL stops the run before any work."""
+        self._optuna_storage = storage_for_run(
+            self.storage, self.optimize_hyperparameters, self.trial_id is not None, self.heartbeat
+        )
+        if self._optuna_storage is not None and self.optimize_hyperparameters:
+            print(f"Optuna storage {redact_url(self.storage)}: {(self.heartbeat or Heartbeat()).describe()}")
+
+    def hyperparameters_optimization(self) -> None:
+        heartbeat = self.heartbeat or Heartbeat()
+        if self._optuna_storage is None or not heartbeat.enabled:
+            super().hyperparameters_optimization()
+            return
+        study = optuna.create_study(
+            sampler=self._create_sampler(self.sampler),
+            pruner=self._create_pruner(self.pruner),
+            storage=self._optuna_storage,
+            study_name=self.study_name,
+            load_if_exists=True,
+            direction="maximize",
+        )
+        try:
+            if self.max_total_trials is None:
+                study.optimize(self.objective, n_jobs=self.n_jobs, n_trials=self.n_trials, gc_after_trial=True)
+            else:
+                capped = CappedStudy(study.study_name, self._optuna_storage, self.max_total_trials, study.sampler, study.pruner)
+                optimize_until(capped, self.objective, poll_seconds=min(POLL_SECONDS, heartbeat.interval), n_jobs=self.n_jobs)
+        except KeyboardInterrupt:
+            pass
+        # rl_zoo3 reports the study (best trial, report_*.csv and .pkl, plots); with a cap it
+        # has already reached, it runs no trial of its own.
+        cap, self.max_total_trials = self.max_total_trials, 0
+        try:
+            super().hyperparameters_optimization()
+        finally:
+            self.max_total_trials = cap
+
     def objective(self, trial: optuna.Trial) -> float:
+        trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
         if self.is_team:
             # What the PbRL sampler needs to know, stored with the trial.
             method = self._hyperparams.get("method", "pebble")
