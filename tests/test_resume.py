@@ -77,6 +77,11 @@ def start_training(folder: Path, total: int) -> subprocess.Popen:
     )
 
 
+def partial_files(folder: Path) -> set[str]:
+    """The temporary files of saves under way (or cut short by a kill) in ``folder``."""
+    return {p.name for p in os.scandir(folder) if p.name.endswith(".tmp")} if folder.is_dir() else set()
+
+
 def wait_for_moment(process: subprocess.Popen, folder: Path, moment: str, rng: random.Random) -> bool:
     """Block until ``moment`` comes in the run, then return True; False if the run ends first.
 
@@ -91,13 +96,14 @@ def wait_for_moment(process: subprocess.Popen, folder: Path, moment: str, rng: r
         return False
     labels, checkpoints = folder / "labels.npz", folder / "checkpoints"
     before = labels.stat().st_mtime_ns if labels.exists() else None
+    stale = partial_files(checkpoints)  # left by an earlier kill mid-save
     deadline = time.perf_counter() + (rng.uniform(0.3, 2.0) if moment == "sac" else 120)
     while process.poll() is None:
         if moment == "sac" and time.perf_counter() > deadline:
             return True
         if moment == "session" and labels.exists() and labels.stat().st_mtime_ns != before:
             return True
-        if moment == "save" and checkpoints.is_dir() and any(p.name.endswith(".tmp") for p in os.scandir(checkpoints)):
+        if moment == "save" and partial_files(checkpoints) - stale:
             return True
         time.sleep(0.002)
     return False
@@ -114,9 +120,13 @@ def test_kill_9_at_random_moments_loses_no_label_and_keeps_the_schedule(tmp_path
     run, kills, given = tmp_path / "killed", [], []
     start = time.perf_counter()
     for moment in plan:
+        stale = partial_files(run / "checkpoints")
         process = start_training(run, total)
         if wait_for_moment(process, run, moment, rng):
             process.send_signal(signal.SIGKILL)
+            process.wait()
+            if moment == "save" and not partial_files(run / "checkpoints") - stale:
+                moment = "just after a save"  # the save had finished when the signal came
             kills.append(moment)
         process.wait()
         if (run / "labels.npz").exists():  # every label given so far; the file is always whole
@@ -128,7 +138,7 @@ def test_kill_9_at_random_moments_loses_no_label_and_keeps_the_schedule(tmp_path
     assert reference.returncode == 0, ref_output[-3000:]
     elapsed = time.perf_counter() - start
     why = f"(random seed {seed}, kills {kills}, {elapsed:.0f} s)"
-    assert len(kills) >= 5 and {"session", "save", "sac"} <= set(kills), why
+    assert len(kills) >= 5 and {"session", "save", "sac"} <= set(kills), why  # "save": a .tmp file was left
 
     final = PreferenceDataset.load(run / "labels.npz")
     for before in given:  # every label that had been given is still there, in its place
@@ -143,14 +153,16 @@ def test_kill_9_at_random_moments_loses_no_label_and_keeps_the_schedule(tmp_path
     assert killed.feedback_sessions == unkilled.feedback_sessions == SESSIONS, why
     assert killed.labels_queried == unkilled.labels_queried == len(killed.preferences) == SCHEDULE["max_labels"], why
     np.testing.assert_array_equal(killed.preferences.labels, final.labels)
+    print(why)
 
 
 def test_a_checkpoint_holds_the_whole_run_and_resumes_the_schedule(tmp_path):
     model = TeamPbrlSAC("MAHalfCheetah", seed=0, preferences_path=str(tmp_path / "labels.npz"), **SCHEDULE)
+    (tmp_path / ".rl_model_150_steps.zip.cut.tmp").write_bytes(b"PK")  # what a kill mid-save leaves
     model.learn(450, callback=TeamCheckpointCallback(150, tmp_path))
     last = latest_checkpoint(tmp_path)
     assert last == tmp_path / "rl_model_450_steps.zip" and checkpoint_files(last)["replay_buffer"].exists()
-    assert not list(tmp_path.glob(".*.tmp"))
+    assert not list(tmp_path.glob(".*.tmp"))  # removed at the start, none left by the saves
     resumed = load_checkpoint(last)
     buffer, original = resumed.replay_buffer, model.replay_buffer
     n = buffer.n_stored

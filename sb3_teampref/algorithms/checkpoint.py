@@ -108,7 +108,8 @@ class TeamCheckpointCallback(CheckpointCallback):
     ``VecNormalize`` statistics if any, then the model zip, each atomically; the zip holds the
     model, the reward model, the labels, ``model.schedule`` and the random streams. A resumed
     model (``num_timesteps > 0`` at the start of ``learn()``) is saved at once, so that a new
-    ``save_path`` holds a whole checkpoint before its first session.
+    ``save_path`` holds a whole checkpoint before its first session. The temporary files of
+    saves that a kill cut short are removed when training starts.
 
     :param save_freq: save every ``save_freq`` calls of the callback.
     :param save_path: the folder of the checkpoints (made if needed).
@@ -131,6 +132,11 @@ class TeamCheckpointCallback(CheckpointCallback):
         if not isinstance(save_freq, (int, np.integer)) or isinstance(save_freq, bool) or save_freq <= 0:
             raise ValueError(f"save_freq must be a positive integer (env.step() calls), got {save_freq!r}")
         super().__init__(save_freq, str(save_path), name_prefix, save_replay_buffer, save_vecnormalize, verbose)
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        for partial in Path(self.save_path).glob(f".{self.name_prefix}_*.tmp"):  # a save a kill cut short
+            partial.unlink(missing_ok=True)
 
     def _on_training_start(self) -> None:
         if self.num_timesteps > 0 and not Path(self._checkpoint_path(extension="zip")).exists():
