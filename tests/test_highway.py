@@ -9,7 +9,16 @@ from stable_baselines3.common.env_checker import check_env
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_teampref import TeamPbrlSAC
-from sb3_teampref.envs.highway import AI_VIEW, FEATURES, HUMAN_VIEW, PARTNER, SCENARIOS, STEERING_RANGE, VEHICLES_OBSERVED, overtake_reward
+from sb3_teampref.envs.highway import (
+    AI_VIEW,
+    FEATURES,
+    HUMAN_VIEW,
+    PARTNER,
+    SCENARIOS,
+    STEERING_RANGE,
+    VEHICLES_OBSERVED,
+    overtake_reward,
+)
 from sb3_teampref.humans.drivers import DRIVERS, IDMDriver
 
 HIGHWAY_IDS = ["MAHighwayRight-v0", "MAHighwayLeft-v0", "MAHighwayMiddle-v0"]
