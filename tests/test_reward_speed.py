@@ -1,7 +1,8 @@
-"""Issue 14 item 5: no learned reward before the first label, and fast predictions and relabeling.
+"""Issue 14 item 5: no learned reward before the first label, fast predictions, relabeling and epochs.
 
 The fast prediction path is compared with the model's own autograd forward
-(``RewardEnsemble.forward``), which the reward model trains through.
+(``RewardEnsemble.forward``), which the reward model trains through; micro-batched reward
+training with one pass per batch (``micro_batch >= batch_size``, the computation as it was).
 """
 
 import numpy as np
@@ -9,8 +10,11 @@ import pytest
 import torch as th
 from gymnasium import spaces
 
-from sb3_teampref import ActionSplit, TeamPbrlSAC, TeamReplayBuffer
+from sb3_teampref import ActionSplit, PreferenceDataset, TeamPbrlSAC, TeamReplayBuffer
+from sb3_teampref.data.preferences import SegmentPairs
 from sb3_teampref.rewards.reward_model import RewardEnsemble
+from sb3_teampref.rewards.surf import SurfConfig
+from sb3_teampref.rewards.trainer import train_reward_model
 
 
 @pytest.mark.parametrize("unsupervised_steps", [0, 30])
@@ -87,3 +91,45 @@ def test_relabel_of_a_full_buffer_matches_the_models_forward():
     members = autograd_members(model, np.concatenate([buf.observations, joint], -1).reshape(-1, 23))
     np.testing.assert_allclose(buf.rewards.ravel(), members.mean(0), rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(buf.reward_stds.ravel(), members.std(0), rtol=1e-4, atol=1e-6)
+
+
+def preference_data(n_pairs, length, margin, seed):
+    rng = np.random.default_rng(seed)
+    obs = rng.normal(size=(n_pairs, 2, length, 17)).astype(np.float32)
+    acts = rng.uniform(-1, 1, size=(n_pairs, 2, length, 6)).astype(np.float32)
+    rewards = obs[..., 0] + acts[..., 0]
+    data = PreferenceDataset(length, 17, 6, margin)
+    pairs = SegmentPairs(obs, acts, rewards, np.zeros((n_pairs, 2, 2), dtype=np.int64), margin)
+    labels = (rewards[:, 1].sum(-1) > rewards[:, 0].sum(-1)).astype(np.float32)
+    labels[::7] = 0.5  # some equally good pairs
+    data.add(pairs, labels, session=0)
+    return data
+
+
+@pytest.mark.parametrize("method", ["pebble", "surf"])
+def test_micro_batches_give_the_loss_and_gradient_of_whole_batches(method):
+    surf = SurfConfig(tau=0.6) if method == "surf" else None  # tau 0.6: pseudo-labels are kept
+    margin = surf.crop if surf else 0
+    labelled = preference_data(150, 10 + 2 * margin, margin, seed=0)
+    unlabeled = preference_data(300, 10 + 2 * margin, margin, seed=1) if surf else None
+
+    def train(micro_batch, lr):
+        th.manual_seed(0)
+        model = RewardEnsemble(17, 6, batch_size=64)
+        model.optimizer.param_groups[0]["lr"] = lr
+        stats = train_reward_model(model, labelled, 2, 2.0, surf, unlabeled, micro_batch=micro_batch)
+        return model, stats
+
+    # lr 0: every batch at the same weights, so the losses and the last batch's gradients must agree
+    (whole, whole_stats), (micro, micro_stats) = train(64, 0.0), train(10, 0.0)
+    assert micro_stats["loss"] == pytest.approx(whole_stats["loss"], rel=1e-6)
+    assert micro_stats["accuracy"] == whole_stats["accuracy"]
+    if surf:
+        assert 0 < micro_stats["pseudo_label_share"] == whole_stats["pseudo_label_share"]
+    for p, q in zip(whole.parameters(), micro.parameters(), strict=True):
+        np.testing.assert_allclose(q.grad.numpy(), p.grad.numpy(), rtol=1e-4, atol=1e-7)
+    # training: the same losses up to float rounding (Adam's sign-like first steps amplify it in the weights)
+    (_, whole_stats), (_, micro_stats) = train(64, 3e-4), train(10, 3e-4)
+    assert micro_stats["loss"] == pytest.approx(whole_stats["loss"], rel=1e-5)
+    with pytest.raises(ValueError, match="micro_batch must be a positive number of pairs, got 0"):
+        train(0, 3e-4)

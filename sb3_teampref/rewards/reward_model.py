@@ -111,6 +111,30 @@ class RewardEnsemble(nn.Module):
 
     #: Rows per forward pass in predictions: the ensemble's activations of a chunk stay in the cache.
     predict_chunk = 8192
+    #: Up to this many rows (a new transition per env) a CPU model predicts through numpy: no
+    #: torch dispatch, about half the time per call (``benchmarks/reward_speed.py``).
+    numpy_max_rows = 64
+
+    def _numpy_forward(self, x: np.ndarray) -> np.ndarray | None:
+        """:meth:`_inference_forward` in numpy on the parameters' memory, ``None`` for a layer it
+        does not know."""
+        layers = list(self.net)
+        first = layers[0]
+        w, b = first.weight.detach().numpy(), first.bias.detach().numpy()
+        E, n_in, n_out = w.shape
+        h = (x @ w.transpose(1, 0, 2).reshape(n_in, E * n_out) + b.reshape(1, E * n_out)).reshape(-1, E, n_out)
+        h = h.transpose(1, 0, 2)
+        for layer in layers[1:]:
+            if isinstance(layer, EnsembleLinear):
+                h = h @ layer.weight.detach().numpy() + layer.bias.detach().numpy()
+            elif isinstance(layer, nn.LeakyReLU):
+                slope = np.float32(layer.negative_slope)
+                h = np.maximum(h, h * slope) if 0 <= slope <= 1 else np.where(h > 0, h, h * slope)
+            elif isinstance(layer, nn.Tanh):
+                h = np.tanh(h)
+            else:
+                return None
+        return h[..., 0]
 
     def _inference_forward(self, x: th.Tensor) -> th.Tensor:
         """``(batch, obs+act)`` rows shared by every member -> ``(ensemble, batch)``, no autograd.
@@ -140,8 +164,14 @@ class RewardEnsemble(nn.Module):
         self.check_inputs(obs, joint_actions)
         obs, joint_actions = np.asarray(obs, dtype=np.float32), np.asarray(joint_actions, dtype=np.float32)
         lead = obs.shape[:-1]
-        x = th.from_numpy(np.concatenate([obs, joint_actions], axis=-1).reshape(-1, self.obs_dim + self.action_dim))
+        x = np.concatenate([obs, joint_actions], axis=-1).reshape(-1, self.obs_dim + self.action_dim)
         n = x.shape[0]
+        members = self._numpy_forward(x) if n <= self.numpy_max_rows and self.device.type == "cpu" else None
+        if members is not None:
+            if stats:
+                return members.mean(axis=0).reshape(lead), members.std(axis=0).reshape(lead)
+            return members.reshape(self.ensemble_size, *lead)
+        x = th.from_numpy(x)
         out = th.empty((2, n) if stats else (self.ensemble_size, n), dtype=th.float32)
         with th.inference_mode():
             for i in range(0, n, self.predict_chunk):

@@ -89,7 +89,9 @@ def pseudo_labels(step_rewards: th.Tensor, crop: int, tau: float) -> tuple[th.Te
     return labels, (confidence >= tau).float()
 
 
-def surf_unlabeled_loss(step_rewards: th.Tensor, centre_length: int, surf: SurfConfig) -> tuple[th.Tensor, th.Tensor]:
+def surf_unlabeled_loss(
+    step_rewards: th.Tensor, centre_length: int, surf: SurfConfig, masks: th.Tensor | None = None
+) -> tuple[th.Tensor, th.Tensor]:
     """SURF's semi-supervised term on a batch of unlabeled pairs.
 
     Each member pseudo-labels every pair on its uncropped centre (:func:`pseudo_labels`), then
@@ -98,11 +100,14 @@ def surf_unlabeled_loss(step_rewards: th.Tensor, centre_length: int, surf: SurfC
     :param step_rewards: ``(E, B, 2, L + 2w)`` per-step rewards of each member (with gradients).
     :param centre_length: ``L``.
     :param surf: SURF's settings.
+    :param masks: the pairs' crops (:func:`crop_masks`, ``(E, B, 2, L + 2w)``); ``None``: drawn here.
     :return: ``(loss, keep)``: ``lambda`` times the cross-entropy on the kept pseudo-labels,
         averaged over pairs and summed over members, and the ``(E, B)`` 0/1 mask of kept labels.
     """
     labels, keep = pseudo_labels(step_rewards, surf.crop, surf.tau)
-    cropped = step_rewards * crop_masks(step_rewards.shape[:3], centre_length, surf.crop, device=step_rewards.device)
+    if masks is None:
+        masks = crop_masks(step_rewards.shape[:3], centre_length, surf.crop, device=step_rewards.device)
+    cropped = step_rewards * masks
     log_p = th.log_softmax(cropped.sum(dim=-1), dim=-1)
     cross_entropy = -log_p.gather(-1, labels[..., None]).squeeze(-1)
     return surf.lam * (cross_entropy * keep).mean(dim=1).sum(), keep
