@@ -83,6 +83,7 @@ def test_expert_in_both_halves_matches_the_expert_alone(env_id):
 
 def test_sanity_band_brackets_the_random_ai_below_the_expert_half():
     band = team_sanity_band("MAHalfCheetah", n_episodes=1)
+    assert set(band["expert_ai"]) == {"mean", "std"}  # no success rate: the env reports no is_success
     expert_return = oracle_provenance("halfcheetah_seed0")["eval_return_mean"]
     assert abs(band["expert_ai"]["mean"] - expert_return) <= 0.1 * expert_return
     assert band["random_ai"]["mean"] < 0.5 * band["expert_ai"]["mean"]

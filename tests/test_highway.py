@@ -228,3 +228,5 @@ def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor():
 
     band = team_sanity_band("MAHighwayRight", n_episodes=2)
     assert set(band) == {"random_ai"} and band["random_ai"]["mean"] < 0  # a random AI car leaves the road
+    # The env reports is_success, so the band gives the success rate: a random AI car never overtakes.
+    assert set(band["random_ai"]) == {"mean", "std", "success_rate"} and band["random_ai"]["success_rate"] == 0.0
