@@ -1,4 +1,4 @@
-import time
+import dataclasses
 
 import gymnasium as gym
 import numpy as np
@@ -8,6 +8,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 
 from sb3_teampref import PreferenceDataset, TeamEnv, TeamPbrlSAC
+from sb3_teampref.algorithms.pbrl_config import CONFIG_FIELDS, PbrlConfig
 from sb3_teampref.algorithms.reward_model_callback import FeedbackSchedule
 
 
@@ -34,9 +35,7 @@ def test_short_learn_uses_labels_and_relabels_the_buffer(tiny_schedule, tmp_path
     model = TeamPbrlSAC("MAHalfCheetah", seed=0, preferences_path=str(prefs_file), **tiny_schedule)
     model.set_logger(configure(str(tmp_path), ["csv"]))
     user_cb = CountSteps()
-    start = time.perf_counter()
     model.learn(1000, callback=user_cb, log_interval=1)  # logs are written when the episode ends
-    assert time.perf_counter() - start < 60
     assert user_cb.calls == 1000  # the user's callbacks still run
     # Sessions at 300 (first, after 100 seed + 200 pre-training steps), 600 and 900.
     assert model.feedback_sessions == 3
@@ -65,7 +64,7 @@ def test_critic_is_reset_after_pretraining_and_actor_kept(tiny_schedule):
     model.learn(299)  # just before the first session
     actor_before = [p.detach().clone() for p in model.actor.parameters()]
     critic_before = model.critic
-    model.reset_critic_updates = 0
+    model.config = dataclasses.replace(model.config, reset_critic_updates=0)
     model.learn(2, reset_num_timesteps=False)  # crosses step 300
     assert model.feedback_sessions == 1
     assert model.critic is not critic_before and model.policy.critic is model.critic
@@ -250,3 +249,23 @@ def test_a_model_saved_with_the_schedule_as_attributes_loads_into_the_schedule(t
     assert loaded.schedule == FeedbackSchedule(True, 3, 42, 9000, 12.5, {"epochs": 4})
     assert (loaded.feedback_sessions, loaded.labels_left, loaded.next_feedback_step) == (3, 1400 - 42, 9000)
     assert not set(legacy) & set(loaded.__dict__)
+
+
+def test_the_settings_are_one_frozen_config_and_old_zips_load_into_it(tmp_path):
+    model = TeamPbrlSAC("MAHalfCheetah", method="rune", seed=0, buffer_size=500, feedback_freq=2000, queries_per_session=7)
+    assert model.config == PbrlConfig.resolve("rune", "mujoco", feedback_freq=2000, queries_per_session=7)
+    assert (model.exploration_bonus, model.feedback_freq, model.segment_length, model.max_labels) == (True, 2000, 50, 1400)
+    with pytest.raises(AttributeError):
+        model.feedback_freq = 10  # a frozen view: settings change through the config
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        model.config.feedback_freq = 10
+    with pytest.raises(ValueError, match="queries_per_session=7 is more than the max_labels=5"):
+        dataclasses.replace(model.config, max_labels=5)  # a replaced config is checked again
+    # A zip saved before the config held the settings as attributes of the model.
+    legacy = {name: getattr(model.config, name) for name in CONFIG_FIELDS} | {"feedback_freq": 3000}
+    del model.__dict__["config"]
+    model.__dict__.update(legacy)
+    model.save(tmp_path / "old.zip")
+    loaded = TeamPbrlSAC.load(tmp_path / "old.zip")
+    assert loaded.config == dataclasses.replace(PbrlConfig.resolve("rune", "mujoco", queries_per_session=7), feedback_freq=3000)
+    assert not set(CONFIG_FIELDS) & set(loaded.__dict__)

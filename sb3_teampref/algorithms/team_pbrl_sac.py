@@ -9,6 +9,7 @@ their relabeling in :class:`~sb3_teampref.data.buffers.TeamReplayBuffer`.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import inspect
 import warnings
@@ -27,6 +28,14 @@ from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.fast_sac import FastSAC
+from sb3_teampref.algorithms.pbrl_config import (
+    CONFIG_FIELDS,
+    METHOD_SEGMENT_LENGTH,
+    METHODS,
+    PBRL_DEFAULTS,
+    PbrlConfig,
+    check_positive_int,
+)
 from sb3_teampref.algorithms.reward_model_callback import FeedbackSchedule, RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
@@ -39,37 +48,7 @@ from sb3_teampref.humans.policies import HumanPolicySpec
 from sb3_teampref.rewards.reward_model import RewardEnsemble
 from sb3_teampref.rewards.surf import SurfConfig
 
-__all__ = ["METHODS", "PBRL_DEFAULTS", "TeamPbrlSAC"]
-
-#: PbRL methods as switches on PEBBLE's backbone (paper section 6.4): RUNE adds the ensemble's
-#: reward std as an exploration bonus, SURF semi-supervised learning with temporal cropping.
-#: The switches can also be set one by one, e.g. both for RUNE + SURF.
-METHODS: dict[str, dict[str, bool]] = {
-    "pebble": {"exploration_bonus": False, "semi_supervised": False},
-    "rune": {"exploration_bonus": True, "semi_supervised": False},
-    "surf": {"exploration_bonus": False, "semi_supervised": True},
-}
-#: Method-specific segment lengths (paper, Tables 7 and 8, MA Highway); else Table 6's.
-METHOD_SEGMENT_LENGTH: dict[tuple[str, str], int] = {("surf", "highway"): 15, ("rune", "highway"): 20}
-
-#: The paper's Table 6 PEBBLE schedule, per domain family.
-PBRL_DEFAULTS: dict[str, dict[str, int]] = {
-    "mujoco": {
-        "segment_length": 50,
-        "feedback_freq": 10_000,
-        "queries_per_session": 14,
-        "max_labels": 1400,
-        "unsupervised_steps": 5000,
-    },
-    "highway": {
-        "segment_length": 30,
-        "feedback_freq": 500,
-        "queries_per_session": 25,
-        "max_labels": 800,
-        "unsupervised_steps": 1000,
-    },
-}
-
+__all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "TeamPbrlSAC"]
 
 #: Attributes that held the schedule's state before :class:`FeedbackSchedule` -> its fields.
 _LEGACY_SCHEDULE = {
@@ -80,12 +59,6 @@ _LEGACY_SCHEDULE = {
     "feedback_seconds": "seconds",
     "last_session_stats": "last_session",
 }
-
-
-def _check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None:
-    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and (value >= 0 if allow_zero else value > 0)
-    if not ok:
-        raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} integer, got {value!r}")
 
 
 class TeamPbrlSAC(FastSAC):
@@ -223,45 +196,30 @@ class TeamPbrlSAC(FastSAC):
             human_policies, access_budget = spec.kwargs.get("human_policies"), spec.kwargs.get("access_budget")
         if self.team_env_id in DOMAINS:
             domain_human_policies(self.team_env_id, human_policies)  # e.g. "flexible" on a one-oracle domain
-        if method not in METHODS:
-            raise ValueError(f"Unknown method {method!r}; choose one of {sorted(METHODS)}")
-        if not (isinstance(rune_beta0, (int, float)) and rune_beta0 >= 0):
-            raise ValueError(f"rune_beta0 must be a number >= 0, got {rune_beta0!r}")
-        if not (isinstance(rune_decay, (int, float)) and 0 <= rune_decay < 1):
-            raise ValueError(f"rune_decay must be in [0, 1), got {rune_decay!r}")
-        surf = SurfConfig(mu=surf_mu, tau=surf_tau, lam=surf_lambda, crop=surf_crop, unlabeled_per_query=surf_unlabeled_per_query)
-        semi = bool(METHODS[method]["semi_supervised"] if semi_supervised is None else semi_supervised)
         family = DOMAINS[self.team_env_id].family if self.team_env_id in DOMAINS else "mujoco"
-        schedule = dict(PBRL_DEFAULTS[family])
-        if (method, family) in METHOD_SEGMENT_LENGTH:
-            schedule["segment_length"] = METHOD_SEGMENT_LENGTH[(method, family)]
-        given = dict(
+        surf = SurfConfig(mu=surf_mu, tau=surf_tau, lam=surf_lambda, crop=surf_crop, unlabeled_per_query=surf_unlabeled_per_query)
+        config = PbrlConfig.resolve(
+            method,
+            family,
+            exploration_bonus=exploration_bonus,
+            semi_supervised=semi_supervised,
+            surf=surf,
             segment_length=segment_length,
             feedback_freq=feedback_freq,
             queries_per_session=queries_per_session,
             max_labels=max_labels,
             unsupervised_steps=unsupervised_steps,
+            rune_beta0=rune_beta0,
+            rune_decay=rune_decay,
+            ensemble_size=ensemble_size,
+            reward_learning_rate=reward_learning_rate,
+            reward_batch_size=reward_batch_size,
+            reward_epochs=reward_epochs,
+            query_window=query_window,
+            state_entropy_k=state_entropy_k,
+            reset_critic_updates=reset_critic_updates,
         )
-        schedule.update({k: v for k, v in given.items() if v is not None})
-        for name in ("segment_length", "feedback_freq", "queries_per_session", "max_labels"):
-            _check_positive_int(name, schedule[name])
-        _check_positive_int("unsupervised_steps", schedule["unsupervised_steps"], allow_zero=True)
-        for name, value in (
-            ("ensemble_size", ensemble_size),
-            ("reward_batch_size", reward_batch_size),
-            ("reward_epochs", reward_epochs),
-        ):
-            _check_positive_int(name, value)
-        _check_positive_int("state_entropy_k", state_entropy_k)
-        _check_positive_int("reset_critic_updates", reset_critic_updates, allow_zero=True)
-        _check_positive_int("learning_starts", learning_starts, allow_zero=True)
-        if semi and schedule["segment_length"] <= surf.crop:
-            raise ValueError(f"segment_length={schedule['segment_length']} must exceed surf_crop={surf.crop} for SURF's crops")
-        if schedule["queries_per_session"] > schedule["max_labels"]:
-            raise ValueError(
-                f"queries_per_session={schedule['queries_per_session']} is more than the "
-                f"max_labels={schedule['max_labels']} labels left"
-            )
+        check_positive_int("learning_starts", learning_starts, allow_zero=True)
         if replay_buffer_class is not None and not issubclass(replay_buffer_class, TeamReplayBuffer):
             raise TypeError(f"replay_buffer_class must subclass TeamReplayBuffer, got {replay_buffer_class.__name__}")
         sampler = make_query_sampler(query_sampler)
@@ -272,10 +230,6 @@ class TeamPbrlSAC(FastSAC):
         self.human_after_budget = human_after_budget or "random"
         if builds_env and human_model_kwargs and self.human_after_budget != "bc":
             raise ValueError(f"human_model_kwargs={human_model_kwargs} apply only with human_after_budget='bc'")
-        if query_window is not None:
-            _check_positive_int("query_window", query_window)
-        if not (isinstance(reward_learning_rate, (int, float)) and reward_learning_rate > 0):
-            raise ValueError(f"reward_learning_rate must be a number > 0, got {reward_learning_rate!r}")
         if preferences_path is not None and (Path(preferences_path).is_dir() or not Path(preferences_path).parent.is_dir()):
             raise ValueError(
                 f"preferences_path={str(preferences_path)!r} must be a file in an existing folder (the labels are written there)"
@@ -283,8 +237,7 @@ class TeamPbrlSAC(FastSAC):
         if builds_env:
             env = self._make_team_env()
         try:
-            stored_length = schedule["segment_length"] + (2 * surf.crop if semi else 0)
-            action_split = self._check_env(env, stored_length) if env is not None else None
+            action_split = self._check_env(env, config.stored_segment_length) if env is not None else None
             #: The human's action box (the human model's output range).
             self.human_action_space: gym.spaces.Box | None = None
             if env is not None:
@@ -300,24 +253,11 @@ class TeamPbrlSAC(FastSAC):
             self.human_model: HumanModel | None = None
             self.last_human_model_fit: HumanModelFit | None = None
 
-            for key, value in schedule.items():
-                setattr(self, key, int(value))
-            self.method = method
-            self.exploration_bonus = bool(
-                METHODS[method]["exploration_bonus"] if exploration_bonus is None else exploration_bonus
-            )
-            self.rune_beta0, self.rune_decay = float(rune_beta0), float(rune_decay)
-            self.semi_supervised, self.surf = semi, surf
+            #: The preference-learning settings, resolved and checked (frozen; saved with the model).
+            self.config = config
             self.unlabeled: PreferenceDataset | None = None
-            self.ensemble_size = int(ensemble_size)
-            self.reward_learning_rate = float(reward_learning_rate)
-            self.reward_batch_size = int(reward_batch_size)
-            self.reward_epochs = int(reward_epochs)
             self.query_sampler = sampler
             self.teacher = teacher_obj
-            self.query_window = query_window
-            self.state_entropy_k = int(state_entropy_k)
-            self.reset_critic_updates = int(reset_critic_updates)
             self.preferences_path = preferences_path
             self.fast_update = bool(fast_update)
             self.action_split = action_split
@@ -437,6 +377,10 @@ class TeamPbrlSAC(FastSAC):
         return splits[0]
 
     def _setup_model(self) -> None:
+        # A model saved before the settings were one PbrlConfig kept them as attributes.
+        legacy_config = {name: self.__dict__.pop(name) for name in CONFIG_FIELDS if name in self.__dict__}
+        if legacy_config:
+            self.config = dataclasses.replace(self.config, **legacy_config)
         # A model saved before the schedule was one dataclass kept its counters as attributes.
         legacy = {new: self.__dict__.pop(old) for old, new in _LEGACY_SCHEDULE.items() if old in self.__dict__}
         if legacy:
@@ -515,12 +459,12 @@ class TeamPbrlSAC(FastSAC):
     @property
     def margin(self) -> int:
         """Steps stored at each end of a segment beyond the labelled centre: SURF's ``w``, else 0."""
-        return self.surf.crop if self.semi_supervised else 0
+        return self.config.margin
 
     @property
     def stored_segment_length(self) -> int:
         """Steps per stored segment: ``segment_length + 2 * margin``."""
-        return self.segment_length + 2 * self.margin
+        return self.config.stored_segment_length
 
     @property
     def labels_left(self) -> int:
@@ -670,3 +614,12 @@ class TeamPbrlSAC(FastSAC):
                 warnings.simplefilter("ignore")
                 model.set_env(model._make_team_env(n_envs=model.n_envs), force_reset=force_reset)
         return model
+
+
+def _config_view(name: str) -> property:
+    return property(lambda self: getattr(self.config, name), doc=f"``model.config.{name}`` (read-only: see :class:`PbrlConfig`).")
+
+
+# The settings read as attributes, as before they were one config: model.segment_length, ...
+for _name in CONFIG_FIELDS:
+    setattr(TeamPbrlSAC, _name, _config_view(_name))

@@ -1,0 +1,198 @@
+"""``PbrlConfig``: TeamPbrlSAC's preference-learning settings, resolved and checked once.
+
+:class:`~sb3_teampref.TeamPbrlSAC` takes its settings as keyword arguments, as every SB3
+algorithm does (RL Zoo's YAML and ``-params`` pass them so). It resolves them once, with the
+method's presets and the domain family's Table 6 schedule, into one frozen
+:class:`PbrlConfig`, ``model.config``, saved with the model. The model's attributes of the same
+names (``model.segment_length``, ``model.feedback_freq``, ...) read it. To change a setting of
+a built model, replace the config: ``model.config = dataclasses.replace(model.config, ...)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from sb3_teampref.rewards.surf import SurfConfig
+
+__all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "PbrlConfig"]
+
+#: PbRL methods as switches on PEBBLE's backbone (paper section 6.4): RUNE adds the ensemble's
+#: reward std as an exploration bonus, SURF semi-supervised learning with temporal cropping.
+#: The switches can also be set one by one, e.g. both for RUNE + SURF.
+METHODS: dict[str, dict[str, bool]] = {
+    "pebble": {"exploration_bonus": False, "semi_supervised": False},
+    "rune": {"exploration_bonus": True, "semi_supervised": False},
+    "surf": {"exploration_bonus": False, "semi_supervised": True},
+}
+#: Method-specific segment lengths (paper, Tables 7 and 8, MA Highway); else Table 6's.
+METHOD_SEGMENT_LENGTH: dict[tuple[str, str], int] = {("surf", "highway"): 15, ("rune", "highway"): 20}
+
+#: The paper's Table 6 PEBBLE schedule, per domain family.
+PBRL_DEFAULTS: dict[str, dict[str, int]] = {
+    "mujoco": {
+        "segment_length": 50,
+        "feedback_freq": 10_000,
+        "queries_per_session": 14,
+        "max_labels": 1400,
+        "unsupervised_steps": 5000,
+    },
+    "highway": {
+        "segment_length": 30,
+        "feedback_freq": 500,
+        "queries_per_session": 25,
+        "max_labels": 800,
+        "unsupervised_steps": 1000,
+    },
+}
+
+
+def check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None:
+    """Raise a ``ValueError`` naming ``name`` unless ``value`` is a positive (or, with
+    ``allow_zero``, non-negative) integer."""
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} integer, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PbrlConfig:
+    """TeamPbrlSAC's preference-learning settings (the arguments of the same names).
+
+    :param method: ``"pebble"``, ``"rune"`` or ``"surf"`` (:data:`METHODS`).
+    :param exploration_bonus: RUNE's bonus on or off.
+    :param semi_supervised: SURF's semi-supervised learning with temporal cropping on or off.
+    :param surf: SURF's settings.
+    :param rune_beta0: RUNE's initial bonus weight ``beta_0``.
+    :param rune_decay: RUNE's decay ``rho``.
+    :param segment_length: steps per queried segment.
+    :param feedback_freq: env steps between feedback sessions.
+    :param queries_per_session: queries per session.
+    :param max_labels: total label budget.
+    :param unsupervised_steps: PEBBLE pre-training steps after the seed phase.
+    :param ensemble_size: reward-model ensemble members.
+    :param reward_learning_rate: reward-model Adam learning rate.
+    :param reward_batch_size: labelled pairs per reward-model step.
+    :param reward_epochs: max reward-model epochs per session.
+    :param query_window: queries come from the most recent ``query_window`` transitions
+        (``None``: 100 episodes, resolved by the callback from the env's time limit).
+    :param state_entropy_k: the k of the k-NN state entropy.
+    :param reset_critic_updates: gradient steps right after the critic reset.
+    """
+
+    method: str
+    exploration_bonus: bool
+    semi_supervised: bool
+    surf: SurfConfig
+    segment_length: int
+    feedback_freq: int
+    queries_per_session: int
+    max_labels: int
+    unsupervised_steps: int
+    rune_beta0: float = 0.05
+    rune_decay: float = 1e-5
+    ensemble_size: int = 3
+    reward_learning_rate: float = 3e-4
+    reward_batch_size: int = 128
+    reward_epochs: int = 50
+    query_window: int | None = None
+    state_entropy_k: int = 5
+    reset_critic_updates: int = 100
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"Unknown method {self.method!r}; choose one of {sorted(METHODS)}")
+        if not (isinstance(self.rune_beta0, (int, float)) and self.rune_beta0 >= 0):
+            raise ValueError(f"rune_beta0 must be a number >= 0, got {self.rune_beta0!r}")
+        if not (isinstance(self.rune_decay, (int, float)) and 0 <= self.rune_decay < 1):
+            raise ValueError(f"rune_decay must be in [0, 1), got {self.rune_decay!r}")
+        for name in ("segment_length", "feedback_freq", "queries_per_session", "max_labels"):
+            check_positive_int(name, getattr(self, name))
+        check_positive_int("unsupervised_steps", self.unsupervised_steps, allow_zero=True)
+        for name in ("ensemble_size", "reward_batch_size", "reward_epochs", "state_entropy_k"):
+            check_positive_int(name, getattr(self, name))
+        check_positive_int("reset_critic_updates", self.reset_critic_updates, allow_zero=True)
+        if self.semi_supervised and self.segment_length <= self.surf.crop:
+            raise ValueError(f"segment_length={self.segment_length} must exceed surf_crop={self.surf.crop} for SURF's crops")
+        if self.queries_per_session > self.max_labels:
+            raise ValueError(
+                f"queries_per_session={self.queries_per_session} is more than the max_labels={self.max_labels} labels left"
+            )
+        if self.query_window is not None:
+            check_positive_int("query_window", self.query_window)
+        if not (isinstance(self.reward_learning_rate, (int, float)) and self.reward_learning_rate > 0):
+            raise ValueError(f"reward_learning_rate must be a number > 0, got {self.reward_learning_rate!r}")
+        # Checked: store plain Python numbers (Optuna and numpy hand over numpy scalars).
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, (bool, np.bool_)):
+                object.__setattr__(self, f.name, bool(value))
+            elif isinstance(value, (int, np.integer)):
+                object.__setattr__(self, f.name, int(value))
+            elif isinstance(value, (float, np.floating)):
+                object.__setattr__(self, f.name, float(value))
+
+    @classmethod
+    def resolve(
+        cls,
+        method: str,
+        family: str,
+        *,
+        exploration_bonus: bool | None = None,
+        semi_supervised: bool | None = None,
+        surf: SurfConfig | None = None,
+        segment_length: int | None = None,
+        feedback_freq: int | None = None,
+        queries_per_session: int | None = None,
+        max_labels: int | None = None,
+        unsupervised_steps: int | None = None,
+        **settings: Any,
+    ) -> PbrlConfig:
+        """The config of ``method`` on a domain ``family`` (``"mujoco"`` or ``"highway"``).
+
+        :param exploration_bonus: ``None``: the method's preset (:data:`METHODS`).
+        :param semi_supervised: ``None``: the method's preset.
+        :param surf: SURF's settings (default: Table 7's).
+        :param segment_length: ``None``: the method's segment length on that family
+            (:data:`METHOD_SEGMENT_LENGTH`), else Table 6's (:data:`PBRL_DEFAULTS`); likewise
+            ``feedback_freq``, ``queries_per_session``, ``max_labels`` and ``unsupervised_steps``.
+        :param settings: the other fields, as given.
+        """
+        if method not in METHODS:
+            raise ValueError(f"Unknown method {method!r}; choose one of {sorted(METHODS)}")
+        schedule = dict(PBRL_DEFAULTS[family])
+        if (method, family) in METHOD_SEGMENT_LENGTH:
+            schedule["segment_length"] = METHOD_SEGMENT_LENGTH[(method, family)]
+        given = dict(
+            segment_length=segment_length,
+            feedback_freq=feedback_freq,
+            queries_per_session=queries_per_session,
+            max_labels=max_labels,
+            unsupervised_steps=unsupervised_steps,
+        )
+        schedule.update({k: v for k, v in given.items() if v is not None})
+        preset = METHODS[method]
+        return cls(
+            method=method,
+            exploration_bonus=bool(preset["exploration_bonus"] if exploration_bonus is None else exploration_bonus),
+            semi_supervised=bool(preset["semi_supervised"] if semi_supervised is None else semi_supervised),
+            surf=surf or SurfConfig(),
+            **schedule,
+            **settings,
+        )
+
+    @property
+    def margin(self) -> int:
+        """Steps stored at each end of a segment beyond the labelled centre: SURF's ``w``, else 0."""
+        return self.surf.crop if self.semi_supervised else 0
+
+    @property
+    def stored_segment_length(self) -> int:
+        """Steps per stored segment: ``segment_length + 2 * margin``."""
+        return self.segment_length + 2 * self.margin
+
+
+#: The config's field names: the model attributes that read ``model.config``.
+CONFIG_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(PbrlConfig))
