@@ -40,8 +40,6 @@ TASKS = ("Right", "Left", "Middle")
 
 
 def rule_sets() -> dict[str, dict]:
-    from sb3_teampref.envs.highway import STEERING_RANGE
-
     wide = np.pi / 4  # highway-env's ContinuousAction.STEERING_RANGE
     return {
         "highway-env": {
@@ -52,15 +50,13 @@ def rule_sets() -> dict[str, dict]:
                 "action_config": {"type": "ContinuousAction", "steering_range": [-wide, wide]},
             },
         },
-        "MA Highway": {"_steering": STEERING_RANGE[1]},
+        "MA Highway": {},  # the package's defaults
     }
 
 
 def _steering_limit(config: dict) -> float:
     from sb3_teampref.envs.highway import STEERING_RANGE
 
-    if "_steering" in config:
-        return float(config["_steering"])
     action = config.get("action", {}).get("action_config", {})
     return float(action.get("steering_range", STEERING_RANGE)[1])
 
@@ -120,7 +116,7 @@ def run(task: str, config: dict, driver: str, episodes: int) -> dict:
     import sb3_teampref  # noqa: F401  (registers the base envs)
     from sb3_teampref.envs.highway import TeamHighwayEnv
 
-    env = gym.make(f"sb3_teampref/HighwayOvertake{task}-v0", config={k: v for k, v in config.items() if k != "_steering"})
+    env = gym.make(f"sb3_teampref/HighwayOvertake{task}-v0", config=config)
     env.action_space.seed(0)
     base: TeamHighwayEnv = env.unwrapped
     scripted = scripted_driver(_steering_limit(config))

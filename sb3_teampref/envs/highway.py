@@ -288,7 +288,7 @@ class TeamHighwayEnv(HighwayEnv):
     lowest reward of Table 5) at every step until the 30 s end, so every episode lasts 150
     steps and a crash is the worst outcome. With a crash that ends the episode, Table 5's
     negative rewards make crashing at once (``-1``) better than trailing the human (``-0.5``
-    per step, about ``-66`` over an episode): SAC on the team reward learns to crash.
+    per step, about ``-67`` over an episode of zero actions): SAC on the team reward learned to crash.
     ``config={"crash_terminal": True}`` restores highway-env's rule.
 
     The road has barriers (an addition; ``config={"offroad_crash": False}`` removes them): a
