@@ -295,3 +295,42 @@ def test_claims_are_inconclusive_when_the_cis_overlap(tmp_path):
     claims = {c.number: c for c in evaluate_claims(spec, collect_results(spec, out), band)}
     assert claims[2].verdict == "inconclusive"
     assert claims[1].verdict == "not measured"
+
+
+def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
+    spec = load_spec(
+        tiny_spec(
+            tmp_path,
+            envs=["MAHalfCheetah-v0"],
+            conditions=["specified", "partial_access", "partial_access_bc"],
+            seeds=[0, 1, 2],
+            references=[],
+        )
+    )
+    out = tmp_path / "out"
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    finals = {"specified": [900, 910, 920], "partial_access": [300, 310, 320], "partial_access_bc": [700, 720, 740]}
+    for condition, returns in finals.items():
+        for seed, final in enumerate(returns):
+            _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", [final], [500])
+    _fake_cell(out, "MAHalfCheetah-v0/partial_access_bc/pebble/seed_3", [0], [500])  # not in the spec: ignored
+    from sb3_teampref.experiments.report import bc_gap_closed, collect_results
+
+    (row,) = bc_gap_closed(spec, collect_results(spec, out))
+    assert row["gap_closed"] == pytest.approx((720 - 310) / (910 - 310))  # 0.683
+    low, high = row["gap_closed_ci95"]
+    assert 0.5 < low < row["gap_closed"] < high < 1.0
+    assert row["verdict"] == "met" and row["seeds"]["partial_access_bc"] == [0, 1, 2]
+    # A cloned human no better than random actions closes none of it, and misses the target.
+    for seed, final in enumerate(finals["partial_access"]):
+        (out / f"MAHalfCheetah-v0/partial_access_bc/pebble/seed_{seed}/evaluations.json").write_text(
+            json.dumps([{"timestep": 500, "return_mean": final + 5 * (seed - 1), "return_std": 1.0}])
+        )
+    (row,) = bc_gap_closed(spec, collect_results(spec, out))
+    assert abs(row["gap_closed"]) < 0.05 and row["gap_closed_ci95"][1] < 0.5 and row["verdict"] == "not met"
+    (tmp_path / "report").mkdir()
+    (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
+    names = {p.name for p in write_report(spec, out, tmp_path / "report")}
+    assert {"human_model_gap.json", "figure4.png", "claims.md"} <= names
+    text = (tmp_path / "report" / "claims.md").read_text()
+    assert "## Beyond the paper: a behaviour-cloned human after the budget" in text and "| not met |" in text

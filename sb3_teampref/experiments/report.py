@@ -9,7 +9,10 @@
 * ``figure5.png/.pdf``: a panel per env, the methods under Specified Orchestration;
 * ``aggregate.png/.pdf``: the IQM and 95% stratified-bootstrap CIs (``rliable``) of the final
   normalised score per method and condition;
-* ``claims.md``: per claim of the paper, the numbers measured, their CIs, the scale, a verdict.
+* ``claims.md``: per claim of the paper, the numbers measured, their CIs, the scale, a verdict;
+  and, where the grid has ``partial_access_bc`` with ``partial_access`` and ``specified``, the
+  share of the gap that the behaviour-cloned human closes (:func:`bc_gap_closed`, beyond the
+  paper), also as ``human_model_gap.json``.
 
 The normalised score is 0 for a random AI agent with the default human and 1 for the expert's
 own AI half with it (the team sanity band, :func:`~sb3_teampref.evaluation.team_sanity_band`);
@@ -35,9 +38,11 @@ from sb3_teampref.experiments.cell import CELL_FILES, read_json
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec
 
 __all__ = [
+    "BC_GAP_TARGET",
     "NEAR_OPTIMAL",
     "RESULT_COLUMNS",
     "Claim",
+    "bc_gap_closed",
     "claims_markdown",
     "collect_results",
     "evaluate_claims",
@@ -66,11 +71,16 @@ RESULT_COLUMNS = (
 )
 #: Claim 5's threshold: a normalised score of at least this is "near-optimal".
 NEAR_OPTIMAL = 0.9
-#: Figure 4's columns: the condition each one sets against Specified Orchestration.
+#: The share of the gap between random actions after the budget and full access that the
+#: behaviour-cloned human should close (issue 15's target).
+BC_GAP_TARGET = 0.5
+#: Figure 4's columns: the condition each one sets against Specified Orchestration; the last,
+#: beyond the paper, also draws ``partial_access`` (random actions after the budget), dashed.
 FIGURE4_COLUMNS = (
     ("flexible", "(a) Human Flexibility"),
     ("no_access", "(b) no access"),
     ("partial_access", "(c) partial access"),
+    ("partial_access_bc", "(d) partial access, cloned human after"),
 )
 _METHOD_COLORS = {"pebble": "tab:blue", "rune": "tab:red", "surf": "tab:green"}
 _REFERENCE = "sac"
@@ -208,6 +218,67 @@ def _mean_ci(values: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
             random_state=np.random.RandomState(seed),
         )
     return _estimate(point["d"][0], interval["d"][:, 0], len(values))
+
+
+def _ratio_ci(bc: np.ndarray, random: np.ndarray, full: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """``(mean(bc) - mean(random)) / (mean(full) - mean(random))`` and its 95% bootstrap CI.
+
+    The three conditions are independent runs, so each is resampled over its own seeds
+    (stratified bootstrap, :data:`_BOOTSTRAP_REPS` draws); a draw whose denominator is 0 is left out.
+    """
+    point = (bc.mean() - random.mean()) / (full.mean() - random.mean())
+    if min(len(bc), len(random), len(full)) < 2:
+        return float(point), float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+
+    def draw(x: np.ndarray) -> np.ndarray:
+        return x[rng.integers(0, len(x), size=(_BOOTSTRAP_REPS, len(x)))].mean(axis=1)
+
+    b, r, f = draw(bc), draw(random), draw(full)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = (b - r) / (f - r)
+    ratios = ratios[np.isfinite(ratios)]
+    low, high = np.percentile(ratios, [2.5, 97.5])
+    return float(point), float(low), float(high)
+
+
+def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
+    """The share of the gap that a behaviour-cloned human closes after the access budget.
+
+    Per env and method with finished ``partial_access_bc``, ``partial_access`` and ``specified``
+    cells: ``(bc - random) / (full - random)`` of the mean final returns, where *random* is
+    ``partial_access`` (random human actions after the budget, the paper) and *full* is
+    ``specified``; 0 means BC is no better than random actions, 1 that it matches full access.
+    The verdict on :data:`BC_GAP_TARGET`: *met* when the CI lies at or above it, *not met* when
+    below, *inconclusive* when it straddles it.
+    """
+    final = _final(df)
+    rows = []
+    conditions = ("partial_access_bc", "partial_access", "specified")
+    if not set(conditions) <= set(spec.conditions) or final.empty:
+        return rows
+    for env_id in spec.envs:
+        for method in spec.methods:
+            sub = final[(final.env_id == env_id) & (final.method == method)]
+            returns = {c: sub[sub.condition == c].sort_values("seed").return_mean.to_numpy(dtype=float) for c in conditions}
+            if any(len(v) == 0 for v in returns.values()):
+                continue
+            bc, random, full = (returns[c] for c in conditions)
+            est = _ratio_ci(bc, random, full)
+            verdict = "met" if est[1] >= BC_GAP_TARGET else "not met" if est[2] < BC_GAP_TARGET else "inconclusive"
+            rows.append(
+                {
+                    "env_id": env_id,
+                    "method": method,
+                    "seeds": {c: sub[sub.condition == c].seed.sort_values().tolist() for c in conditions},
+                    "final_return": {c: {"mean": float(v.mean()), "std": float(v.std())} for c, v in returns.items()},
+                    "gap_closed": est[0],
+                    "gap_closed_ci95": [est[1], est[2]],
+                    "target": BC_GAP_TARGET,
+                    "verdict": verdict if not np.isnan(est[1]) else "inconclusive (one seed: no CI)",
+                }
+            )
+    return rows
 
 
 def _verdict(a: tuple[float, float, float], b: tuple[float, float, float]) -> str:
@@ -425,6 +496,29 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
             lines.append("Not measured by this grid (the cells it needs are not in it, or not finished).")
         if c.note:
             lines += ["", c.note]
+    gap = bc_gap_closed(spec, df)
+    if gap:
+        lines += [
+            "",
+            "## Beyond the paper: a behaviour-cloned human after the budget",
+            "",
+            "The share of the gap between random human actions after the access budget (`partial_access`, the "
+            "paper) and full access (`specified`) that the cloned human closes (`partial_access_bc`): "
+            "(bc - random) / (full - random) of the mean final returns, with a 95% bootstrap CI (each condition "
+            f"resampled over its seeds). Target: at least {BC_GAP_TARGET:.0%}.",
+            "",
+            "| env | method | random after budget | cloned human after budget | full access | gap closed [95% CI] | target |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for row in gap:
+            r = row["final_return"]
+            cell = " | ".join(
+                f"{r[c]['mean']:.0f} ± {r[c]['std']:.0f} (n={len(row['seeds'][c])})"
+                for c in ("partial_access", "partial_access_bc", "specified")
+            )
+            low, high = row["gap_closed_ci95"]
+            ci = "" if np.isnan(low) else f" [{low:.0%}, {high:.0%}]"
+            lines.append(f"| {row['env_id']} | {row['method']} | {cell} | {row['gap_closed']:.0%}{ci} | {row['verdict']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -481,6 +575,8 @@ def plot_figure4(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], pat
                 color = _METHOD_COLORS.get(method)
                 plot_curves(ax, df, env_id, condition, method, color=color, label=f"{method}, {condition}")
                 plot_curves(ax, df, env_id, "specified", method, color=color, ls=":", label=f"{method}, specified")
+                if condition == "partial_access_bc":
+                    plot_curves(ax, df, env_id, "partial_access", method, color=color, ls="--", label=f"{method}, random after")
             if _REFERENCE in spec.references:
                 plot_curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
             _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
@@ -559,7 +655,12 @@ def render_report(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], re
     written += plot_aggregate(spec, df, bands, report_dir / "aggregate")
     claims = report_dir / "claims.md"
     claims.write_text(claims_markdown(spec, df, bands))
-    return [*written, claims]
+    written.append(claims)
+    gap = bc_gap_closed(spec, df)
+    if gap:
+        (report_dir / "human_model_gap.json").write_text(json.dumps(gap, indent=1) + "\n")
+        written.append(report_dir / "human_model_gap.json")
+    return written
 
 
 def write_report(spec: ExperimentSpec, out: str | Path, report_dir: str | Path | None = None) -> list[Path]:
