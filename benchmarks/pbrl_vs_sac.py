@@ -156,7 +156,7 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
         "torch_threads": 1,
     }
     if algo != "sac":
-        result["labels"] = len(model.preferences)
+        result["labels"] = model.preferences.n_labelled
         result["last_session"] = model.last_session_stats
         result["feedback_seconds"] = model.feedback_seconds  # queries + reward training + relabeling
     return result

@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     model.learn(args.steps, progress_bar=not args.no_progress_bar, log_interval=None)
     mean, std = model.evaluate_team(n_eval_episodes=args.eval_episodes)
     print(
-        f"{model.team_env_id}: {len(model.preferences)} labels used; "
+        f"{model.team_env_id}: {model.preferences.n_labelled} labels used; "
         f"evaluated team return {mean:.1f} +/- {std:.1f} over {args.eval_episodes} episodes (oracle human, full access)"
     )
     if args.save:

@@ -78,15 +78,33 @@ def test_teacher_input_errors_name_the_value():
         ScriptedTeacher(eps_skip=1.5)
 
 
-def test_skipped_queries_count_against_the_label_budget(tiny_schedule):
+def test_skipped_queries_are_stored_as_nan_and_count_against_the_label_budget(tiny_schedule, tmp_path):
+    given = []
+
     def skip_every_other(queries):
         labels = (queries.true_rewards.sum(-1)[:, 1] > queries.true_rewards.sum(-1)[:, 0]).astype(np.float32)
         labels[::2] = np.nan
+        given.append(labels)
         return labels
 
-    model = TeamPbrlSAC("MAHalfCheetah", seed=0, teacher=skip_every_other, **tiny_schedule)
+    schedule = {**tiny_schedule, "max_labels": 12}
+    model = TeamPbrlSAC(
+        "MAHalfCheetah", seed=0, teacher=skip_every_other, preferences_path=str(tmp_path / "labels.npz"), **schedule
+    )
     model.learn(700)  # sessions at 300 and 600
-    assert model.labels_queried == 16 and len(model.preferences) == 8 and model.labels_left == 16
+    # B-Pref's budget counts queries asked: the four skips of the first session leave 4 queries for the second
+    assert [len(labels) for labels in given] == [8, 4]
+    assert model.labels_queried == 12 and model.labels_left == 0
+    # every query is stored, in the order asked, a skip as NaN; the reward model trained on the 6 labels
+    assert len(model.preferences) == 12 and model.preferences.n_labelled == 6
+    np.testing.assert_array_equal(model.preferences.labels, np.concatenate(given))
+    np.testing.assert_array_equal(model.preferences.session, [0] * 8 + [1] * 4)
+    assert model.last_session_stats["labels"] == 6
+    np.testing.assert_array_equal(PreferenceDataset.load(tmp_path / "labels.npz").labels, np.concatenate(given))
+    model.save(tmp_path / "model.zip")
+    loaded = TeamPbrlSAC.load(tmp_path / "model.zip")
+    np.testing.assert_array_equal(loaded.preferences.labels, model.preferences.labels)
+    assert loaded.labels_left == 0
 
 
 def test_equal_labels_train_the_reward_model_towards_a_coin_flip():

@@ -57,18 +57,61 @@ def test_reward_model_learns_separable_preferences():
     assert model.predict(obs, pairs.joint_actions).shape == (n, 2, length)
 
 
-def test_reward_model_early_stops_and_skipped_labels_are_dropped():
+def test_reward_model_early_stops_with_skipped_queries_stored_as_nan():
     rng = np.random.default_rng(1)
     obs = rng.normal(size=(64, 2, 5, 2)).astype(np.float32)
     pairs = make_pairs(obs[..., 0], obs)
     labels = OracleTeacher(seed=0).label(pairs)
-    labels[:4] = np.nan  # a teacher that skipped four queries
+    labels[[0, 9, 30, 63]] = np.nan  # a teacher that skipped four queries
     dataset = PreferenceDataset(5, 2, 1)
     dataset.add(pairs, labels, session=0)
-    assert len(dataset) == 60
+    assert len(dataset) == 64 and dataset.n_labelled == 60  # every query is kept, in order
+    np.testing.assert_array_equal(dataset.labels, labels)
+    np.testing.assert_array_equal(np.flatnonzero(~dataset.labelled), [0, 9, 30, 63])
     stats = RewardEnsemble(2, 1).train_on(dataset, max_epochs=200)
     assert stats["accuracy"] > 0.97
     assert stats["epochs"] < 200
+
+
+def _trained(dataset, surf=None, unlabeled=None):
+    th.manual_seed(3)
+    model = RewardEnsemble(2, 1, batch_size=16)
+    stats = model.train_on(dataset, max_epochs=4, early_stop_accuracy=1.1, surf=surf, unlabeled=unlabeled)
+    return stats, [p.detach().clone() for p in model.parameters()]
+
+
+def test_a_skipped_query_reaches_no_loss_pebble_or_surf():
+    import pytest
+
+    from sb3_teampref.rewards.surf import SurfConfig
+
+    rng = np.random.default_rng(2)
+    for margin, surf in ((0, None), (2, SurfConfig(mu=1, crop=2))):
+        length = 6 + 2 * margin
+        obs = rng.normal(size=(41, 2, length, 2)).astype(np.float32)
+        pairs = make_pairs(obs[..., 0], obs)
+        pairs.margin = margin
+        labels = OracleTeacher(seed=0).label(pairs)
+        labels[[3, 17, 40]] = np.nan  # three skipped queries
+        with_skips, without = PreferenceDataset(length, 2, 1, margin), PreferenceDataset(length, 2, 1, margin)
+        with_skips.add(pairs, labels, session=0)
+        kept = ~np.isnan(labels)
+        without.add(pairs[kept], labels[kept], session=0)
+        unlabeled = None
+        if surf is not None:  # SURF's pseudo-labelled pairs are their own dataset, all NaN by design
+            unlabeled = PreferenceDataset(length, 2, 1, margin)
+            extra = SegmentPairs(
+                obs[:20, ::-1], pairs.joint_actions[:20], obs[:20, ::-1, :, 1], pairs.buffer_indices[:20], margin
+            )
+            unlabeled.add(extra, None, session=0)
+        stats_a, params_a = _trained(with_skips, surf, unlabeled)
+        stats_b, params_b = _trained(without, surf, unlabeled)
+        assert stats_a == stats_b and all(np.isfinite(v) for v in stats_a.values())
+        assert all(th.equal(a, b) for a, b in zip(params_a, params_b, strict=True)), f"margin {margin}"
+    skipped = PreferenceDataset(4, 2, 1)
+    skipped.add(make_pairs(np.zeros((2, 2, 4), np.float32)), np.array([np.nan, np.nan]), session=0)
+    with pytest.raises(ValueError, match=r"No labelled preferences.*its 2 queries were all skipped"):
+        RewardEnsemble(2, 1).train_on(skipped)
 
 
 def test_a_label_outside_0_half_1_nan_is_refused_and_nothing_is_stored():
@@ -84,7 +127,7 @@ def test_a_label_outside_0_half_1_nan_is_refused_and_nothing_is_stored():
         ds.add(pairs, np.array([1.0, 0.0]), session=0)
     assert len(ds) == 0
     ds.add(pairs, np.array([1.0, np.nan, 0.5]), session=0)
-    assert ds.labels.tolist() == [1.0, 0.5]
+    np.testing.assert_array_equal(ds.labels, [1.0, np.nan, 0.5])  # a skip is kept, where it was asked
 
 
 def test_loading_a_truncated_or_foreign_label_file_names_the_file(tmp_path):
@@ -103,6 +146,23 @@ def test_loading_a_truncated_or_foreign_label_file_names_the_file(tmp_path):
             PreferenceDataset.load(tmp_path / name)
     np.testing.assert_array_equal(PreferenceDataset.load(tmp_path / "labels.npz").labels, ds.labels)
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary file left
+
+
+def test_a_label_file_keeps_skips_as_nan_and_old_files_without_them_load(tmp_path):
+    ds = PreferenceDataset(4, 2, 1)
+    ds.add(make_pairs(np.ones((4, 2, 4), np.float32)), np.array([0.0, np.nan, 1.0, 0.5]), session=0)
+    ds.add(make_pairs(np.ones((2, 2, 4), np.float32)), np.array([np.nan, np.nan]), session=1)
+    ds.save(tmp_path / "labels.npz")
+    loaded = PreferenceDataset.load(tmp_path / "labels.npz")
+    np.testing.assert_array_equal(loaded.labels, [0.0, np.nan, 1.0, 0.5, np.nan, np.nan])
+    np.testing.assert_array_equal(loaded.session, [0, 0, 0, 0, 1, 1])
+    assert (len(loaded), loaded.n_labelled) == (6, 3)
+    # a file written before skips were kept (and before the margin was): its labels only, no NaN
+    old = {key: getattr(ds, key)[ds.labelled] for key in ("observations", "joint_actions", "true_rewards", "labels", "session")}
+    np.savez_compressed(tmp_path / "old.npz", **old)
+    loaded = PreferenceDataset.load(tmp_path / "old.npz")
+    np.testing.assert_array_equal(loaded.labels, [0.0, 1.0, 0.5])
+    assert (len(loaded), loaded.n_labelled, loaded.margin) == (3, 3, 0)
 
 
 def test_a_save_killed_midway_keeps_the_previous_label_file(tmp_path):

@@ -210,9 +210,19 @@ def test_the_critic_reset_keeps_sb3s_features_extractor_sharing(share, tiny_sche
     )
 
 
+def oracle_that_skips_the_second_query(queries):
+    """The oracle's labels, with each session's second query skipped (``NaN``)."""
+    returns = queries.true_rewards.sum(-1)
+    labels = (returns[:, 1] > returns[:, 0]).astype(np.float32)
+    labels[1] = np.nan
+    return labels
+
+
 def test_labels_given_after_the_last_save_are_recovered_on_resume(tiny_schedule, tmp_path):
     labels_file = tmp_path / "labels.npz"
-    model = TeamPbrlSAC("MAHalfCheetah", seed=0, preferences_path=str(labels_file), **tiny_schedule)
+    model = TeamPbrlSAC(
+        "MAHalfCheetah", seed=0, preferences_path=str(labels_file), teacher=oracle_that_skips_the_second_query, **tiny_schedule
+    )
     model.learn(700)  # sessions at 300 and 600
     model.save(tmp_path / "checkpoint.zip")
     model.save_replay_buffer(tmp_path / "buffer.pkl")
@@ -222,8 +232,9 @@ def test_labels_given_after_the_last_save_are_recovered_on_resume(tiny_schedule,
     resumed = TeamPbrlSAC.load(tmp_path / "checkpoint.zip")
     resumed.load_replay_buffer(tmp_path / "buffer.pkl")
     assert (resumed.feedback_sessions, len(resumed.preferences), resumed.next_feedback_step) == (2, 16, 900)
-    assert resumed.recover_labels(labels_file) == 8
+    assert resumed.recover_labels(labels_file) == 8  # the skip included: the file holds it as NaN
     np.testing.assert_array_equal(resumed.preferences.labels, model.preferences.labels)
+    assert np.isnan(resumed.preferences.labels[[1, 9, 17]]).all() and resumed.preferences.n_labelled == 21
     assert (resumed.feedback_sessions, resumed.labels_queried, resumed.next_feedback_step) == (3, 24, 1200)
     n = resumed.replay_buffer.n_stored
     expected = resumed.reward_model.predict(

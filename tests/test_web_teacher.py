@@ -1,4 +1,4 @@
-"""WebTeacher: scene replay, the labelling server, and a person's clicks in headless Chromium."""
+"""WebTeacher: scene replay, the labelling server, and a person's clicks in headless Chromium and Firefox."""
 
 from __future__ import annotations
 
@@ -7,9 +7,11 @@ import json
 import os
 import re
 import shutil
+import subprocess
 import threading
 import time
 import urllib.parse
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -23,6 +25,22 @@ from sb3_teampref.feedback.web import MAX_BODY_BYTES
 from sb3_teampref.zoo.config import ZooConfigError, check_entry
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
+#: A quiet test profile for Firefox: Marionette on a free port (Firefox writes it to the
+#: profile's ``MarionetteActivePort``), no first-run page, nothing sent over the network.
+FIREFOX_PREFS = {
+    "marionette.port": 0,
+    "browser.shell.checkDefaultBrowser": False,
+    "browser.startup.homepage_override.mstone": "ignore",
+    "browser.aboutwelcome.enabled": False,
+    "datareporting.policy.dataSubmissionEnabled": False,
+    "toolkit.telemetry.reportingpolicy.firstRun": False,
+    "app.update.disabledForTesting": True,
+    "network.captive-portal-service.enabled": False,
+    "network.connectivity-service.enabled": False,
+    "browser.safebrowsing.update.enabled": False,
+    "extensions.update.enabled": False,
+}
 #: One small session: 4 queries of 10 steps at step 30; training ends at step 40.
 WEB_SCHEDULE = dict(
     learning_starts=30,
@@ -289,7 +307,7 @@ def test_server_security_and_input_validation(tmp_path):
                 assert post_label(teacher, {"session": 0, "query": 0, "label": 0})[0] == 409
         learner.join(60)
         assert learner.error is None and not learner.is_alive()
-        np.testing.assert_array_equal(model.preferences.labels, [1.0, 0.5, 0.0])
+        np.testing.assert_array_equal(model.preferences.labels, [1.0, 0.5, np.nan, 0.0])  # in query order
         assert post_label(teacher, {"session": 0, "query": 0, "label": 1})[:1] == (409,)  # closed
     finally:
         teacher.close()
@@ -304,7 +322,8 @@ def test_timeout_turns_unanswered_queries_into_skips(tmp_path):
         assert learner.error is None
     finally:
         teacher.close()
-    assert model.labels_queried == 4 and model.preferences.labels.tolist() == [1.0]
+    assert model.labels_queried == 4 and model.preferences.n_labelled == 1
+    np.testing.assert_array_equal(model.preferences.labels, [np.nan, np.nan, 1.0, np.nan])
     records = read_journal(tmp_path)
     assert [r["event"] for r in records] == ["session", "label", "timeout"]
     assert records[2]["queries"] == [0, 1, 3] and records[2]["session"] == 0
@@ -323,19 +342,100 @@ def test_a_first_session_with_every_query_skipped_keeps_pre_training_and_asks_ag
     assert calls == [4] and not model.feedback_started and model.next_feedback_step == 40
     assert model.replay_buffer.reward_source.uses_state_entropy and model.labels_queried == 4
     model.learn(10, reset_num_timesteps=False)
-    assert calls == [4, 4] and model.feedback_started and len(model.preferences) == 4
+    assert calls == [4, 4] and model.feedback_started and model.preferences.n_labelled == 4
+    np.testing.assert_array_equal(model.preferences.labels, [np.nan] * 4 + [0.0] * 4)
     assert not model.replay_buffer.reward_source.uses_state_entropy
     assert model.feedback_sessions == 2 and model.labels_left == 0
 
 
-# ---------------------------------------------------------------------- a person in Chromium
-@pytest.fixture
-def chromium():
+# ---------------------------------------------------------------------- a person in a browser
+class Browser:
+    """The labelling page in a real headless browser, as a person uses it.
+
+    selenium (Chromium) and Marionette (Firefox) share WebDriver's element commands
+    (``find_element("id", ...)``, ``.text``, ``.click()``, ``.send_keys()``, ``execute_script``,
+    ``refresh``); the subclasses differ in opening a page and a tab.
+    """
+
+    name = ""
+
+    def __init__(self, driver, errors: tuple[type[BaseException], ...]):
+        self.driver, self.errors = driver, errors
+
+    def open(self, url: str) -> None:
+        raise NotImplementedError
+
+    def new_tab(self) -> None:
+        """Open a new tab, make it current, close the old one."""
+        raise NotImplementedError
+
+    def element(self, element_id: str):
+        return self.driver.find_element("id", element_id)
+
+    def text(self, element_id: str) -> str:
+        return self.element(element_id).text
+
+    def body(self):
+        return self.driver.find_element("tag name", "body")
+
+    def script(self, source: str):
+        return self.driver.execute_script(source)
+
+    def reload(self) -> None:
+        self.driver.refresh()
+
+    def until(self, predicate, what: str) -> None:
+        """Wait up to 60 s for ``predicate()``; the page may be between two loads meanwhile."""
+
+        def holds():
+            try:
+                return predicate()
+            except self.errors:
+                return False
+
+        wait_for(holds, 60.0, what)
+
+
+class Chromium(Browser):
+    name = "chromium"
+
+    def open(self, url: str) -> None:
+        self.driver.get(url)
+
+    def new_tab(self) -> None:
+        old = self.driver.current_window_handle
+        self.driver.switch_to.new_window("tab")
+        new = self.driver.current_window_handle
+        self.driver.switch_to.window(old)
+        self.driver.close()
+        self.driver.switch_to.window(new)
+
+
+class Firefox(Browser):
+    name = "firefox"
+
+    def open(self, url: str) -> None:
+        self.driver.navigate(url)
+
+    def new_tab(self) -> None:
+        old = self.driver.current_window_handle
+        new = self.driver.open(type="tab", focus=True)["handle"]
+        self.driver.close()  # the current window: the old tab
+        self.driver.switch_to_window(new)
+        assert self.driver.window_handles == [new] and new != old
+
+
+def _missing(what: str) -> None:
+    if os.environ.get("CI"):
+        pytest.fail(f"{what} must be installed (.ci/run installs it)")
+    pytest.skip(f"needs {what}")
+
+
+def _chromium():
     if not (CHROMIUM and CHROMEDRIVER):
-        if os.environ.get("CI"):
-            pytest.fail("chromium and chromedriver must be installed (.ci/run installs them)")
-        pytest.skip("needs Debian's chromium and chromium-driver")
+        _missing("Debian's chromium and chromium-driver")
     from selenium import webdriver
+    from selenium.common.exceptions import WebDriverException
     from selenium.webdriver.chrome.service import Service
 
     options = webdriver.ChromeOptions()
@@ -343,41 +443,98 @@ def chromium():
     for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1000,700"):
         options.add_argument(argument)
     driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
-    yield driver
-    driver.quit()
+    try:
+        yield Chromium(driver, (WebDriverException,))
+    finally:
+        driver.quit()
 
 
-def label_in_chromium(chromium, tmp_path, answer, interrupt):
+def _firefox(profile):
+    """Firefox without geckodriver: it speaks Marionette itself, and Mozilla's
+    ``marionette_driver`` is the client (Debian has no geckodriver)."""
+    if not FIREFOX:
+        _missing("Debian's firefox-esr")
+    with warnings.catch_warnings():  # mozrunner's Android emulator support, unused here, imports telnetlib
+        warnings.filterwarnings("ignore", "'telnetlib' is deprecated", DeprecationWarning)
+        from marionette_driver.errors import MarionetteException
+        from marionette_driver.marionette import Marionette
+
+    profile.mkdir()
+    (profile / "user.js").write_text("".join(f"user_pref({json.dumps(k)}, {json.dumps(v)});\n" for k, v in FIREFOX_PREFS.items()))
+    command = [FIREFOX, "--headless", "--marionette", "--no-remote", "--profile", str(profile), "--window-size=1000,700"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    driver = None
+    try:
+        port_file = profile / "MarionetteActivePort"
+
+        def started():
+            if process.poll() is not None:
+                raise AssertionError(f"{FIREFOX} exited with {process.returncode} before Marionette listened")
+            return port_file.exists() and port_file.read_text().strip()
+
+        port = wait_for(started, 60.0, "Firefox's Marionette port")
+        driver = Marionette(host="127.0.0.1", port=int(port))
+        driver.start_session()
+        yield Firefox(driver, (MarionetteException,))
+    finally:
+        if driver is not None and driver.session is not None:
+            driver.delete_session()
+        process.terminate()
+        try:
+            process.wait(15)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait(5)
+
+
+@pytest.fixture(params=["chromium", "firefox"])
+def browser(request, tmp_path):
+    """Headless Chromium (selenium + Debian's chromium-driver) or Firefox (Marionette)."""
+    if request.param == "chromium":
+        yield from _chromium()
+    else:
+        yield from _firefox(tmp_path / "firefox-profile")
+
+
+def label_in_browser(browser, tmp_path, answer, interrupt):
     """A whole session of 4 queries labelled in the page: ``answer(i)`` gives query i's answer
-    (Left, Right, Equal, Skip in turn), ``interrupt()`` comes after the second; checks all."""
-    from selenium.webdriver.common.by import By
-    from selenium.webdriver.support.ui import WebDriverWait
-
+    (Left, Right, Equal, Skip in turn), ``interrupt(url)`` comes after the second; checks all."""
     teacher, model, learner = train_with_web_teacher(tmp_path / "web", timeout=120, preferences_path=str(tmp_path / "labels.npz"))
-    wait = WebDriverWait(chromium, 60, poll_frequency=0.05)
-
-    def text(element_id):
-        return chromium.find_element(By.ID, element_id).text
 
     def shows(query):  # "Query i of n", both segments loaded, the buttons live
-        def ready(driver):
-            return (
-                text("progress") == f"Query {query + 1} of 4"
-                and driver.find_element(By.TAG_NAME, "body").get_attribute("data-query") == str(query)
-                and driver.find_element(By.ID, "btn-left").is_enabled()
-            )
-
-        wait.until(ready)
+        browser.until(
+            lambda: (
+                browser.text("progress") == f"Query {query + 1} of 4"
+                and browser.body().get_attribute("data-query") == str(query)
+                and browser.element("btn-left").is_enabled()
+            ),
+            f"query {query} on the page",
+        )
 
     def answered():
         return [r["label"] for r in read_journal(tmp_path / "web") if r["event"] == "label"]
 
     try:
-        chromium.get(teacher.url)
+        browser.open(teacher.url)
+        agent = browser.script("return navigator.userAgent")
+        assert ("Firefox/" in agent, "Chrome/" in agent) == (browser.name == "firefox", browser.name == "chromium"), agent
         shows(0)
-        assert text("session") == "(session 0)"
-        assert text("task") == "Task: " + DOMAINS["MAHalfCheetah-v0"].description
-        assert chromium.execute_script("return document.getElementById('left').width") == 320
+        assert browser.text("session") == "(session 0)"
+        assert browser.text("task") == "Task: " + DOMAINS["MAHalfCheetah-v0"].description
+        assert browser.script("return document.getElementById('left').width") == 320
+        # the segments play: both canvases show a frame (every pixel drawn, not one colour), and the step moves on
+        for side in ("left", "right"):
+            drawn, colours = browser.script(
+                f"const d = document.getElementById('{side}').getContext('2d').getImageData(0, 0, 320, 240).data;"
+                "let opaque = 0; const seen = new Set();"
+                "for (let i = 0; i < d.length; i += 4) {"
+                "  opaque += d[i + 3] === 255; seen.add(d[i] * 65536 + d[i + 1] * 256 + d[i + 2]);"
+                "}"
+                "return [opaque, seen.size];"
+            )
+            assert drawn == 320 * 240 and colours > 50, (side, drawn, colours)
+        first = browser.text("step")
+        browser.until(lambda: browser.text("step") not in ("", first), "the segments to play")
         for query, expected in enumerate([0.0, 1.0, 0.5, "skip"]):
             answer(query)
             if query < 3:
@@ -387,50 +544,39 @@ def label_in_chromium(chromium, tmp_path, answer, interrupt):
                 interrupt(teacher.url)  # mid-session: nothing is lost, the page resumes at query 3
                 shows(2)
                 assert answered() == [0.0, 1.0]
-        wait.until(lambda _: text("progress").startswith("Session 0 done: 4 of 4 queries answered"))
+        browser.until(lambda: browser.text("progress").startswith("Session 0 done: 4 of 4 queries answered"), "the end")
         learner.join(60)
         assert learner.error is None and not learner.is_alive()
+        browser.open(teacher.url.split("?")[0])  # the page without its token
+        assert "403 Forbidden" in browser.body().text
     finally:
         teacher.close()
     assert answered() == [0.0, 1.0, 0.5, "skip"]
     assert model.labels_queried == 4
-    np.testing.assert_array_equal(model.preferences.labels, [0.0, 1.0, 0.5])  # a skip is not stored
-    np.testing.assert_array_equal(PreferenceDataset.load(tmp_path / "labels.npz").labels, [0.0, 1.0, 0.5])
+    # exactly the labels clicked, in query order, the skip as NaN
+    np.testing.assert_array_equal(model.preferences.labels, [0.0, 1.0, 0.5, np.nan])
+    np.testing.assert_array_equal(PreferenceDataset.load(tmp_path / "labels.npz").labels, [0.0, 1.0, 0.5, np.nan])
     segments = np.load(tmp_path / "web" / read_journal(tmp_path / "web")[0]["segments"])
-    np.testing.assert_array_equal(segments["observations"][:3], model.preferences.observations)
+    np.testing.assert_array_equal(segments["observations"], model.preferences.observations)
 
 
-def test_a_person_clicks_through_a_whole_session_in_chromium_and_reloads_midway(tmp_path, chromium):
-    from selenium.webdriver.common.by import By
-
+def test_a_person_clicks_through_a_whole_session_and_reloads_midway(tmp_path, browser):
     buttons = ["btn-left", "btn-right", "btn-equal", "btn-skip"]
-    label_in_chromium(
-        chromium,
+    label_in_browser(
+        browser,
         tmp_path,
-        answer=lambda query: chromium.find_element(By.ID, buttons[query]).click(),
-        interrupt=lambda _: chromium.refresh(),
+        answer=lambda query: browser.element(buttons[query]).click(),
+        interrupt=lambda _: browser.reload(),
     )
 
 
-def test_keys_1_2_3_0_answer_and_a_closed_tab_loses_nothing(tmp_path, chromium):
-    from selenium.webdriver.common.by import By
-
+def test_keys_1_2_3_0_answer_and_a_closed_tab_loses_nothing(tmp_path, browser):
     def reopen(url):  # close the tab, open the page in a new one
-        old = chromium.current_window_handle
-        chromium.switch_to.new_window("tab")
-        new = chromium.current_window_handle
-        chromium.switch_to.window(old)
-        chromium.close()
-        chromium.switch_to.window(new)
-        chromium.get(url)
+        browser.new_tab()
+        browser.open(url)
 
     keys = ["1", "2", "3", "0"]
-    label_in_chromium(
-        chromium,
-        tmp_path,
-        answer=lambda query: chromium.find_element(By.TAG_NAME, "body").send_keys(keys[query]),
-        interrupt=reopen,
-    )
+    label_in_browser(browser, tmp_path, answer=lambda query: browser.body().send_keys(keys[query]), interrupt=reopen)
 
 
 def test_a_request_without_the_token_gets_403_from_a_fresh_teacher(tmp_path):

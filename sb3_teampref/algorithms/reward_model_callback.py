@@ -208,7 +208,7 @@ class RewardModelCallback(BaseCallback):
     def _record_progress(self) -> None:
         """Record the running counters, so that every log row has them."""
         model = self.model
-        self.logger.record("pref/labels", len(model.preferences))
+        self.logger.record("pref/labels", model.preferences.n_labelled)
         self.logger.record("pref/labels_queried", model.labels_queried)
         self.logger.record("pref/sessions", model.feedback_sessions)
         if self._steps:
@@ -250,8 +250,9 @@ class RewardModelCallback(BaseCallback):
             return False  # no episode is long enough yet: try again after the next step
         picked = sampler.select(candidates.centre(), n_queries, reward_model, model.query_rng, model.preferences)
         queries = candidates[picked]
-        # 2. teacher: labels (of the centre) from the (simulated) human, stored at once;
-        #    skipped queries (NaN) still count against the label budget
+        # 2. teacher: labels (of the centre) from the (simulated) human, stored at once and in
+        #    order; a skipped query is stored with label NaN and counts against the label budget
+        #    (B-Pref's total_feedback), but no loss sees it
         if model.ep_info_buffer:
             recent = [episode["r"] for episode in list(model.ep_info_buffer)[-10:]]
             model.teacher.set_return_scale(float(np.mean(recent)), model.segment_length, self._episode_length)
@@ -271,7 +272,7 @@ class RewardModelCallback(BaseCallback):
         schedule.labels_queried += n_queries
         if model.preferences_path is not None:
             model.preferences.save(model.preferences_path)
-        if len(model.preferences) == 0:
+        if model.preferences.n_labelled == 0:
             # Every query so far was skipped (a person who did not answer, a web teacher's timeout):
             # nothing to train on yet, so pre-training goes on until a later session brings a label.
             schedule.seconds += time.perf_counter() - clock
@@ -316,7 +317,7 @@ class RewardModelCallback(BaseCallback):
         schedule.last_session = {
             **stats,
             "true_reward_corr": corr,
-            "labels": len(model.preferences),
+            "labels": model.preferences.n_labelled,
             "timestep": model.num_timesteps,
             "query_seconds": query_seconds,
             "reward_train_seconds": train_seconds,
@@ -324,7 +325,7 @@ class RewardModelCallback(BaseCallback):
         }
         if self.verbose >= 1:
             print(
-                f"[pref] step {model.num_timesteps}: session {model.feedback_sessions}, {len(model.preferences)} labels, "
+                f"[pref] step {model.num_timesteps}: session {model.feedback_sessions}, {model.preferences.n_labelled} labels, "
                 f"reward acc {stats['accuracy']:.3f} ({stats['epochs']} epochs), corr(r_hat, r) {corr:.3f}"
             )
         return True

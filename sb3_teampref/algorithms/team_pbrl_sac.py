@@ -534,21 +534,26 @@ class TeamPbrlSAC(FastSAC):
         ``preferences_path`` is written at every session, a checkpoint (``save``) only later, so
         a run killed in between resumes from a model without its last sessions' labels. This
         adds them to :attr:`preferences` (the file must start with the model's own labels),
-        counts them against the label budget, moves the schedule past their sessions, retrains
-        the reward model on every label and relabels the buffer. When the first session is among
-        them, pre-training ends here and the critic is reset (its ``reset_critic_updates`` are
-        left to SAC's regular updates). SURF's unlabeled pairs of those sessions are not in the
-        file and stay lost.
+        counts them against the label budget (skipped queries, stored with label ``NaN``,
+        included), moves the schedule past their sessions, retrains the reward model on every
+        label and relabels the buffer. When the first session with a label is among them,
+        pre-training ends here and the critic is reset (its ``reset_critic_updates`` are left to
+        SAC's regular updates); when every query so far was skipped, pre-training goes on, as
+        after such a session. SURF's unlabeled pairs of those sessions are not in the file and
+        stay lost.
 
         :param path: the label file (``preferences_path``).
-        :return: the number of labels recovered (0 when the file holds nothing new).
+        :return: the number of queries recovered, skipped ones included (0 when the file holds
+            nothing new).
         :raises ValueError: when the file's first labels are not this model's (another run).
         """
         saved, own = PreferenceDataset.load(path), self.preferences
         n = len(own)
         if len(saved) <= n:
             return 0
-        same_start = np.array_equal(saved.labels[:n], own.labels) and np.array_equal(saved.observations[:n], own.observations)
+        same_start = np.array_equal(saved.labels[:n], own.labels, equal_nan=True) and np.array_equal(
+            saved.observations[:n], own.observations
+        )
         if saved.margin != own.margin or saved.observations.shape[2:] != own.observations.shape[2:] or not same_start:
             raise ValueError(f"{path}: its first {n} labels are not this model's, so it is the label file of another run")
         sessions = len(np.unique(saved.session[n:]))
@@ -558,7 +563,10 @@ class TeamPbrlSAC(FastSAC):
         schedule.sessions += sessions
         if schedule.started:
             schedule.next_step += sessions * self.feedback_freq
-        else:  # the first session was among them: pre-training is over, the critic is reset
+        elif saved.n_labelled == 0:  # every query so far was skipped: pre-training goes on
+            schedule.next_step = max(schedule.next_step, self.num_timesteps) + sessions * self.feedback_freq
+            return len(saved) - n
+        else:  # the first session with a label was among them: pre-training is over, the critic is reset
             first = max(self.learning_starts + self.unsupervised_steps, self.num_timesteps)
             schedule.started, schedule.next_step = True, first + sessions * self.feedback_freq
             self.reset_critic()

@@ -3,7 +3,13 @@
 A *segment* is ``segment_length`` consecutive transitions of one episode: observations, joint
 actions (human + AI) and the true team rewards, which only the teacher looks at. A *query* is
 a pair of segments; the teacher's *label* is the index of the preferred one (0 or 1), 0.5 for
-"equally good".
+"equally good", ``NaN`` for a skipped query ("no label").
+
+The dataset keeps every query asked, skipped ones included (label ``NaN``), in the order they
+were asked: a person's skip is an answer too, and keeping it makes the label file a complete
+record of the sessions (and of the label budget they spent). The reward model trains on the
+labelled ones only (:attr:`PreferenceDataset.labelled`), as B-Pref, which drops skipped queries
+before they reach its label buffer.
 """
 
 from __future__ import annotations
@@ -69,8 +75,10 @@ class SegmentPairs:
 
 
 class PreferenceDataset:
-    """The labelled preference dataset ``D_h``; ``len()`` is the number of labels.
+    """The preference dataset ``D_h``: every query asked, in order, with its label.
 
+    ``len()`` is the number of queries stored, skipped ones (label ``NaN``) included;
+    :attr:`n_labelled` counts those with a label, the ones the reward model trains on.
     Arrays grow as labels arrive; everything is plain numpy, so the dataset pickles into
     ``model.save()`` and can be written on its own with :meth:`save` after every session.
     """
@@ -92,26 +100,37 @@ class PreferenceDataset:
     def __len__(self) -> int:
         return len(self.labels)
 
+    @property
+    def labelled(self) -> np.ndarray:
+        """``(len(self),)`` bool: which stored queries have a label (``False``: skipped, ``NaN``)."""
+        return ~np.isnan(self.labels)
+
+    @property
+    def n_labelled(self) -> int:
+        """The number of stored queries with a label: what the reward model trains on."""
+        return int(np.count_nonzero(self.labelled))
+
     def add(self, queries: SegmentPairs, labels: np.ndarray | None, session: int) -> None:
-        """Append labelled queries; entries whose label is ``NaN`` (skipped) are dropped.
+        """Append queries with their labels, in order; a skipped one keeps its label ``NaN``.
 
         ``labels=None`` stores the pairs unlabeled (label ``NaN``): SURF's unlabeled set.
         """
         if queries.margin != self.margin:
             raise ValueError(f"queries with margin {queries.margin} for a dataset with margin {self.margin}")
         if labels is None:
-            labels, keep = np.full(len(queries), np.nan, dtype=np.float32), np.ones(len(queries), dtype=bool)
+            labels = np.full(len(queries), np.nan, dtype=np.float32)
         else:
             labels = check_labels(labels, len(queries))
-            keep = ~np.isnan(labels)
-        self.observations = np.concatenate([self.observations, queries.observations[keep].astype(np.float32)])
-        self.joint_actions = np.concatenate([self.joint_actions, queries.joint_actions[keep].astype(np.float32)])
-        self.true_rewards = np.concatenate([self.true_rewards, queries.true_rewards[keep].astype(np.float32)])
-        self.labels = np.concatenate([self.labels, labels[keep]])
-        self.session = np.concatenate([self.session, np.full(int(keep.sum()), session, dtype=np.int64)])
+        self.observations = np.concatenate([self.observations, queries.observations.astype(np.float32)])
+        self.joint_actions = np.concatenate([self.joint_actions, queries.joint_actions.astype(np.float32)])
+        self.true_rewards = np.concatenate([self.true_rewards, queries.true_rewards.astype(np.float32)])
+        self.labels = np.concatenate([self.labels, labels])
+        self.session = np.concatenate([self.session, np.full(len(labels), session, dtype=np.int64)])
 
     def save(self, path: str | Path) -> None:
-        """Write the labels to an ``.npz`` (they stand for a person's time: keep them).
+        """Write the queries and labels to an ``.npz`` (they stand for a person's time: keep them).
+
+        Skipped queries are written with label ``NaN``, where they were asked.
 
         The write is atomic (:func:`~sb3_teampref.data.atomic.atomic_write`): a process killed
         during it leaves the previous file whole.
@@ -132,6 +151,8 @@ class PreferenceDataset:
     @classmethod
     def load(cls, path: str | Path) -> PreferenceDataset:
         """Read a dataset written by :meth:`save`.
+
+        Files written before skipped queries were kept hold no ``NaN`` label and load as they are.
 
         :raises ValueError: naming the file, when it is truncated, foreign or inconsistent.
         """

@@ -62,7 +62,8 @@ class QuerySampler(ABC):
         :param n: how many to keep.
         :param reward_model: the current reward ensemble.
         :param rng: the model's query random generator.
-        :param labelled: the pairs labelled so far (for diversity-based samplers).
+        :param labelled: the preference dataset so far; diversity-based samplers use its
+            labelled pairs (skipped ones are stored too, with label ``NaN``).
         """
 
 
@@ -160,8 +161,10 @@ class KCenterSampler(QuerySampler):
             scorer = DisagreementSampler if self.uncertainty == "disagreement" else EntropySampler
             pool = _top(scorer.scores(candidates, reward_model), max(n, len(candidates) // 2))
         centers = np.zeros((0, 1))
-        if labelled is not None and len(labelled):
-            stored, w = labelled.observations, labelled.margin  # SURF stores w more steps at each end
+        if labelled is not None and labelled.n_labelled:
+            # the labelled pairs are the centers (B-Pref's label buffer: skipped queries are not in it);
+            # SURF stores w more steps at each end
+            stored, w = labelled.observations[labelled.labelled], labelled.margin
             centers = _pair_states(stored[:, :, w : stored.shape[2] - w])
         return pool[k_center_greedy(_pair_states(candidates.observations[pool]), centers, n)]
 

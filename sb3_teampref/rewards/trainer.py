@@ -9,7 +9,9 @@ of the labels in batches of ``model.batch_size``; the loss is the soft Bradley-T
 cross-entropy over the sums of predicted rewards on the two segments of a pair, summed over
 members, and one Adam steps all of them; training stops once the training accuracy exceeds
 ``early_stop_accuracy``. SURF adds temporal crops and a semi-supervised term on confident
-pseudo-labels of unlabeled pairs.
+pseudo-labels of unlabeled pairs. Skipped queries (label ``NaN``) are left out before
+anything is drawn, so no loss ever sees them and a dataset with skips trains exactly as the
+same dataset without them (B-Pref never stores them).
 
 Each batch's gradient is accumulated over micro-batches of ``micro_batch`` pairs (the loss is
 a mean over pairs, so each micro-batch's mean is weighted by its share of the batch): the same
@@ -69,7 +71,8 @@ def train_reward_model(
     confident pseudo-labels of each member.
 
     :param model: the reward ensemble (its ``optimizer`` and ``batch_size`` are used).
-    :param preferences: the labelled dataset.
+    :param preferences: the preference dataset; only its labelled queries are trained on
+        (:attr:`~sb3_teampref.data.preferences.PreferenceDataset.labelled`).
     :param max_epochs: upper bound on epochs (B-Pref's ``reward_update``).
     :param early_stop_accuracy: stop once training accuracy exceeds this.
     :param surf: SURF's settings, or ``None`` for PEBBLE.
@@ -79,17 +82,25 @@ def train_reward_model(
     :return: ``{"loss", "accuracy", "epochs"}`` of the last epoch, plus
         ``"pseudo_label_share"`` (share of unlabeled pairs above ``tau``) with SURF.
     """
-    n = len(preferences)
+    labelled = preferences.labelled  # skipped queries (NaN) reach no loss
+    n = int(labelled.sum())
     if n == 0:
-        raise ValueError("No labelled preferences to train the reward model on")
+        skipped = f" (its {len(preferences)} queries were all skipped)" if len(preferences) else ""
+        raise ValueError(f"No labelled preferences to train the reward model on{skipped}")
     if surf is not None and preferences.margin != surf.crop:
         raise ValueError(f"SURF crops w={surf.crop} need segments stored with that margin, got margin {preferences.margin}")
     if not (isinstance(micro_batch, int) and micro_batch >= 1):
         raise ValueError(f"micro_batch must be a positive number of pairs, got {micro_batch!r}")
     device, members, batch_size = model.device, model.ensemble_size, model.batch_size
-    obs = th.as_tensor(preferences.observations, device=device)
-    acts = th.as_tensor(preferences.joint_actions, device=device)
-    labels = th.as_tensor(preferences.labels, device=device)
+    if n == len(preferences):
+        obs_np, acts_np, labels_np = preferences.observations, preferences.joint_actions, preferences.labels
+    else:
+        obs_np, acts_np, labels_np = (
+            a[labelled] for a in (preferences.observations, preferences.joint_actions, preferences.labels)
+        )
+    obs = th.as_tensor(obs_np, device=device)
+    acts = th.as_tensor(acts_np, device=device)
+    labels = th.as_tensor(labels_np, device=device)
     semi = surf is not None and unlabeled is not None and len(unlabeled) > 0
     if semi:
         u_obs = th.as_tensor(unlabeled.observations, device=device)

@@ -89,7 +89,7 @@ class CheckpointedRuns:
         )
         print(
             f"Resumed at step {model.num_timesteps} of {self.n_timesteps}: {model.feedback_sessions} sessions, "
-            f"{len(model.preferences)} labels, {model.labels_left} left"
+            f"{model.preferences.n_labelled} labels, {model.labels_left} left"
         )
         return model
 
