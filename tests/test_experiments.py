@@ -334,3 +334,46 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     assert {"human_model_gap.json", "figure4.png", "claims.md"} <= names
     text = (tmp_path / "report" / "claims.md").read_text()
     assert "## Beyond the paper: a behaviour-cloned human after the budget" in text and "| not met |" in text
+
+
+def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):
+    from stable_baselines3 import SAC
+
+    from sb3_teampref import FastSAC
+
+    spec = load_spec(tiny_spec(tmp_path, conditions=[], methods=[], references=["sac", "fastsac"]))
+    assert [c.key for c in spec.cells()] == ["MAHopper-v0/specified/sac/seed_0", "MAHopper-v0/specified/fastsac/seed_0"]
+    out = tmp_path / "out"
+    assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+    for name, cls in (("sac", SAC), ("fastsac", FastSAC)):
+        folder = out / f"MAHopper-v0/specified/{name}/seed_0"
+        assert json.loads((folder / CELL_FILES["result"]).read_text())["timestep"] == 500
+        assert type(cls.load(folder / CELL_FILES["model"])) is cls
+    with pytest.raises(ExperimentSpecError, match="conditions is empty"):
+        load_spec(tiny_spec(tmp_path, conditions=[], references=[]))
+
+
+def test_report_says_whether_fastsac_and_sac_learn_alike(tmp_path):
+    from sb3_teampref.experiments.report import collect_results, reference_agreement
+
+    spec = load_spec(tiny_spec(tmp_path, conditions=[], methods=[], seeds=[0, 1, 2], references=["sac", "fastsac"]))
+    out = tmp_path / "out"
+    finals = {"sac": [4000, 4600, 5200], "fastsac": [4300, 4700, 5000]}
+    for name, returns in finals.items():
+        for seed, final in enumerate(returns):
+            _fake_cell(out, f"MAHopper-v0/specified/{name}/seed_{seed}", [final / 2, final], [250, 500])
+    (row,) = reference_agreement(spec, collect_results(spec, out))
+    assert row["difference"] == pytest.approx(4666.67 - 4600, abs=0.01)
+    assert row["difference_ci95"][0] < 0 < row["difference_ci95"][1] and row["verdict"] == "agree within seed noise"
+    assert row["final_return"]["fastsac"] == {0: 4300, 1: 4700, 2: 5000}
+    for seed in range(3):  # FastSAC far below: the CI leaves 0
+        _write = out / f"MAHopper-v0/specified/fastsac/seed_{seed}" / CELL_FILES["evaluations"]
+        _write.write_text(json.dumps([{"timestep": 500, "return_mean": 1000.0 + seed, "return_std": 1.0}]))
+    (row,) = reference_agreement(spec, collect_results(spec, out))
+    assert row["difference_ci95"][1] < 0 and row["verdict"] == "fastsac lower"
+    band = {"MAHopper-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 5000.0, "std": 1.0}}}
+    (tmp_path / "report").mkdir()
+    (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
+    names = {p.name for p in write_report(spec, out, tmp_path / "report")}
+    assert {"references.png", "claims.md"} <= names
+    assert "| fastsac lower |" in (tmp_path / "report" / "claims.md").read_text()

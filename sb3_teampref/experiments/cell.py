@@ -4,7 +4,8 @@
 
 * TeamPbrlSAC with the profile's entry for the env, the spec's ``params``, the cell's method
   and the condition's human side; or, for the ``sac`` reference, SB3 SAC on the true team
-  reward with the default human and full access (the profile's SAC values only);
+  reward with the default human and full access (the profile's SAC values only), and for
+  ``fastsac`` the package's FastSAC the same way;
 * every ``eval_freq`` steps, the true team return with the real human and full access (and the
   success rate where the env reports ``is_success``);
 * a checkpoint after every evaluation and every feedback session: the model (with its reward
@@ -285,7 +286,7 @@ def _make_callback(
                     "return_mean": float(mean),
                     "return_std": float(std),
                     "success_rate": float(np.mean(ends)) if ends else None,
-                    "labels": len(preferences) if preferences is not None else None,
+                    "labels": preferences.n_labelled if preferences is not None else None,
                     "train_seconds": self.train_seconds(),
                     "wall_seconds": self.wall_seconds(),
                 }
@@ -326,25 +327,32 @@ def _make_callback(
     return CellCallback()
 
 
+def _reference_class(cell: Cell) -> type:
+    """The learner of a reference cell (:data:`~sb3_teampref.experiments.spec.REFERENCES`)."""
+    from stable_baselines3 import SAC
+
+    from sb3_teampref.algorithms.fast_sac import FastSAC
+
+    return {"sac": SAC, "fastsac": FastSAC}[cell.method]
+
+
 def _build_model(spec: ExperimentSpec, cell: Cell, hyperparams: dict[str, Any], folder: Path) -> Any:
     import gymnasium as gym
-    from stable_baselines3 import SAC
 
     kwargs = evaluate_zoo_strings(hyperparams)
     policy = _entry(spec, cell).get("policy", "MlpPolicy")
     env = gym.make(cell.env_id, **spec.env_kwargs(cell))
     if cell.is_reference:
-        return SAC(policy, env, seed=cell.seed, **kwargs)
+        return _reference_class(cell)(policy, env, seed=cell.seed, **kwargs)
     return TeamPbrlSAC(env, policy, seed=cell.seed, preferences_path=str(folder / CELL_FILES["labels"]), **kwargs)
 
 
 def _load_model(cell: Cell, folder: Path) -> Any:
     import gymnasium as gym
-    from stable_baselines3 import SAC
 
     checkpoint = folder / CELL_FILES["checkpoint"]
     if cell.is_reference:
-        model = SAC.load(checkpoint / "model.zip", env=gym.make(cell.env_id))
+        model = _reference_class(cell).load(checkpoint / "model.zip", env=gym.make(cell.env_id))
     else:
         model = TeamPbrlSAC.load(checkpoint / "model.zip")
         model.preferences_path = str(folder / CELL_FILES["labels"])
@@ -427,7 +435,7 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
         }
         if not cell.is_reference:
             result.update(
-                labels=len(model.preferences),
+                labels=model.preferences.n_labelled,
                 feedback_sessions=model.feedback_sessions,
                 feedback_seconds=model.feedback_seconds,
                 last_session=model.last_session_stats,

@@ -12,7 +12,9 @@
 * ``claims.md``: per claim of the paper, the numbers measured, their CIs, the scale, a verdict;
   and, where the grid has ``partial_access_bc`` with ``partial_access`` and ``specified``, the
   share of the gap that the behaviour-cloned human closes (:func:`bc_gap_closed`, beyond the
-  paper), also as ``human_model_gap.json``.
+  paper), also as ``human_model_gap.json``;
+* where the grid has both references, ``sac`` and ``fastsac``: whether FastSAC learns as SB3's
+  SAC does (:func:`reference_agreement`, in ``claims.md`` and ``references.png/.pdf``).
 
 The normalised score is 0 for a random AI agent with the default human and 1 for the expert's
 own AI half with it (the team sanity band, :func:`~sb3_teampref.evaluation.team_sanity_band`);
@@ -52,6 +54,8 @@ __all__ = [
     "plot_curves",
     "plot_figure4",
     "plot_figure5",
+    "plot_references",
+    "reference_agreement",
     "render_report",
     "sanity_bands",
     "write_report",
@@ -281,6 +285,55 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     return rows
 
 
+def _difference_ci(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """``mean(a) - mean(b)`` of independent runs and its 95% bootstrap CI (each resampled over its seeds)."""
+    point = float(a.mean() - b.mean())
+    if min(len(a), len(b)) < 2:
+        return point, float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    draws = [x[rng.integers(0, len(x), size=(_BOOTSTRAP_REPS, len(x)))].mean(axis=1) for x in (a, b)]
+    low, high = np.percentile(draws[0] - draws[1], [2.5, 97.5])
+    return point, float(low), float(high)
+
+
+def reference_agreement(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
+    """FastSAC against SB3's SAC, both on the true team reward: do they learn alike?
+
+    Per env with finished ``fastsac`` and ``sac`` reference cells: the final returns per seed,
+    and ``fastsac - sac`` of their means with a 95% bootstrap CI. *Agree within seed noise*
+    when the CI holds 0; otherwise the sign says which learned better.
+    """
+    final = _final(df)
+    rows: list[dict[str, Any]] = []
+    if not {"sac", "fastsac"} <= set(spec.references) or final.empty:
+        return rows
+    for env_id in spec.envs:
+        sub = final[(final.env_id == env_id) & (final.condition == "specified")]
+        runs = {m: sub[sub.method == m].sort_values("seed") for m in ("fastsac", "sac")}
+        if any(r.empty for r in runs.values()):
+            continue
+        returns = {m: r.return_mean.to_numpy(dtype=float) for m, r in runs.items()}
+        est = _difference_ci(returns["fastsac"], returns["sac"])
+        if np.isnan(est[1]):
+            verdict = "inconclusive (one seed: no CI)"
+        elif est[1] <= 0 <= est[2]:
+            verdict = "agree within seed noise"
+        else:
+            verdict = "fastsac higher" if est[1] > 0 else "fastsac lower"
+        rows.append(
+            {
+                "env_id": env_id,
+                "final_return": {m: dict(zip(r.seed.tolist(), returns[m].tolist(), strict=True)) for m, r in runs.items()},
+                "mean": {m: float(v.mean()) for m, v in returns.items()},
+                "std": {m: float(v.std()) for m, v in returns.items()},
+                "difference": est[0],
+                "difference_ci95": [est[1], est[2]],
+                "verdict": verdict,
+            }
+        )
+    return rows
+
+
 def _verdict(a: tuple[float, float, float], b: tuple[float, float, float]) -> str:
     """``a > b``: holds when a's CI lies above b's, does not hold when below, else inconclusive."""
     if a[1] > b[2]:
@@ -496,6 +549,28 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
             lines.append("Not measured by this grid (the cells it needs are not in it, or not finished).")
         if c.note:
             lines += ["", c.note]
+    agreement = reference_agreement(spec, df)
+    if agreement:
+        lines += [
+            "",
+            "## FastSAC against SB3's SAC",
+            "",
+            "Both on the true team reward with the default human and full access, the same hyperparameters. "
+            "Difference: fastsac - sac of the mean final returns, with a 95% bootstrap CI (each resampled over "
+            "its seeds).",
+            "",
+            "| env | SB3 SAC per seed | FastSAC per seed | SB3 SAC | FastSAC | difference [95% CI] | verdict |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for row in agreement:
+            per_seed = [", ".join(f"{v:.0f}" for v in row["final_return"][m].values()) for m in ("sac", "fastsac")]
+            means = [f"{row['mean'][m]:.0f} ± {row['std'][m]:.0f}" for m in ("sac", "fastsac")]
+            low, high = row["difference_ci95"]
+            ci = "" if np.isnan(low) else f" [{low:.0f}, {high:.0f}]"
+            lines.append(
+                f"| {row['env_id']} | {per_seed[0]} | {per_seed[1]} | {means[0]} | {means[1]} | "
+                f"{row['difference']:.0f}{ci} | {row['verdict']} |"
+            )
     gap = bc_gap_closed(spec, df)
     if gap:
         lines += [
@@ -611,6 +686,27 @@ def plot_figure5(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], pat
     return _save(fig, path)
 
 
+def plot_references(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
+    """A panel per env: the reference learners' curves (SB3 SAC and FastSAC), when the grid has both."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not {"sac", "fastsac"} <= set(spec.references):
+        return []
+    fig, axes = plt.subplots(1, len(spec.envs), figsize=(4.2 * len(spec.envs), 3.4), squeeze=False)
+    for ax, env_id in zip(axes[0], spec.envs, strict=True):
+        plot_curves(ax, df, env_id, "specified", "sac", color="gray", label="SB3 SAC")
+        plot_curves(ax, df, env_id, "specified", "fastsac", color="tab:purple", ls="--", label="FastSAC")
+        _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
+        ax.set_title(f"{env_id}: true team reward", fontsize=9)
+        ax.set_xlabel("env steps")
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("true team return (real human)")
+    return _save(fig, path)
+
+
 def plot_aggregate(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
     """IQM and 95% CIs of the final normalised score per method and condition (rliable)."""
     import matplotlib
@@ -653,6 +749,7 @@ def render_report(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], re
     written += plot_figure4(spec, df, bands, report_dir / "figure4")
     written += plot_figure5(spec, df, bands, report_dir / "figure5")
     written += plot_aggregate(spec, df, bands, report_dir / "aggregate")
+    written += plot_references(spec, df, bands, report_dir / "references")
     claims = report_dir / "claims.md"
     claims.write_text(claims_markdown(spec, df, bands))
     written.append(claims)

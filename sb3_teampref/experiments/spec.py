@@ -12,6 +12,7 @@ A spec (``zoo_configs/experiments/*.yml``) names the grid's axes and its scale::
     profile: paper           # cpu, paper, or a hyperparameter file
     params: {max_labels: 500}  # overrides the profile's entries, as -params does
     references: [sac]        # SB3 SAC on the true team reward, default human, full access
+                             # (fastsac: the package's FastSAC, the same way)
 
 A *cell* is one training: one env x condition x method x seed (:class:`Cell`). The paper's
 experimental conditions have names (:data:`CONDITIONS`); a condition may also be a mapping of
@@ -64,9 +65,12 @@ CONDITIONS: dict[str, dict[str, dict[str, Any]]] = {
         "highway": {"access_budget": 0.5, "human_after_budget": "bc"},
     },
 }
-#: Reference learners a spec may add (``references: [sac]``): SB3 SAC on the true team reward,
-#: with the default human and full access; one cell per env and seed.
-REFERENCES = ("sac",)
+#: Reference learners a spec may add (``references: [sac]``), on the true team reward with the
+#: default human and full access; one cell per env and seed: ``sac`` is SB3's SAC, ``fastsac``
+#: the package's :class:`~sb3_teampref.algorithms.fast_sac.FastSAC` (the same update, faster;
+#: a spec with both measures that they learn alike). A spec of references only may leave
+#: ``conditions`` and ``methods`` empty.
+REFERENCES = ("sac", "fastsac")
 
 _SPEC_KEYS = {
     "description": str,
@@ -283,7 +287,8 @@ def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> 
     for key in _REQUIRED:
         if key not in data:
             raise ExperimentSpecError(f"{where}: missing key {key!r}")
-        if not data[key] and key != "n_timesteps":
+        only_references = key in ("conditions", "methods") and data.get("references")
+        if not data[key] and key != "n_timesteps" and not only_references:
             raise ExperimentSpecError(f"{where}: {key} is empty")
     envs = [_check_env_id(e, where) for e in data["envs"]]
     if len(set(envs)) != len(envs):
