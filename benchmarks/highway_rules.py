@@ -14,10 +14,11 @@ Three centralised drivers of both cars, 20 seeded episodes each:
 
 * ``zero``: zero actions (both cars keep lane and speed);
 * ``random``: uniform random joint actions;
-* ``scripted``: a hand-written controller of both cars: the human car follows IDM at 15 m/s
-  in its lane until the AI car has passed, the AI car moves to the preferred lane, passes at
-  up to 35 m/s and merges back ahead. It reads the simulator's state, not the observation: it
-  shows that the task can be solved by a controller of both cars, and is no human of the study.
+* ``scripted``: :class:`~sb3_teampref.humans.drivers.ScriptedTeamDriver`, a hand-written
+  controller of both cars: the human car follows IDM at 15 m/s in its lane until the AI car
+  has passed, the AI car moves to the preferred lane, passes at up to 35 m/s and merges back
+  ahead. It reads the simulator's state, not the observation: it shows that the task can be
+  solved by a controller of both cars, and is no human of the study.
 
 Usage::
 
@@ -54,76 +55,21 @@ def rule_sets() -> dict[str, dict]:
     }
 
 
-def _steering_limit(config: dict) -> float:
-    from sb3_teampref.envs.highway import STEERING_RANGE
-
-    action = config.get("action", {}).get("action_config", {})
-    return float(action.get("steering_range", STEERING_RANGE)[1])
-
-
-def scripted_driver(steering_limit: float):
-    """The scripted centralised controller (module docstring), as ``policy(base_env, state)``."""
-    from highway_env.envs.common.action import ContinuousAction
-
-    from sb3_teampref.envs.highway import LANE_WIDTH
-    from sb3_teampref.humans.drivers import IDMDriver
-
-    (a_low, a_high) = ContinuousAction.ACCELERATION_RANGE
-
-    def action(accel: float, steer: float) -> np.ndarray:
-        return np.clip([2 * (accel - a_low) / (a_high - a_low) - 1, steer / steering_limit], -1, 1)
-
-    def gap_ahead(base, vehicle):
-        ahead = [
-            (v.position[0] - vehicle.position[0], v)
-            for v in base.road.vehicles
-            if v is not vehicle and abs(v.position[1] - vehicle.position[1]) < 2.5 and v.position[0] > vehicle.position[0]
-        ]
-        return min(ahead, key=lambda item: item[0]) if ahead else None
-
-    def idm(driver, vehicle, base) -> float:
-        found = gap_ahead(base, vehicle)
-        if found is None:
-            return driver.acceleration(vehicle.speed, None, 0.0)
-        gap, other = found
-        return driver.acceleration(vehicle.speed, gap - 5.0, vehicle.speed - other.speed)
-
-    def policy(base, state: dict) -> np.ndarray:
-        ai, human, scenario = base.ai_vehicle, base.human_vehicle, base.scenario
-        dx = ai.position[0] - human.position[0]
-        phase = state.get("phase", 0)  # 0: to the preferred lane, 1: pass, 2: merge back
-        preferred_y, start_y = scenario.preferred_lane * LANE_WIDTH, scenario.start_lane * LANE_WIDTH
-        if phase == 0 and abs(ai.position[1] - preferred_y) < 0.5:
-            phase = 1
-        if phase == 1 and dx > 12:
-            phase = 2
-        state["phase"] = phase
-        human_driver = IDMDriver(target_speed=15.0 if phase < 2 else 20.0, time_headway=1.5)
-        human_accel = idm(human_driver, human, base)
-        human_steer = IDMDriver.steering(human.position[1], human.heading, human.speed, start_y)
-        ai_driver = IDMDriver(target_speed={0: 22.0, 1: 35.0, 2: 30.0}[phase], time_headway=1.0, min_gap=4.0)
-        ai_accel = -3.0 if phase == 0 and dx > -12 else idm(ai_driver, ai, base)
-        target_y = start_y if phase == 2 else preferred_y
-        ai_steer = IDMDriver.steering(ai.position[1], ai.heading, ai.speed, target_y)
-        return np.concatenate([action(human_accel, human_steer), action(ai_accel, ai_steer)]).astype(np.float32)
-
-    return policy
-
-
 def run(task: str, config: dict, driver: str, episodes: int) -> dict:
     import gymnasium as gym
 
     import sb3_teampref  # noqa: F401  (registers the base envs)
     from sb3_teampref.envs.highway import TeamHighwayEnv
+    from sb3_teampref.humans.drivers import ScriptedTeamDriver
 
     env = gym.make(f"sb3_teampref/HighwayOvertake{task}-v0", config=config)
     env.action_space.seed(0)
     base: TeamHighwayEnv = env.unwrapped
-    scripted = scripted_driver(_steering_limit(config))
+    scripted = ScriptedTeamDriver.for_env(base)
     returns, successes, crashes, lengths, first_off = [], [], [], [], []
     for episode in range(episodes):
         env.reset(seed=1000 + episode)
-        state: dict = {}
+        scripted.reset()
         total, off_at, steps = 0.0, None, 0
         while True:
             if driver == "zero":
@@ -131,7 +77,7 @@ def run(task: str, config: dict, driver: str, episodes: int) -> dict:
             elif driver == "random":
                 joint = env.action_space.sample()
             else:
-                joint = scripted(base, state)
+                joint = scripted(base)
             _, reward, terminated, truncated, info = env.step(joint)
             total, steps = total + float(reward), steps + 1
             either_off = not (base._on_road(base.ai_vehicle.position[1]) and base._on_road(base.human_vehicle.position[1]))

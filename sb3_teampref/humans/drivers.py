@@ -5,6 +5,11 @@ highway-env's own IDM (longitudinal) and lane-keeping controller (lateral), comp
 human car's part of the shared observation, so the driver is a plain ``obs -> action``
 policy like every other human. Three drivers that differ in target speed and following gap
 form the MA Highway Human Flexibility set.
+
+:class:`ScriptedTeamDriver` is no human: a hand-written controller of *both* cars that reads
+the simulator's state. It shows that a task can be solved by a controller of both cars
+(``benchmarks/highway_rules.py``) and gives the centralised SAC expert demonstrations
+(``train_oracle --demonstrations``).
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from highway_env.vehicle.kinematics import Vehicle
 
 from sb3_teampref.envs.highway import FEATURE_RANGES, FEATURES, HUMAN_VIEW, LANE_WIDTH, LANES, STEERING_RANGE, VEHICLES_OBSERVED
 
-__all__ = ["DRIVERS", "IDMDriver"]
+__all__ = ["DRIVERS", "IDMDriver", "ScriptedTeamDriver"]
 
 _COL = {name: i for i, name in enumerate(FEATURES)}
 
@@ -103,3 +108,73 @@ DRIVERS: dict[str, IDMDriver] = {
     "driver_cautious": IDMDriver(target_speed=18.0, time_headway=2.5, min_gap=8.0, name="driver_cautious"),
     "driver_hasty": IDMDriver(target_speed=26.0, time_headway=0.8, min_gap=3.0, name="driver_hasty"),
 }
+
+
+class ScriptedTeamDriver:
+    """A scripted centralised controller of both MA Highway cars, from the simulator's state.
+
+    In three phases: the AI car moves to the scenario's preferred lane (braking while it is
+    level with the human car), passes at up to 35 m/s, and merges back ahead of the human car
+    once it leads by 12 m. The human car follows IDM at 15 m/s in its lane until the AI car has
+    passed, then at 20 m/s. Both cars follow IDM behind the nearest car in their lane. It reads
+    positions and speeds from the env, not the observation, and never checks a lane's gaps
+    before it changes lanes, so it crashes into traffic now and then.
+
+    Call :meth:`reset` at each episode's start; each call returns the joint action
+    ``[human accel, human steer, AI accel, AI steer]`` in ``[-1, 1]``.
+
+    :param steering_limit: the env's steering bound [rad] (its action's ``steering_range``).
+    """
+
+    def __init__(self, steering_limit: float = STEERING_RANGE[1]):
+        if not (isinstance(steering_limit, (int, float)) and 0 < steering_limit <= np.pi / 2):
+            raise ValueError(f"steering_limit must be an angle in (0, pi/2] radians, got {steering_limit!r}")
+        self.steering_limit = float(steering_limit)
+        self.phase = 0
+
+    @classmethod
+    def for_env(cls, env) -> ScriptedTeamDriver:
+        """The driver for ``env`` (a ``TeamHighwayEnv``, unwrapped), with its steering bound."""
+        if not hasattr(env, "ai_vehicle") or not hasattr(env, "scenario"):
+            raise ValueError(f"ScriptedTeamDriver drives the two cars of an MA Highway base env, got {type(env).__name__}")
+        action = env.config.get("action", {}).get("action_config", {})
+        return cls(float(action.get("steering_range", STEERING_RANGE)[1]))
+
+    def reset(self) -> None:
+        """Start a new episode (phase 0: to the preferred lane)."""
+        self.phase = 0
+
+    def _action(self, accel: float, steer: float) -> np.ndarray:
+        a_low, a_high = ContinuousAction.ACCELERATION_RANGE
+        return np.clip([2 * (accel - a_low) / (a_high - a_low) - 1, steer / self.steering_limit], -1, 1)
+
+    @staticmethod
+    def _idm(driver: IDMDriver, vehicle, road_vehicles) -> float:
+        ahead = [
+            (v.position[0] - vehicle.position[0], v)
+            for v in road_vehicles
+            if v is not vehicle and abs(v.position[1] - vehicle.position[1]) < 2.5 and v.position[0] > vehicle.position[0]
+        ]
+        if not ahead:
+            return driver.acceleration(vehicle.speed, None, 0.0)
+        gap, other = min(ahead, key=lambda item: item[0])
+        return driver.acceleration(vehicle.speed, gap - 5.0, vehicle.speed - other.speed)
+
+    def __call__(self, env) -> np.ndarray:
+        """The joint action for the current state of ``env`` (a ``TeamHighwayEnv``, unwrapped)."""
+        ai, human, scenario = env.ai_vehicle, env.human_vehicle, env.scenario
+        vehicles = env.road.vehicles
+        dx = ai.position[0] - human.position[0]
+        preferred_y, start_y = scenario.preferred_lane * LANE_WIDTH, scenario.start_lane * LANE_WIDTH
+        if self.phase == 0 and abs(ai.position[1] - preferred_y) < 0.5:
+            self.phase = 1
+        if self.phase == 1 and dx > 12:
+            self.phase = 2
+        human_driver = IDMDriver(target_speed=15.0 if self.phase < 2 else 20.0, time_headway=1.5)
+        human_accel = self._idm(human_driver, human, vehicles)
+        human_steer = IDMDriver.steering(human.position[1], human.heading, human.speed, start_y)
+        ai_driver = IDMDriver(target_speed={0: 22.0, 1: 35.0, 2: 30.0}[self.phase], time_headway=1.0, min_gap=4.0)
+        ai_accel = -3.0 if self.phase == 0 and dx > -12 else self._idm(ai_driver, ai, vehicles)
+        target_y = start_y if self.phase == 2 else preferred_y
+        ai_steer = IDMDriver.steering(ai.position[1], ai.heading, ai.speed, target_y)
+        return np.concatenate([self._action(human_accel, human_steer), self._action(ai_accel, ai_steer)]).astype(np.float32)

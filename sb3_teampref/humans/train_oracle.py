@@ -13,7 +13,9 @@ Usage::
 The same script trains the paper's alternative MA Highway human (appendix C.4): a
 centralised SAC on the team reward of a highway base env, e.g.
 ``--env sb3_teampref/HighwayOvertakeRight-v0``; pass the exported ``.npz`` as
-``human_policies``.
+``human_policies``. ``--demonstrations N`` first puts N episodes of the scripted centralised
+driver (:class:`~sb3_teampref.humans.drivers.ScriptedTeamDriver`) in the replay buffer, which
+SAC then learns from off-policy (an addition to the paper's recipe, recorded in the provenance).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from stable_baselines3.common.monitor import Monitor
 from sb3_teampref.algorithms.fast_sac import FastSAC
 from sb3_teampref.humans.policies import export_sac_actor
 
-__all__ = ["main"]
+__all__ = ["add_demonstrations", "main"]
 
 # RL Zoo 2.9 hyperparams/sac.yml: MuJoCo envs use SB3 defaults with learning_starts=10000.
 # Swimmer additionally uses gamma=0.9999.
@@ -46,6 +48,56 @@ ZOO_SAC = {
     "Ant-v5": {"learning_starts": 10_000},
     "Swimmer-v5": {"learning_starts": 10_000, "gamma": 0.9999},
 }
+
+
+def add_demonstrations(model: FastSAC, env: gym.Env, episodes: int, seed: int) -> dict:
+    """Put ``episodes`` episodes of :class:`~sb3_teampref.humans.drivers.ScriptedTeamDriver`
+    into ``model``'s replay buffer, as SB3's ``collect_rollouts`` would store them.
+
+    For the centralised MA Highway expert: SAC learns off-policy from them, and from its own
+    steps after them. A truncated episode's last transition is kept as a timeout (SB3's
+    ``handle_timeout_termination``), not as a terminal state.
+
+    :param model: a fresh model (its replay buffer is filled, nothing else changes).
+    :param env: an MA Highway base env of the model's spaces (``gym.make`` of
+        ``sb3_teampref/HighwayOvertake*-v0``).
+    :param episodes: how many episodes to drive.
+    :param seed: the first episode's reset seed; episode ``i`` is reset with ``seed + i``.
+    :return: ``episodes``, ``transitions`` and the driver's ``success_rate`` and ``return_mean``.
+    """
+    from sb3_teampref.humans.drivers import ScriptedTeamDriver
+
+    driver = ScriptedTeamDriver.for_env(env.unwrapped)
+    successes, returns, transitions = [], [], 0
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=seed + episode)
+        driver.reset()
+        total = 0.0
+        while True:
+            action = driver(env.unwrapped)
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            timeout = bool(truncated and not terminated)
+            model.replay_buffer.add(  # type: ignore[union-attr]
+                obs[None],
+                next_obs[None],
+                action[None],
+                np.array([reward], dtype=np.float32),
+                np.array([terminated or truncated]),
+                [{**info, "TimeLimit.truncated": timeout}],
+            )
+            obs, total, transitions = next_obs, total + float(reward), transitions + 1
+            if terminated or truncated:
+                break
+        successes.append(bool(info.get("is_success", False)))
+        returns.append(total)
+    return {
+        "episodes": episodes,
+        "transitions": transitions,
+        "driver": "ScriptedTeamDriver",
+        "success_rate": float(np.mean(successes)),
+        "return_mean": float(np.mean(returns)),
+        "first_seed": seed,
+    }
 
 
 class _Checkpoint(BaseCallback):
@@ -77,7 +129,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default=str(Path(__file__).parent / "oracles"))
     parser.add_argument("--workdir", default=None)
     parser.add_argument("--name", default=None, help="oracle file stem (default: <env>_seed<seed>)")
+    parser.add_argument(
+        "--demonstrations",
+        type=int,
+        default=0,
+        help="MA Highway only: episodes of the scripted centralised driver put in the replay buffer before training",
+    )
     args = parser.parse_args(argv)
+    if args.demonstrations < 0:
+        parser.error(f"--demonstrations must be >= 0 episodes, got {args.demonstrations}")
 
     th.set_num_threads(args.threads)
     name = args.name or f"{args.env.split('/')[-1].split('-')[0].lower()}_seed{args.seed}"
@@ -87,6 +147,14 @@ def main(argv: list[str] | None = None) -> None:
 
     env = Monitor(gym.make(args.env, **args.env_kwargs))
     eval_env = Monitor(gym.make(args.env, **args.env_kwargs))
+    demo_env, demo_steps = None, 0
+    if args.demonstrations:
+        demo_env = gym.make(args.env, **args.env_kwargs)
+        if not hasattr(demo_env.unwrapped, "ai_vehicle"):
+            parser.error(f"--demonstrations drives MA Highway's two cars; {args.env!r} is not an MA Highway base env")
+        demo_steps = args.demonstrations * int(
+            demo_env.unwrapped.config["duration"] * demo_env.unwrapped.config["policy_frequency"]
+        )
     if (workdir / "last.zip").exists():
         model = FastSAC.load(workdir / "last.zip", env=env)
         model.load_replay_buffer(workdir / "last_buffer.pkl")
@@ -95,7 +163,11 @@ def main(argv: list[str] | None = None) -> None:
         # RL Zoo keeps SAC's 1M-transition buffer; a run shorter than that never fills it, so
         # sizing the buffer to the run changes nothing but memory and checkpoint size.
         buffer_size = min(1_000_000, args.steps)
-        model = FastSAC("MlpPolicy", env, seed=args.seed, verbose=0, buffer_size=buffer_size, **hyper)
+        model = FastSAC("MlpPolicy", env, seed=args.seed, verbose=0, buffer_size=buffer_size + demo_steps, **hyper)
+        if args.demonstrations:
+            demonstrations = add_demonstrations(model, demo_env, args.demonstrations, seed=100_000 + 1000 * args.seed)
+            (workdir / "demonstrations.json").write_text(json.dumps(demonstrations, indent=2) + "\n")
+            print(f"demonstrations: {json.dumps(demonstrations)}", flush=True)
     stop = StopTrainingOnRewardThreshold(args.stop_at, verbose=1) if args.stop_at is not None else None
     eval_cb = EvalCallback(
         eval_env,
@@ -147,6 +219,10 @@ def main(argv: list[str] | None = None) -> None:
         "steps_trained": int(model.num_timesteps),
         "algo": "FastSAC (SB3 SAC's update)",
         "sac_hyperparameters": {"source": "rl_zoo3 2.9 hyperparams/sac.yml", **hyper},
+        # The scripted driver's episodes put in the replay buffer before training (--demonstrations).
+        "demonstrations": json.loads((workdir / "demonstrations.json").read_text())
+        if (workdir / "demonstrations.json").exists()
+        else None,
         "eval_return_mean": float(np.mean(returns)),
         "eval_return_std": float(np.std(returns)),
         "eval_episodes": args.final_episodes,

@@ -1,0 +1,95 @@
+"""train_oracle: the centralised MA Highway expert's demonstrations and provenance, on real highway-env runs."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sb3_teampref  # noqa: F401  (registers the base envs)
+from sb3_teampref import FastSAC
+from sb3_teampref.humans.drivers import ScriptedTeamDriver
+from sb3_teampref.humans.train_oracle import add_demonstrations, main
+
+RIGHT = "sb3_teampref/HighwayOvertakeRight-v0"
+
+
+def test_demonstrations_are_the_scripted_drivers_steps_stored_as_sb3_would():
+    env = gym.make(RIGHT, config={"crash_terminal": True})
+    model = FastSAC("MlpPolicy", env, buffer_size=2000, seed=0)
+    stats = add_demonstrations(model, env, episodes=3, seed=1000)
+    buffer = model.replay_buffer
+    assert stats["transitions"] == buffer.pos and stats["episodes"] == 3
+
+    # The same episodes driven again, outside the buffer: the stored steps are exactly them.
+    replay = gym.make(RIGHT, config={"crash_terminal": True})
+    driver = ScriptedTeamDriver.for_env(replay.unwrapped)
+    row, successes = 0, []
+    for episode in range(3):
+        obs, _ = replay.reset(seed=1000 + episode)
+        driver.reset()
+        while True:
+            action = driver(replay.unwrapped)
+            next_obs, reward, terminated, truncated, info = replay.step(action)
+            np.testing.assert_array_equal(buffer.observations[row, 0], obs)
+            np.testing.assert_array_equal(buffer.next_observations[row, 0], next_obs)
+            np.testing.assert_array_equal(buffer.actions[row, 0], action)
+            assert buffer.rewards[row, 0] == np.float32(reward)
+            assert buffer.dones[row, 0] == (terminated or truncated)
+            # A 30 s end is a timeout (bootstrapped), a crash a terminal state.
+            assert buffer.timeouts[row, 0] == (truncated and not terminated)
+            obs, row = next_obs, row + 1
+            if terminated or truncated:
+                break
+        successes.append(info["is_success"])
+    assert row == buffer.pos and stats["success_rate"] == pytest.approx(np.mean(successes))
+
+
+def test_train_oracle_with_demonstrations_records_them_and_a_resume_adds_none(tmp_path, capsys):
+    args = [
+        "--env",
+        RIGHT,
+        "--steps",
+        "200",
+        "--eval-freq",
+        "200",
+        "--eval-episodes",
+        "1",
+        "--final-episodes",
+        "1",
+        "--demonstrations",
+        "2",
+        "--out",
+        str(tmp_path / "out"),
+        "--workdir",
+        str(tmp_path / "work"),
+        "--name",
+        "right",
+    ]
+    main(args)
+    record = json.loads((tmp_path / "out" / "right.json").read_text())
+    assert record["demonstrations"]["episodes"] == 2 and record["demonstrations"]["transitions"] == 300
+    assert "--demonstrations 2" in record["command"] and record["steps_trained"] == 200
+    model = FastSAC.load(tmp_path / "work" / "last.zip")
+    model.load_replay_buffer(tmp_path / "work" / "last_buffer.pkl")
+    # The demonstrations, then SAC's own steps (SB3 callbacks save in on_step, before that
+    # step's transition is stored: one fewer).
+    assert model.replay_buffer.pos == 300 + 199
+    main(args)  # the same command again: it resumes (nothing left to train) and adds no demonstrations
+    model.load_replay_buffer(tmp_path / "work" / "last_buffer.pkl")
+    assert model.replay_buffer.pos == 300 + 199 and not model.replay_buffer.full
+    assert capsys.readouterr().out.count("demonstrations: {") == 1
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--env", "HalfCheetah-v5", "--demonstrations", "2"], "'HalfCheetah-v5' is not an MA Highway base env"),
+        (["--env", RIGHT, "--demonstrations", "-1"], "--demonstrations must be >= 0 episodes, got -1"),
+    ],
+)
+def test_bad_demonstrations_stop_before_any_training(tmp_path, capsys, args, message):
+    with pytest.raises(SystemExit):
+        main([*args, "--workdir", str(tmp_path / "work"), "--out", str(tmp_path / "out")])
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "work" / "last.zip").exists()
