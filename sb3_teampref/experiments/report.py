@@ -663,48 +663,46 @@ def plot_figure4(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], pat
     return _save(fig, path)
 
 
-def plot_figure5(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
-    """Figure 5's layout: a panel per env, the methods under Specified Orchestration."""
+def _specified_panels(
+    spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path, curves: list[tuple[str, dict]], title: str
+) -> list[Path]:
+    """A panel per env under Specified Orchestration: one curve per ``(method, style)``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if "specified" not in spec.conditions:
-        return []
     fig, axes = plt.subplots(1, len(spec.envs), figsize=(4.2 * len(spec.envs), 3.4), squeeze=False)
     for ax, env_id in zip(axes[0], spec.envs, strict=True):
-        for method in spec.methods:
-            plot_curves(ax, df, env_id, "specified", method, color=_METHOD_COLORS.get(method), label=method)
-        if _REFERENCE in spec.references:
-            plot_curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
+        for method, style in curves:
+            plot_curves(ax, df, env_id, "specified", method, **style)
         _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
-        ax.set_title(f"{env_id}, Specified Orchestration", fontsize=9)
+        ax.set_title(f"{env_id}: {title}", fontsize=9)
         ax.set_xlabel("env steps")
         ax.legend(fontsize=7)
     axes[0][0].set_ylabel("true team return (real human)")
     return _save(fig, path)
+
+
+def plot_figure5(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
+    """Figure 5's layout: a panel per env, the methods under Specified Orchestration."""
+    if "specified" not in spec.conditions:
+        return []
+    curves = [(m, {"color": _METHOD_COLORS.get(m), "label": m}) for m in spec.methods]
+    if _REFERENCE in spec.references:
+        curves.append((_REFERENCE, {"color": "gray", "lw": 1, "label": "SAC, true reward"}))
+    return _specified_panels(spec, df, bands, path, curves, "Specified Orchestration")
 
 
 def plot_references(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
     """A panel per env: the reference learners' curves (SB3 SAC and FastSAC), when the grid has both."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     if not {"sac", "fastsac"} <= set(spec.references):
         return []
-    fig, axes = plt.subplots(1, len(spec.envs), figsize=(4.2 * len(spec.envs), 3.4), squeeze=False)
-    for ax, env_id in zip(axes[0], spec.envs, strict=True):
-        plot_curves(ax, df, env_id, "specified", "sac", color="gray", label="SB3 SAC")
-        plot_curves(ax, df, env_id, "specified", "fastsac", color="tab:purple", ls="--", label="FastSAC")
-        _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
-        ax.set_title(f"{env_id}: true team reward", fontsize=9)
-        ax.set_xlabel("env steps")
-        ax.legend(fontsize=7)
-    axes[0][0].set_ylabel("true team return (real human)")
-    return _save(fig, path)
+    curves = [
+        ("sac", {"color": "gray", "label": "SB3 SAC"}),
+        ("fastsac", {"color": "tab:purple", "ls": "--", "label": "FastSAC"}),
+    ]
+    return _specified_panels(spec, df, bands, path, curves, "true team reward")
 
 
 def plot_aggregate(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
