@@ -288,7 +288,7 @@ class TeamHighwayEnv(HighwayEnv):
     lowest reward of Table 5) at every step until the 30 s end, so every episode lasts 150
     steps and a crash is the worst outcome. With a crash that ends the episode, Table 5's
     negative rewards make crashing at once (``-1``) better than trailing the human (``-0.5``
-    per step, about ``-67`` over an episode of zero actions): SAC on the team reward learned to crash.
+    per step, about ``-60`` over an episode of zero actions): SAC on the team reward learned to crash.
     ``config={"crash_terminal": True}`` restores highway-env's rule.
 
     The road has barriers (an addition; ``config={"offroad_crash": False}`` removes them): a
@@ -378,11 +378,12 @@ class TeamHighwayEnv(HighwayEnv):
 
     def _spawn_traffic(self, x_ai: float, x_h: float) -> None:
         """IDM traffic spread over the lanes, from behind the AI car to 300 m ahead, never on top of
-        the two cars: at least 15 m between cars in a lane, and the human's lane kept free for
-        40 m ahead of the human car."""
+        or alongside the two cars: at least 15 m between cars in a lane, no car within 15 m of
+        either controlled car in any lane (the lanes beside them), and the human's lane kept free
+        for 40 m ahead of the human car."""
         rng = self.np_random
-        taken: dict[int, list[float]] = {i: [] for i in range(LANES)}
-        taken[self.scenario.start_lane] += [x_ai, x_h, x_h + 25.0]
+        taken: dict[int, list[float]] = {i: [x_ai, x_h] for i in range(LANES)}
+        taken[self.scenario.start_lane].append(x_h + 25.0)
         placed, attempts = 0, 0
         while placed < self.config["vehicles_count"] and attempts < 500:
             attempts += 1
