@@ -78,6 +78,9 @@ def test_train_oracle_with_demonstrations_records_them_and_a_resume_adds_none(tm
     main(args)  # the same command again: it resumes (nothing left to train) and adds no demonstrations
     model.load_replay_buffer(tmp_path / "work" / "last_buffer.pkl")
     assert model.replay_buffer.pos == 300 + 199 and not model.replay_buffer.full
+    main([*args[:3], "400", *args[4:]])  # resumed with more steps: the buffer grows, nothing is overwritten
+    model.load_replay_buffer(tmp_path / "work" / "last_buffer.pkl")
+    assert model.replay_buffer.pos == 300 + 199 + 199 and not model.replay_buffer.full
     assert capsys.readouterr().out.count("demonstrations: {") == 1
 
 
@@ -93,3 +96,26 @@ def test_bad_demonstrations_stop_before_any_training(tmp_path, capsys, args, mes
         main([*args, "--workdir", str(tmp_path / "work"), "--out", str(tmp_path / "out")])
     assert message in capsys.readouterr().err
     assert not (tmp_path / "work" / "last.zip").exists()
+
+
+def test_a_resume_with_more_steps_grows_the_buffer_instead_of_overwriting_the_demonstrations(tmp_path):
+    from sb3_teampref.humans.train_oracle import grow_replay_buffer
+
+    env = gym.make(RIGHT)
+    model = FastSAC("MlpPolicy", env, buffer_size=200, seed=0)
+    add_demonstrations(model, env, episodes=1, seed=1000)  # 150 steps: MA Highway's episodes never end early
+    buffer = model.replay_buffer
+    first = buffer.observations[:150].copy()
+    grow_replay_buffer(buffer, 400)
+    assert buffer.buffer_size == 400 and buffer.pos == 150 and not buffer.full
+    np.testing.assert_array_equal(buffer.observations[:150], first)
+    # A full ring is unrolled oldest first.
+    add_demonstrations(model, env, episodes=2, seed=2000)  # 150 + 300 = 450 > 400: wraps by 50
+    assert buffer.full and buffer.pos == 50
+    newest = buffer.observations[49].copy()
+    grow_replay_buffer(buffer, 600)
+    assert buffer.pos == 400 and not buffer.full
+    np.testing.assert_array_equal(buffer.observations[399], newest)
+    np.testing.assert_array_equal(buffer.observations[:100], first[50:])
+    grow_replay_buffer(buffer, 100)  # never shrinks
+    assert buffer.buffer_size == 600

@@ -30,6 +30,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback, StopTrainingOnRewardThreshold
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
@@ -37,7 +38,7 @@ from stable_baselines3.common.monitor import Monitor
 from sb3_teampref.algorithms.fast_sac import FastSAC
 from sb3_teampref.humans.policies import export_sac_actor
 
-__all__ = ["add_demonstrations", "main"]
+__all__ = ["add_demonstrations", "grow_replay_buffer", "main"]
 
 # RL Zoo 2.9 hyperparams/sac.yml: MuJoCo envs use SB3 defaults with learning_starts=10000.
 # Swimmer additionally uses gamma=0.9999.
@@ -48,6 +49,31 @@ ZOO_SAC = {
     "Ant-v5": {"learning_starts": 10_000},
     "Swimmer-v5": {"learning_starts": 10_000, "gamma": 0.9999},
 }
+
+
+def grow_replay_buffer(buffer: ReplayBuffer, size: int) -> None:
+    """Give ``buffer`` room for ``size`` transitions in all, keeping what it holds in order.
+
+    The buffer is sized to the run (``--steps``); a run resumed with more steps would otherwise
+    wrap around and overwrite its oldest transitions (the demonstrations first). Does nothing
+    when it is already that large.
+    """
+    if size <= buffer.buffer_size:
+        return
+    if buffer.full:
+        # Unroll the ring: oldest first.
+        order = np.concatenate([np.arange(buffer.pos, buffer.buffer_size), np.arange(buffer.pos)])
+        held = buffer.buffer_size
+    else:
+        order, held = np.arange(buffer.pos), buffer.pos
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        old = getattr(buffer, name, None)
+        if old is None:
+            continue
+        new = np.zeros((size, *old.shape[1:]), dtype=old.dtype)
+        new[:held] = old[order]
+        setattr(buffer, name, new)
+    buffer.buffer_size, buffer.pos, buffer.full = size, held, False
 
 
 def add_demonstrations(model: FastSAC, env: gym.Env, episodes: int, seed: int) -> dict:
@@ -158,6 +184,10 @@ def main(argv: list[str] | None = None) -> None:
     if (workdir / "last.zip").exists():
         model = FastSAC.load(workdir / "last.zip", env=env)
         model.load_replay_buffer(workdir / "last_buffer.pkl")
+        buffer = model.replay_buffer
+        held = buffer.buffer_size if buffer.full else buffer.pos
+        # Room for the rest of the run (a resume with more --steps), up to SAC's 1M + demonstrations.
+        grow_replay_buffer(buffer, min(held + max(0, args.steps - model.num_timesteps), 1_000_000 + demo_steps))
         print(f"resuming from step {model.num_timesteps}", flush=True)
     else:
         # RL Zoo keeps SAC's 1M-transition buffer; a run shorter than that never fills it, so
