@@ -224,26 +224,34 @@ def _mean_ci(values: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
     return _estimate(point["d"][0], interval["d"][:, 0], len(values))
 
 
-def _ratio_ci(bc: np.ndarray, random: np.ndarray, full: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
-    """``(mean(bc) - mean(random)) / (mean(full) - mean(random))`` and its 95% bootstrap CI.
+def _independent_ci(statistic, samples: Sequence[np.ndarray], seed: int = 0) -> tuple[float, float, float]:
+    """``statistic(*samples)`` and its 95% percentile-bootstrap CI, each sample resampled on its
+    own (``scipy.stats.bootstrap``: the samples are independent runs, not paired by seed)."""
+    from scipy import stats
 
-    The three conditions are independent runs, so each is resampled over its own seeds
-    (stratified bootstrap, :data:`_BOOTSTRAP_REPS` draws); a draw whose denominator is 0 is left out.
-    """
-    point = (bc.mean() - random.mean()) / (full.mean() - random.mean())
-    if min(len(bc), len(random), len(full)) < 2:
-        return float(point), float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
-
-    def draw(x: np.ndarray) -> np.ndarray:
-        return x[rng.integers(0, len(x), size=(_BOOTSTRAP_REPS, len(x)))].mean(axis=1)
-
-    b, r, f = draw(bc), draw(random), draw(full)
+    point = float(statistic(*samples, axis=-1))
+    if min(len(x) for x in samples) < 2:
+        return point, float("nan"), float("nan")
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratios = (b - r) / (f - r)
-    ratios = ratios[np.isfinite(ratios)]
-    low, high = np.percentile(ratios, [2.5, 97.5])
-    return float(point), float(low), float(high)
+        result = stats.bootstrap(
+            tuple(samples),
+            statistic,
+            n_resamples=_BOOTSTRAP_REPS,
+            method="percentile",
+            vectorized=True,
+            rng=np.random.default_rng(seed),
+        )
+    return point, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def _gap_share(bc: np.ndarray, random: np.ndarray, full: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``(mean(bc) - mean(random)) / (mean(full) - mean(random))``."""
+    return (bc.mean(axis) - random.mean(axis)) / (full.mean(axis) - random.mean(axis))
+
+
+def _difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``mean(a) - mean(b)``."""
+    return a.mean(axis) - b.mean(axis)
 
 
 def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
@@ -253,6 +261,7 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     cells: ``(bc - random) / (full - random)`` of the mean final returns, where *random* is
     ``partial_access`` (random human actions after the budget, the paper) and *full* is
     ``specified``; 0 means BC is no better than random actions, 1 that it matches full access.
+    Its 95% CI is a percentile bootstrap with each condition resampled over its own seeds.
     The verdict on :data:`BC_GAP_TARGET`: *met* when the CI lies at or above it, *not met* when
     below, *inconclusive* when it straddles it.
     """
@@ -268,7 +277,7 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
             if any(len(v) == 0 for v in returns.values()):
                 continue
             bc, random, full = (returns[c] for c in conditions)
-            est = _ratio_ci(bc, random, full)
+            est = _independent_ci(_gap_share, (bc, random, full))
             verdict = "met" if est[1] >= BC_GAP_TARGET else "not met" if est[2] < BC_GAP_TARGET else "inconclusive"
             rows.append(
                 {
@@ -283,17 +292,6 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
                 }
             )
     return rows
-
-
-def _difference_ci(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
-    """``mean(a) - mean(b)`` of independent runs and its 95% bootstrap CI (each resampled over its seeds)."""
-    point = float(a.mean() - b.mean())
-    if min(len(a), len(b)) < 2:
-        return point, float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
-    draws = [x[rng.integers(0, len(x), size=(_BOOTSTRAP_REPS, len(x)))].mean(axis=1) for x in (a, b)]
-    low, high = np.percentile(draws[0] - draws[1], [2.5, 97.5])
-    return point, float(low), float(high)
 
 
 def reference_agreement(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
@@ -313,7 +311,7 @@ def reference_agreement(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
         if any(r.empty for r in runs.values()):
             continue
         returns = {m: r.return_mean.to_numpy(dtype=float) for m, r in runs.items()}
-        est = _difference_ci(returns["fastsac"], returns["sac"])
+        est = _independent_ci(_difference, (returns["fastsac"], returns["sac"]))
         if np.isnan(est[1]):
             verdict = "inconclusive (one seed: no CI)"
         elif est[1] <= 0 <= est[2]:
