@@ -353,6 +353,20 @@ def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):
         load_spec(tiny_spec(tmp_path, conditions=[], references=[]))
 
 
+def test_a_cells_evaluations_are_reproducible(tmp_path):
+    # The evaluation env is reseeded before each evaluation: the same cell run twice scores the
+    # same, and a cell scores from the same start states at every evaluation.
+    params = {**TINY_PARAMS, "learning_starts": 1000}  # no update in 500 steps: one policy
+    spec = load_spec(tiny_spec(tmp_path, conditions=[], methods=[], references=["sac"], params=params))
+    returns = []
+    for out in (tmp_path / "a", tmp_path / "b"):
+        assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+        evaluations = json.loads((out / "MAHopper-v0/specified/sac/seed_0" / CELL_FILES["evaluations"]).read_text())
+        returns.append([e["return_mean"] for e in evaluations])
+    assert len(returns[0]) == 2 and returns[0] == returns[1]
+    assert returns[0][0] == returns[0][1]
+
+
 def test_report_says_whether_fastsac_and_sac_learn_alike(tmp_path):
     from sb3_teampref.experiments.report import collect_results, reference_agreement
 

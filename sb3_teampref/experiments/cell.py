@@ -7,7 +7,10 @@
   reward with the default human and full access (the profile's SAC values only), and for
   ``fastsac`` the package's FastSAC the same way;
 * every ``eval_freq`` steps, the true team return with the real human and full access (and the
-  success rate where the env reports ``is_success``);
+  success rate where the env reports ``is_success``), over the same ``eval_episodes`` start
+  states at every evaluation of a cell: the evaluation env is reseeded with
+  ``EVAL_SEED_OFFSET + seed`` before each one, so evaluations are reproducible, survive a
+  resume, and differ between a cell's training seeds;
 * a checkpoint after every evaluation and every feedback session: the model (with its reward
   model, labels and schedule), the replay buffer (with human actions and true rewards) and the
   evaluations so far, written to a staging folder and swapped in, so a run killed at any
@@ -46,6 +49,7 @@ from sb3_teampref.experiments.spec import Cell, ExperimentSpec, ExperimentSpecEr
 
 __all__ = [
     "CELL_FILES",
+    "EVAL_SEED_OFFSET",
     "cell_hyperparams",
     "cell_is_locked",
     "evaluate_zoo_strings",
@@ -72,6 +76,9 @@ CELL_FILES = {
 _ZOO_KEYS_USED = {"n_timesteps", "env_kwargs", "policy"}
 _ZOO_KEYS_REFUSED = {"n_envs", "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs"}
 _PROGRESS_EVERY = 1000
+#: A cell of training seed ``s`` evaluates from reset seed ``EVAL_SEED_OFFSET + s`` (its episodes
+#: then follow from that seed), away from the seeds that training resets use.
+EVAL_SEED_OFFSET = 1_000_000
 
 
 def read_json(path: Path) -> Any:
@@ -239,6 +246,7 @@ def _make_callback(
 ):
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     class CellCallback(BaseCallback):
         """Evaluations, checkpoints and progress of one cell."""
@@ -260,7 +268,7 @@ def _make_callback(
             return self.wall_before + time.perf_counter() - self.start
 
         def _on_training_start(self) -> None:
-            self.eval_env = make_eval_env()
+            self.eval_env = DummyVecEnv([make_eval_env])
             self.sessions = getattr(self.model, "feedback_sessions", None)
 
         def _on_training_end(self) -> None:
@@ -276,6 +284,7 @@ def _make_callback(
                 if local_vars["done"] and "is_success" in local_vars["info"]:
                     ends.append(bool(local_vars["info"]["is_success"]))
 
+            self.eval_env.seed(EVAL_SEED_OFFSET + cell.seed)
             mean, std = evaluate_policy(
                 self.model, self.eval_env, n_eval_episodes=eval_episodes, deterministic=True, warn=False, callback=record_success
             )
