@@ -23,6 +23,7 @@ next to each number):
 Usage::
 
     python benchmarks/reward_speed.py   # writes benchmarks/results/reward_speed.{json,png}
+    python benchmarks/reward_speed.py --skip epoch step --threads 2 --name reward_speed_relabel   # the relabel alone
 """
 
 from __future__ import annotations
@@ -55,6 +56,9 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--methods", nargs="+", default=["pebble", "surf"], choices=["pebble", "surf"])
     parser.add_argument("--skip", nargs="*", default=[], choices=["relabel", "epoch", "step"])
+    parser.add_argument(
+        "--name", default="reward_speed", help="file stem under benchmarks/results (a partial run: keep the full one)"
+    )
     args = parser.parse_args()
 
     import matplotlib
@@ -214,7 +218,7 @@ def main() -> None:
 
     result["load_average_end"] = os.getloadavg()
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "reward_speed.json").write_text(json.dumps(result, indent=2) + "\n")
+    (RESULTS / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
 
     panels = [k for k in ("relabel", "epoch", "step") if k in result]
     fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 3.6), squeeze=False)
@@ -242,8 +246,8 @@ def main() -> None:
             ax.set_ylabel("best us per call")
     fig.suptitle(f"load average at the end {result['load_average_end'][0]:.1f} on {os.cpu_count()} cores", fontsize=9)
     fig.tight_layout()
-    fig.savefig(RESULTS / "reward_speed.png", dpi=120)
-    print(f"wrote {RESULTS / 'reward_speed.json'} and .png")
+    fig.savefig(RESULTS / f"{args.name}.png", dpi=120)
+    print(f"wrote {RESULTS / args.name}.json and .png")
 
 
 if __name__ == "__main__":
