@@ -14,12 +14,19 @@ interleaved in rounds on the same replay data, at HalfCheetah's sizes (2 x 256 n
 256) and at the paper profile (2 x 1024, batch 1024). Each update's matmul FLOPs are counted
 from its GEMMs; the machine's matmul rate is measured by timing those same GEMMs alone.
 
+``--envs`` picks the rows (MAHighwayRight-v0 runs the three contenders, TeamPbrlSAC with its
+Table 6 schedule: 1 000 seed and 1 000 pre-training steps, then 25 queries every 500 steps);
+``--profile`` adds, per run, where the time went: wall clocks around the SAC update, feedback
+sessions, env steps, action selection and replay-buffer writes, and the rest.
+
 Usage::
 
     python benchmarks/sac_speed.py                 # about 5 minutes on 2 busy cores
     python benchmarks/sac_speed.py --steps 8000    # through TeamPbrlSAC's first feedback session
+    python benchmarks/sac_speed.py --envs MAHighwayRight-v0 --algos sac pbrl --steps 3000 \
+        --profile --skip-update --name highway_train_speed
 
-Writes ``benchmarks/results/sac_speed.json`` and ``.png``.
+Writes ``benchmarks/results/<name>.json`` and ``.png`` (``--name`` defaults to ``sac_speed``).
 """
 
 from __future__ import annotations
@@ -41,15 +48,56 @@ RESULTS = Path(__file__).parent / "results"
 LEARNING_STARTS = 1000
 #: TeamPbrlSAC's cpu PEBBLE schedule (benchmarks/pbrl_vs_sac.py, MuJoCo).
 PBRL_KWARGS = dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000)
-RUNS = {"HalfCheetah-v5": ["sac", "fastsac"], "MAHalfCheetah-v0": ["sac", "fastsac", "pbrl"]}
+RUNS = {
+    "HalfCheetah-v5": ["sac", "fastsac"],
+    "MAHalfCheetah-v0": ["sac", "fastsac", "pbrl"],
+    "MAHighwayRight-v0": ["sac", "fastsac", "pbrl"],
+}
+DEFAULT_ENVS = ["HalfCheetah-v5", "MAHalfCheetah-v0"]
+#: TeamPbrlSAC's schedule per env: the cpu PEBBLE schedule on MuJoCo, Table 6's on MA Highway.
+PBRL_SCHEDULES = {"MAHighwayRight-v0": {}}
 LABELS = {"sac": "SB3 SAC", "fastsac": "FastSAC", "pbrl": "TeamPbrlSAC (PEBBLE)"}
 #: Update-alone profiles: (net width, depth, batch size).
 PROFILES = {"2 x 256, batch 256": (256, 2, 256), "paper: 2 x 1024, batch 1024": (1024, 2, 1024)}
+#: ``--profile``: where a run's time went, timed around these methods (module, class, method).
+PROFILE_PARTS = {
+    "SAC update": [("sb3_teampref.algorithms.fast_sac", "FastSAC", "train"), ("stable_baselines3", "SAC", "train")],
+    "feedback sessions": [("sb3_teampref.algorithms.reward_model_callback", "RewardModelCallback", "feedback_session")],
+    "env steps": [("stable_baselines3.common.vec_env", "DummyVecEnv", "step_wait")],
+    "action selection": [("stable_baselines3.common.off_policy_algorithm", "OffPolicyAlgorithm", "_sample_action")],
+    "replay-buffer writes": [("stable_baselines3.common.off_policy_algorithm", "OffPolicyAlgorithm", "_store_transition")],
+}
 
 
-# ---------------------------------------------------------------------- part 1: learning
-def run_one(env_id: str, algo: str, steps: int) -> dict:
-    """Train one contender for ``steps`` env steps; return its timing."""
+def time_parts() -> dict[str, float]:
+    """Wrap the methods of :data:`PROFILE_PARTS` with wall clocks (in this run's process only);
+    return the dict that fills with each part's seconds. A timer costs about a microsecond a
+    call, unlike cProfile, which slows Python-heavy code (highway-env) far more than torch's."""
+    import importlib
+
+    seconds = dict.fromkeys(PROFILE_PARTS, 0.0)
+    for part, targets in PROFILE_PARTS.items():
+        for module, cls_name, method in targets:
+            cls = getattr(importlib.import_module(module), cls_name)
+            original = cls.__dict__.get(method)
+            if original is None:
+                continue
+
+            def timed(*args, _original=original, _part=part, **kwargs):
+                t0 = time.perf_counter()
+                try:
+                    return _original(*args, **kwargs)
+                finally:
+                    seconds[_part] += time.perf_counter() - t0
+
+            setattr(cls, method, timed)
+    return seconds
+
+
+def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
+    """Train one contender for ``steps`` env steps; return its timing (and, with ``profile``,
+    where the time went)."""
+
     import gymnasium as gym
     import torch as th
     from stable_baselines3 import SAC
@@ -58,6 +106,7 @@ def run_one(env_id: str, algo: str, steps: int) -> dict:
     from sb3_teampref import FastSAC, TeamPbrlSAC
 
     th.set_num_threads(1)
+    parts = time_parts() if profile else None
 
     class Clock(BaseCallback):
         def __init__(self):
@@ -70,7 +119,7 @@ def run_one(env_id: str, algo: str, steps: int) -> dict:
             return True
 
     if algo == "pbrl":
-        model = TeamPbrlSAC(env_id, seed=0, learning_starts=LEARNING_STARTS, **PBRL_KWARGS)
+        model = TeamPbrlSAC(env_id, seed=0, learning_starts=LEARNING_STARTS, **PBRL_SCHEDULES.get(env_id, PBRL_KWARGS))
     else:
         cls = FastSAC if algo == "fastsac" else SAC
         model = cls("MlpPolicy", gym.make(env_id), seed=0, learning_starts=LEARNING_STARTS)
@@ -93,18 +142,24 @@ def run_one(env_id: str, algo: str, steps: int) -> dict:
     if algo == "pbrl":
         result["feedback_sessions"] = model.feedback_sessions
         result["feedback_seconds"] = model.feedback_seconds
+        result["labels"] = model.preferences.n_labelled
+    if parts is not None:
+        result["profile"] = {"seconds_by_part": {**parts, "the rest": max(0.0, end - clock.start - sum(parts.values()))}}
     return result
 
 
-def learn_side_by_side(steps: int) -> list[dict]:
-    """Every (env, contender) run in its own process, all started together."""
-    out = RESULTS / "sac_speed_runs"
+def learn_side_by_side(
+    steps: int, envs: list[str], profile: bool = False, name: str = "sac_speed", algos: list[str] | None = None
+) -> list[dict]:
+    """Every (env, contender) run of ``envs`` (of ``algos``: all) in its own process, all started together."""
+    out = RESULTS / f"{name}_runs"
     out.mkdir(parents=True, exist_ok=True)
     procs = []
-    for env_id, algos in RUNS.items():
-        for algo in algos:
+    for env_id in envs:
+        for algo in [a for a in RUNS[env_id] if algos is None or a in algos]:
             path = out / f"{env_id}_{algo}.json"
             cmd = [sys.executable, __file__, "--run", env_id, algo, "--steps", str(steps), "--out", str(path)]
+            cmd += ["--profile"] if profile else []
             procs.append((subprocess.Popen(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}), path))
     results = []
     for proc, path in procs:
@@ -224,16 +279,20 @@ def _repeat(model, batch: int, iters: int) -> float:
 
 
 # ---------------------------------------------------------------------- report
-def plot(result: dict) -> None:
+def plot(result: dict, name: str = "sac_speed") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    second = "update_alone" if result["update_alone"] else "profile" if result["profiled"] else None
+    fig, axes = plt.subplots(1, 2 if second else 1, figsize=(11 if second else 5.5, 4), squeeze=False)
+    ax1 = axes[0][0]
     colors = {"sac": "tab:orange", "fastsac": "tab:green", "pbrl": "tab:blue"}
-    envs = list(RUNS)
+    envs = list(result["learning"])
     for j, algo in enumerate(LABELS):
+        if not any(algo in result["learning"][env_id] for env_id in envs):
+            continue
         xs, ys = [], []
         for i, env_id in enumerate(envs):
             row = result["learning"][env_id].get(algo)
@@ -246,6 +305,27 @@ def plot(result: dict) -> None:
     ax1.set_title(f"learn(), side by side, {result['steps']} steps")
     ax1.set_ylim(top=1.3 * ax1.get_ylim()[1])  # room for the legend
     ax1.legend(loc="upper left", fontsize="small")
+    if second == "profile":
+        ax2 = axes[0][1]
+        rows = [
+            (f"{env_id}\n{LABELS[algo]}", row["profile"]["seconds_by_part"])
+            for env_id in envs
+            for algo, row in result["learning"][env_id].items()
+        ]
+        left = np.zeros(len(rows))
+        for k, part in enumerate([*PROFILE_PARTS, "the rest"]):
+            vals = np.array([parts[part] for _, parts in rows])
+            ax2.barh(range(len(rows)), vals, left=left, label=part, color=plt.get_cmap("Set2")(k))
+            left += vals
+        ax2.set_yticks(range(len(rows)), [label for label, _ in rows], fontsize=7)
+        ax2.set_xlabel("seconds of the run (timed parts)")
+        ax2.set_title("where the time goes")
+        ax2.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3)
+    if second != "update_alone":
+        fig.tight_layout()
+        fig.savefig(RESULTS / f"{name}.png", dpi=120)
+        return
+    ax2 = axes[0][1]
     names = list(result["update_alone"])
     for j, (key, label, color) in enumerate(
         [("sac", "SB3 SAC", "tab:orange"), ("fastsac", "FastSAC", "tab:green"), ("bound", "FastSAC's matmuls alone", "gray")]
@@ -264,7 +344,7 @@ def plot(result: dict) -> None:
     ax2.set_ylim(top=1.3 * ax2.get_ylim()[1])
     ax2.legend(loc="upper left", fontsize="small")
     fig.tight_layout()
-    fig.savefig(RESULTS / "sac_speed.png", dpi=120)
+    fig.savefig(RESULTS / f"{name}.png", dpi=120)
 
 
 def main() -> None:
@@ -272,18 +352,26 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000, help="env steps per learning run (default 2000)")
     parser.add_argument("--rounds", type=int, default=10, help="rounds of the 2 x 256 update timing")
     parser.add_argument("--paper-rounds", type=int, default=5, help="rounds of the 2 x 1024 update timing")
+    parser.add_argument("--envs", nargs="+", default=DEFAULT_ENVS, choices=list(RUNS), help="rows of the learning part")
+    parser.add_argument(
+        "--algos", nargs="+", default=None, choices=list(LABELS), help="contenders (default: all; sac always runs)"
+    )
+    parser.add_argument("--profile", action="store_true", help="time where each run's time goes (update, feedback, env, ...)")
+    parser.add_argument("--skip-update", action="store_true", help="skip part 2, the update alone")
+    parser.add_argument("--name", default="sac_speed", help="file stem under benchmarks/results")
     parser.add_argument("--run", nargs=2, metavar=("ENV", "ALGO"), help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.steps <= LEARNING_STARTS:
         parser.error(f"--steps must exceed the {LEARNING_STARTS} seed steps")
     if args.run:
-        Path(args.out).write_text(json.dumps(run_one(args.run[0], args.run[1], args.steps)) + "\n")
+        Path(args.out).write_text(json.dumps(run_one(args.run[0], args.run[1], args.steps, args.profile)) + "\n")
         return
 
     load_before = os.getloadavg()
-    runs = learn_side_by_side(args.steps)
-    learning: dict[str, dict] = {env_id: {} for env_id in RUNS}
+    algos = None if args.algos is None else sorted({"sac", *args.algos}, key=list(LABELS).index)
+    runs = learn_side_by_side(args.steps, args.envs, args.profile, args.name, algos)
+    learning: dict[str, dict] = {env_id: {} for env_id in args.envs}
     for run in runs:
         learning[run["env"]][run["algo"]] = run
     ratios = {}
@@ -295,11 +383,12 @@ def main() -> None:
                     "training_steps_per_second": rows[algo]["training_steps_per_second"]
                     / rows["sac"]["training_steps_per_second"],
                 }
-    update = update_alone(args.rounds, args.paper_rounds)
+    update = {} if args.skip_update else update_alone(args.rounds, args.paper_rounds)
     result = {
         "steps": args.steps,
         "learning_starts": LEARNING_STARTS,
-        "pbrl_kwargs": PBRL_KWARGS,
+        "pbrl_kwargs": {env_id: PBRL_SCHEDULES.get(env_id, PBRL_KWARGS) for env_id in args.envs},
+        "profiled": args.profile,
         "cpu_count": os.cpu_count(),
         "load_average_before": load_before,
         "load_average_after": os.getloadavg(),
@@ -312,8 +401,8 @@ def main() -> None:
         "update_alone": update,
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "sac_speed.json").write_text(json.dumps(result, indent=2) + "\n")
-    plot(result)
+    (RESULTS / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    plot(result, args.name)
     print(f"load average before {load_before[0]:.1f}, after {result['load_average_after'][0]:.1f} on {os.cpu_count()} cores")
     print("| env | contender | steps/s | training steps/s | ratio vs SB3 SAC (training) |\n|---|---|---|---|---|")
     for env_id, rows in learning.items():
@@ -321,6 +410,15 @@ def main() -> None:
             ratio = row["training_steps_per_second"] / rows["sac"]["training_steps_per_second"]
             rates = f"{row['steps_per_second']:.1f} | {row['training_steps_per_second']:.1f}"
             print(f"| {env_id} | {LABELS[algo]} | {rates} | {ratio:.2f}x |")
+    if args.profile:
+        print("\n| env | contender | " + " | ".join([*PROFILE_PARTS, "the rest"]) + " |")
+        print("|---|---|" + "---|" * (len(PROFILE_PARTS) + 1))
+        for env_id, rows in learning.items():
+            for algo, row in rows.items():
+                parts = row["profile"]["seconds_by_part"]
+                print(f"| {env_id} | {LABELS[algo]} | " + " | ".join(f"{v:.1f} s" for v in parts.values()) + " |")
+    if not update:
+        return
     print(
         "\n| update alone | contender | ms / step | GFLOP / step | GFLOP/s | matmul GFLOP/s, same GEMMs | share of matmul bound |"
     )
