@@ -119,3 +119,33 @@ def test_a_resume_with_more_steps_grows_the_buffer_instead_of_overwriting_the_de
     np.testing.assert_array_equal(buffer.observations[:100], first[50:])
     grow_replay_buffer(buffer, 100)  # never shrinks
     assert buffer.buffer_size == 600
+
+
+def test_normalize_obs_trains_behind_vecnormalize_and_exports_an_actor_of_raw_observations(tmp_path):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from sb3_teampref.humans.policies import MLPActorHuman
+
+    work, out = tmp_path / "work", tmp_path / "out"
+    args = ["--env", RIGHT, "--steps", "300", "--eval-freq", "150", "--eval-episodes", "1", "--final-episodes", "1"]
+    args += ["--normalize-obs", "--out", str(out), "--workdir", str(work), "--name", "right"]
+    main(args)
+    record = json.loads((out / "right.json").read_text())
+    assert record["normalize_obs"] is True and "--normalize-obs" in record["command"]
+
+    best = FastSAC.load(work / "best_model.zip")
+    stats = VecNormalize.load(str(work / "best_vecnormalize.pkl"), DummyVecEnv([lambda: gym.make(RIGHT)]))
+    assert stats.obs_rms.count > 100 and not stats.norm_reward
+    # The exported actor takes raw observations and acts as the model does behind the normaliser.
+    actor = MLPActorHuman(out / "right.npz")
+    env = gym.make(RIGHT)
+    raw = np.stack([env.reset(seed=s)[0] for s in range(5)])
+    expected, _ = best.predict(stats.normalize_obs(raw), deterministic=True)
+    np.testing.assert_allclose(actor.full_action(raw), expected, atol=1e-5)
+    assert not np.allclose(actor.full_action(raw), best.predict(raw, deterministic=True)[0], atol=1e-3)
+
+    # A resume carries on from the checkpointed statistics.
+    count = VecNormalize.load(str(work / "last_vecnormalize.pkl"), DummyVecEnv([lambda: gym.make(RIGHT)])).obs_rms.count
+    main([*args[:3], "450", *args[4:]])
+    resumed = VecNormalize.load(str(work / "last_vecnormalize.pkl"), DummyVecEnv([lambda: gym.make(RIGHT)]))
+    assert resumed.obs_rms.count >= count + 149

@@ -65,7 +65,7 @@ def oracle_provenance(name: str) -> dict[str, Any]:
     return json.loads((ORACLE_DIR / f"{name}.json").read_text())
 
 
-def export_sac_actor(model: Any, path: str | Path) -> None:
+def export_sac_actor(model: Any, path: str | Path, obs_normalizer: Any = None) -> None:
     """Export the deterministic actor of an SB3 ``SAC`` model as a numpy ``.npz``.
 
     Only the MLP weights of ``latent_pi`` and ``mu`` and the action bounds are kept
@@ -73,6 +73,9 @@ def export_sac_actor(model: Any, path: str | Path) -> None:
 
     :param model: a trained SB3 SAC model with an ``MlpPolicy``.
     :param path: destination ``.npz`` file.
+    :param obs_normalizer: the SB3 ``VecNormalize`` the model was trained behind (its
+        observation statistics, ``epsilon`` and ``clip_obs`` are kept, so the exported actor
+        takes raw observations), or ``None``.
     """
     actor = model.policy.actor
     linears = [m for m in actor.latent_pi if hasattr(m, "weight")] + [actor.mu]
@@ -82,6 +85,11 @@ def export_sac_actor(model: Any, path: str | Path) -> None:
         arrays[f"b{i}"] = layer.bias.detach().cpu().numpy().astype(np.float32)
     arrays["low"] = model.action_space.low.astype(np.float32)
     arrays["high"] = model.action_space.high.astype(np.float32)
+    if obs_normalizer is not None and getattr(obs_normalizer, "norm_obs", False):
+        rms = obs_normalizer.obs_rms
+        arrays["obs_mean"] = np.asarray(rms.mean, dtype=np.float64)
+        arrays["obs_std"] = np.sqrt(np.asarray(rms.var, dtype=np.float64) + obs_normalizer.epsilon)
+        arrays["obs_clip"] = np.asarray(obs_normalizer.clip_obs, dtype=np.float64)
     np.savez(path, **arrays)
 
 
@@ -89,7 +97,9 @@ class MLPActorHuman:
     """Deterministic SAC actor in numpy, restricted to some action dimensions.
 
     Computes ``tanh(mu(relu(...relu(W0 obs))))``, rescaled to the action bounds, exactly as
-    SB3's ``SAC.predict(obs, deterministic=True)`` does for an ``MlpPolicy``.
+    SB3's ``SAC.predict(obs, deterministic=True)`` does for an ``MlpPolicy``. An actor trained
+    behind ``VecNormalize`` first normalises the observation as it did (the ``obs_mean``,
+    ``obs_std`` and ``obs_clip`` of the file).
 
     :param path: ``.npz`` written by :func:`export_sac_actor`.
     :param dims: indices of the joint action to return (``None``: all of them).
@@ -101,6 +111,9 @@ class MLPActorHuman:
         n_layers = sum(1 for k in data.files if k.startswith("W"))
         self.weights = [(data[f"W{i}"].T.copy(), data[f"b{i}"]) for i in range(n_layers)]
         self.low, self.high = data["low"], data["high"]
+        self.obs_normalization = (
+            (data["obs_mean"], data["obs_std"], float(data["obs_clip"])) if "obs_mean" in data.files else None
+        )
         self.obs_dim = self.weights[0][0].shape[0]
         self.action_dim = self.weights[-1][0].shape[1]
         self.dims = np.arange(self.action_dim) if dims is None else np.asarray(dims, dtype=np.int64)
@@ -108,6 +121,9 @@ class MLPActorHuman:
     def full_action(self, obs: np.ndarray) -> np.ndarray:
         """The expert's full-body deterministic action for one observation or a batch."""
         x = np.asarray(obs, dtype=np.float32)
+        if self.obs_normalization is not None:
+            mean, std, clip = self.obs_normalization
+            x = np.clip((x - mean) / std, -clip, clip).astype(np.float32)  # VecNormalize.normalize_obs
         for W, b in self.weights[:-1]:
             x = np.maximum(x @ W + b, 0.0)
         W, b = self.weights[-1]

@@ -16,6 +16,9 @@ centralised SAC on the team reward of a highway base env, e.g.
 ``human_policies``. ``--demonstrations N`` first puts N episodes of the scripted centralised
 driver (:class:`~sb3_teampref.humans.drivers.ScriptedTeamDriver`) in the replay buffer, which
 SAC then learns from off-policy (an addition to the paper's recipe, recorded in the provenance).
+``--normalize-obs`` trains behind SB3's ``VecNormalize`` (observations only, as RL Zoo's
+``normalize`` key does); its statistics are checkpointed with the model, saved with the best
+model, and folded into the exported actor, which therefore takes raw observations.
 """
 
 from __future__ import annotations
@@ -31,9 +34,10 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback, StopTrainingOnRewardThreshold
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback, StopTrainingOnRewardThreshold
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_teampref.algorithms.fast_sac import FastSAC
 from sb3_teampref.humans.policies import export_sac_actor
@@ -127,7 +131,8 @@ def add_demonstrations(model: FastSAC, env: gym.Env, episodes: int, seed: int) -
 
 
 class _Checkpoint(BaseCallback):
-    """Save model and replay buffer every ``every`` steps so an interrupted run resumes."""
+    """Save model, replay buffer (and ``VecNormalize`` statistics) every ``every`` steps so an
+    interrupted run resumes."""
 
     def __init__(self, every: int, workdir: Path):
         super().__init__()
@@ -138,6 +143,24 @@ class _Checkpoint(BaseCallback):
         if self.num_timesteps % self.every == 0:
             self.model.save(self.workdir / "last.zip")
             self.model.save_replay_buffer(self.workdir / "last_buffer.pkl")
+            normalizer = self.model.get_vec_normalize_env()
+            if normalizer is not None:
+                normalizer.save(str(self.workdir / "last_vecnormalize.pkl"))
+        return True
+
+
+class _SaveNormalizerOnNewBest(BaseCallback):
+    """``EvalCallback``'s ``callback_on_new_best``: keep the ``VecNormalize`` statistics of the
+    best model beside ``best_model.zip``."""
+
+    def __init__(self, path: Path):
+        super().__init__()
+        self.path = path
+
+    def _on_step(self) -> bool:
+        normalizer = self.model.get_vec_normalize_env()
+        if normalizer is not None:
+            normalizer.save(str(self.path))
         return True
 
 
@@ -161,6 +184,11 @@ def main(argv: list[str] | None = None) -> None:
         default=0,
         help="MA Highway only: episodes of the scripted centralised driver put in the replay buffer before training",
     )
+    parser.add_argument(
+        "--normalize-obs",
+        action="store_true",
+        help="train behind VecNormalize(norm_obs=True, norm_reward=False); the exported actor folds it in",
+    )
     args = parser.parse_args(argv)
     if args.demonstrations < 0:
         parser.error(f"--demonstrations must be >= 0 episodes, got {args.demonstrations}")
@@ -171,8 +199,19 @@ def main(argv: list[str] | None = None) -> None:
     workdir.mkdir(parents=True, exist_ok=True)
     hyper = ZOO_SAC.get(args.env, {})
 
-    env = Monitor(gym.make(args.env, **args.env_kwargs))
-    eval_env = Monitor(gym.make(args.env, **args.env_kwargs))
+    def make_env() -> gym.Env:
+        return Monitor(gym.make(args.env, **args.env_kwargs))
+
+    env: gym.Env | VecNormalize = make_env()
+    eval_env: gym.Env | VecNormalize = make_env()
+    if args.normalize_obs:
+        # Observations only: the reward SAC learns from stays the true team reward.
+        if (workdir / "last.zip").exists():
+            env = VecNormalize.load(str(workdir / "last_vecnormalize.pkl"), DummyVecEnv([make_env]))
+        else:
+            env = VecNormalize(DummyVecEnv([make_env]), norm_obs=True, norm_reward=False)
+        # EvalCallback copies the training statistics into it before each evaluation.
+        eval_env = VecNormalize(DummyVecEnv([make_env]), norm_obs=True, norm_reward=False, training=False)
     demo_env, demo_steps = None, 0
     if args.demonstrations:
         demo_env = gym.make(args.env, **args.env_kwargs)
@@ -198,16 +237,22 @@ def main(argv: list[str] | None = None) -> None:
             demonstrations = add_demonstrations(model, demo_env, args.demonstrations, seed=100_000 + 1000 * args.seed)
             (workdir / "demonstrations.json").write_text(json.dumps(demonstrations, indent=2) + "\n")
             print(f"demonstrations: {json.dumps(demonstrations)}", flush=True)
-    stop = StopTrainingOnRewardThreshold(args.stop_at, verbose=1) if args.stop_at is not None else None
+    on_new_best: list[BaseCallback] = []
+    if args.stop_at is not None:
+        on_new_best.append(StopTrainingOnRewardThreshold(args.stop_at, verbose=1))
+    if args.normalize_obs:
+        on_new_best.append(_SaveNormalizerOnNewBest(workdir / "best_vecnormalize.pkl"))
     eval_cb = EvalCallback(
         eval_env,
         n_eval_episodes=args.eval_episodes,
         eval_freq=args.eval_freq,
         best_model_save_path=str(workdir),
         log_path=str(workdir),
-        callback_on_new_best=stop,
+        callback_on_new_best=CallbackList(on_new_best) if on_new_best else None,
         verbose=1,
     )
+    for callback in on_new_best:
+        callback.parent = eval_cb  # StopTrainingOnRewardThreshold reads the best mean reward there
     previous = workdir / "evaluations.npz"
     if model.num_timesteps > 0 and previous.exists():
         # Resume the evaluation history too, so a resumed run never replaces its best model
@@ -231,9 +276,19 @@ def main(argv: list[str] | None = None) -> None:
         if locals_["done"] and "is_success" in info:
             successes.append(bool(info["is_success"]))
 
+    final_env: gym.Env | VecNormalize = make_env()
+    normalizer = None
+    if args.normalize_obs:
+        if best is model:  # no evaluation has saved a best model: the statistics of now
+            normalizer = VecNormalize(DummyVecEnv([make_env]), norm_obs=True, norm_reward=False, training=False)
+            normalizer.obs_rms = model.get_vec_normalize_env().obs_rms.copy()
+        else:
+            normalizer = VecNormalize.load(str(workdir / "best_vecnormalize.pkl"), DummyVecEnv([make_env]))
+            normalizer.training = False
+        final_env = normalizer
     returns, _ = evaluate_policy(
         best,
-        Monitor(gym.make(args.env, **args.env_kwargs)),
+        final_env,
         n_eval_episodes=args.final_episodes,
         deterministic=True,
         return_episode_rewards=True,
@@ -241,7 +296,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    export_sac_actor(best, out / f"{name}.npz")
+    export_sac_actor(best, out / f"{name}.npz", obs_normalizer=normalizer)
     record = {
         "env": args.env,
         "env_kwargs": args.env_kwargs,
@@ -253,6 +308,7 @@ def main(argv: list[str] | None = None) -> None:
         "demonstrations": json.loads((workdir / "demonstrations.json").read_text())
         if (workdir / "demonstrations.json").exists()
         else None,
+        "normalize_obs": bool(args.normalize_obs),
         "eval_return_mean": float(np.mean(returns)),
         "eval_return_std": float(np.std(returns)),
         "eval_episodes": args.final_episodes,
