@@ -2,8 +2,9 @@
 
 Issue 13 asks why the paper's centralised SAC expert (both cars, on the team reward) fails to
 overtake, from a profile of what it does. This script plays a trained model (a
-``train_oracle`` workdir's ``best_model.zip`` or ``last.zip``, or a ``ScriptedTeamDriver``
-with ``--scripted``) for seeded episodes under MA Highway's rules and sorts each episode's end:
+``train_oracle`` workdir's ``best_model.zip`` or ``last.zip``; the ``.npz`` actor it exports,
+which also folds in ``--normalize-obs``'s statistics; or a ``ScriptedTeamDriver`` with
+``--scripted``) for seeded episodes under MA Highway's rules and sorts each episode's end:
 
 * ``success``: ``info["is_success"]``;
 * ``crash_<car>_<traffic|barrier>``: the first crash, by which car, into traffic or off the road;
@@ -15,6 +16,7 @@ with ``--scripted``) for seeded episodes under MA Highway's rules and sorts each
 Usage::
 
     python benchmarks/highway_expert_profile.py runs/oracle_right/best_model.zip --episodes 20
+    python benchmarks/highway_expert_profile.py oracles/highwayovertakeright_seed0.npz
     python benchmarks/highway_expert_profile.py --scripted --task Left
 
 Writes ``benchmarks/results/highway_expert_profile.json`` and ``.png`` (``--out`` to change).
@@ -54,11 +56,18 @@ def profile(task: str, model_path: str | None, episodes: int, first_seed: int) -
     import sb3_teampref  # noqa: F401  (registers the base envs)
     from sb3_teampref import FastSAC
     from sb3_teampref.humans.drivers import ScriptedTeamDriver
+    from sb3_teampref.humans.policies import MLPActorHuman
 
     th.set_num_threads(1)
     env = gym.make(f"sb3_teampref/HighwayOvertake{task}-v0")
     base = env.unwrapped
-    model = FastSAC.load(model_path, device="cpu") if model_path else None
+    if model_path is None:
+        model = None
+    elif model_path.endswith(".npz"):  # an exported actor: raw observations in, the deterministic action out
+        model = MLPActorHuman(model_path).full_action
+    else:
+        sac = FastSAC.load(model_path, device="cpu")
+        model = lambda obs: sac.predict(obs, deterministic=True)[0]  # noqa: E731
     scripted = ScriptedTeamDriver.for_env(base)
     rows = []
     for episode in range(episodes):
@@ -66,7 +75,7 @@ def profile(task: str, model_path: str | None, episodes: int, first_seed: int) -
         scripted.reset()
         total, steps, crash, crash_step = 0.0, 0, None, None
         while True:
-            action = model.predict(obs, deterministic=True)[0] if model is not None else scripted(base)
+            action = model(obs) if model is not None else scripted(base)
             obs, reward, terminated, truncated, info = env.step(action)
             total, steps = total + float(reward), steps + 1
             if info["crashed"] and crash is None:
@@ -91,7 +100,7 @@ def profile(task: str, model_path: str | None, episodes: int, first_seed: int) -
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model", nargs="?", help="a FastSAC / SAC zip of a centralised expert")
+    parser.add_argument("model", nargs="?", help="a FastSAC / SAC zip of a centralised expert, or its exported .npz actor")
     parser.add_argument("--scripted", action="store_true", help="profile ScriptedTeamDriver instead of a model")
     parser.add_argument("--task", default="Right", choices=["Right", "Left", "Middle"])
     parser.add_argument("--episodes", type=int, default=20)
@@ -103,7 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     if (args.model is None) == (not args.scripted):
         parser.error("give a model zip or --scripted (one of them)")
     if args.model is not None and not Path(args.model).is_file():
-        parser.error(f"no model zip at {args.model!r}")
+        parser.error(f"no model zip or .npz actor at {args.model!r}")
 
     rows = profile(args.task, args.model, args.episodes, args.first_seed)
     counts = collections.Counter(r["outcome"] for r in rows)
