@@ -230,3 +230,19 @@ def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor():
     assert set(band) == {"random_ai"} and band["random_ai"]["mean"] < 0  # a random AI car leaves the road
     # The env reports is_success, so the band gives the success rate: a random AI car never overtakes.
     assert set(band["random_ai"]) == {"mean", "std", "success_rate"} and band["random_ai"]["success_rate"] == 0.0
+
+
+def test_the_shipped_right_expert_overtakes_in_at_least_80_percent_of_20_episodes():
+    """Issue 13's bar for the centralised SAC expert, on its shipped numpy actor (trained behind
+    VecNormalize, whose statistics the actor folds in): its two halves as the team."""
+    from sb3_teampref.evaluation import rollout_team_return
+    from sb3_teampref.humans.policies import MLPActorHuman, oracle_path, oracle_provenance
+
+    name = "highwayovertakeright_seed0"
+    expert = MLPActorHuman(oracle_path(name))
+    assert expert.obs_normalization is not None and oracle_provenance(name)["normalize_obs"]
+    team = gym.make("MAHighwayRight-v0", human_policies=name)
+    successes: list[bool] = []
+    returns = rollout_team_return(team, lambda obs: expert(obs)[[2, 3]], 20, seed=1000, successes=successes)
+    assert np.mean(successes) >= 0.8, successes
+    assert np.mean(returns) > 90  # zero actions trail the human at about -60
