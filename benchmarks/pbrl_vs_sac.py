@@ -18,10 +18,11 @@ Usage::
 ``rune`` (TeamPbrlSAC with that method, same schedule and label budget) and ``sac`` (true
 reward). Writes ``benchmarks/results/pbrl_vs_sac_<env>.json`` and ``.png`` when ``sac`` is
 among them, else ``methods_<env>``; per-run results live in ``benchmarks/results/runs/<env>/``
-and a finished run is not repeated (PEBBLE's runs are shared by both tables); the runs still
-to do start ``--jobs`` at a time (default: one seed's algorithms side by side). An unfinished run
-checkpoints after every evaluation in ``runs/benchmark_checkpoints/`` and resumes from there
-when the same command runs again (SURF's 100k-step runs take longer than a session here).
+and a finished run of the same ``--steps`` and the same default human is not repeated
+(PEBBLE's runs are shared by both tables); the runs still to do start ``--jobs`` at a time
+(default: one seed's algorithms side by side). An unfinished run checkpoints after every
+evaluation in ``runs/benchmark_checkpoints/<env>/<human>/`` and resumes from there when the
+same command runs again (SURF's 100k-step runs take longer than a session here).
 """
 
 from __future__ import annotations
@@ -64,6 +65,25 @@ def pbrl_kwargs(env_id: str) -> dict:
     from sb3_teampref import DOMAINS
 
     return PBRL_KWARGS[DOMAINS[env_id].family]
+
+
+def default_human(env_id: str) -> str:
+    """The default human's name (the domain's first oracle): part of a run's identity."""
+    from sb3_teampref import DOMAINS
+
+    return DOMAINS[env_id].oracles[0]
+
+
+def finished_runs(env_id: str, steps: int) -> dict[tuple[str, int], dict]:
+    """The finished runs of ``env_id`` made with ``steps`` steps and today's default human.
+
+    A run of another length, or one made before the domain's default human changed (MA
+    Highway's IDM driver before its centralised SAC expert), is stale: it is neither reused nor
+    reported, and the same command runs it again.
+    """
+    runs = (json.loads(p.read_text()) for p in (RUNS / env_id).glob("*.json"))
+    human = default_human(env_id)
+    return {(r["algo"], r["seed"]): r for r in runs if r.get("human") == human and r["steps"] == steps}
 
 
 def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_episodes: int, checkpoint: Path) -> dict:
@@ -147,6 +167,7 @@ def run_one(env_id: str, algo: str, seed: int, steps: int, eval_freq: int, eval_
         "algo": algo,
         "seed": seed,
         "steps": steps,
+        "human": default_human(env_id),
         "eval_steps": curve.steps,
         "eval_returns": curve.returns,
         "eval_stds": curve.stds,
@@ -171,7 +192,7 @@ def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> di
 
     from sb3_teampref import DOMAINS
 
-    runs = {(r["algo"], r["seed"]): r for r in (json.loads(p.read_text()) for p in (RUNS / env_id).glob("*.json"))}
+    runs = finished_runs(env_id, steps)
     table: dict = {"env": env_id, "steps": steps, "seeds": seeds, "pbrl_kwargs": pbrl_kwargs(env_id), "per_seed": [], "algos": {}}
     fig, ax = plt.subplots(figsize=(7, 4))
     for algo in algos:
@@ -266,14 +287,15 @@ def main() -> None:
 
     if args.run:
         algo, seed = args.run[0], int(args.run[1])
-        checkpoint = CHECKPOINTS / env_id / f"{algo}_seed{seed}"
+        checkpoint = CHECKPOINTS / env_id / default_human(env_id) / f"{algo}_seed{seed}"
         result = run_one(env_id, algo, seed, args.steps, args.eval_freq, args.eval_episodes, checkpoint)
         (runs / f"{algo}_seed{seed}.json").write_text(json.dumps(result, indent=2) + "\n")
         return
     if not args.report_only:
         # Runs start in batches of --jobs, in seed order; by default a batch is the algorithms of
         # one seed, side by side, so their speed ratios are measured under the same load.
-        pending = [(algo, seed) for seed in args.seeds for algo in args.algos if not (runs / f"{algo}_seed{seed}.json").exists()]
+        done = finished_runs(env_id, args.steps)
+        pending = [(algo, seed) for seed in args.seeds for algo in args.algos if (algo, seed) not in done]
         jobs = args.jobs or len(args.algos)
         for start in range(0, len(pending), jobs):
             procs = []
