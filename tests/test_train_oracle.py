@@ -70,6 +70,7 @@ def test_train_oracle_with_demonstrations_records_them_and_a_resume_adds_none(tm
     record = json.loads((tmp_path / "out" / "right.json").read_text())
     assert record["demonstrations"]["episodes"] == 2 and record["demonstrations"]["transitions"] == 300
     assert "--demonstrations 2" in record["command"] and record["steps_trained"] == 200
+    assert record["resumed_from_step"] == 0
     model = FastSAC.load(tmp_path / "work" / "last.zip")
     model.load_replay_buffer(tmp_path / "work" / "last_buffer.pkl")
     # The demonstrations, then SAC's own steps (SB3 callbacks save in on_step, before that
@@ -81,6 +82,10 @@ def test_train_oracle_with_demonstrations_records_them_and_a_resume_adds_none(tm
     main([*args[:3], "400", *args[4:]])  # resumed with more steps: the buffer grows, nothing is overwritten
     model.load_replay_buffer(tmp_path / "work" / "last_buffer.pkl")
     assert model.replay_buffer.pos == 300 + 199 + 199 and not model.replay_buffer.full
+    # The evaluation history carries over whole, success rates included (MA Highway reports them).
+    history = np.load(tmp_path / "work" / "evaluations.npz")
+    assert history["timesteps"].tolist() == [200, 400] and len(history["successes"]) == 2
+    assert json.loads((tmp_path / "out" / "right.json").read_text())["resumed_from_step"] == 200
     assert capsys.readouterr().out.count("demonstrations: {") == 1
 
 

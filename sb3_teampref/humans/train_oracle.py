@@ -261,8 +261,10 @@ def main(argv: list[str] | None = None) -> None:
         eval_cb.evaluations_timesteps = history["timesteps"].tolist()
         eval_cb.evaluations_results = history["results"].tolist()
         eval_cb.evaluations_length = history["ep_lengths"].tolist()
+        if "successes" in history:  # the env reports is_success (MA Highway)
+            eval_cb.evaluations_successes = history["successes"].tolist()
         eval_cb.best_mean_reward = float(np.max(np.mean(history["results"], axis=1)))
-    start = time.time()
+    start, resumed_from_step = time.time(), int(model.num_timesteps)
     remaining = args.steps - model.num_timesteps
     if remaining > 0:
         model.learn(remaining, callback=[eval_cb, _Checkpoint(args.eval_freq, workdir)], reset_num_timesteps=False)
@@ -302,6 +304,7 @@ def main(argv: list[str] | None = None) -> None:
         "env_kwargs": args.env_kwargs,
         "seed": args.seed,
         "steps_trained": int(model.num_timesteps),
+        "resumed_from_step": resumed_from_step,  # 0: this command trained from scratch
         "algo": "FastSAC (SB3 SAC's update)",
         "sac_hyperparameters": {"source": "rl_zoo3 2.9 hyperparams/sac.yml", **hyper},
         # The scripted driver's episodes put in the replay buffer before training (--demonstrations).
