@@ -23,6 +23,9 @@ from sb3_teampref.humans.drivers import DRIVERS, IDMDriver
 
 HIGHWAY_IDS = ["MAHighwayRight-v0", "MAHighwayLeft-v0", "MAHighwayMiddle-v0"]
 NO_TRAFFIC = {"config": {"vehicles_count": 0}}
+#: The env's mechanics are tested with a lane-keeping human (the default human of Right is a
+#: learned one, whose behaviour on an empty road these tests do not pin).
+STEADY = {"human_policies": "driver_steady"}
 
 
 @pytest.mark.parametrize("env_id", HIGHWAY_IDS)
@@ -103,7 +106,7 @@ def overtaker(via_lane):
 
 @pytest.mark.parametrize(("scenario", "human_y", "other_y", "preferred_y"), MIRRORS)
 def test_success_flag_on_scripted_overtakes(scenario, human_y, other_y, preferred_y):
-    env = gym.make(f"MAHighway{scenario.capitalize()}-v0", **NO_TRAFFIC)
+    env = gym.make(f"MAHighway{scenario.capitalize()}-v0", **NO_TRAFFIC, **STEADY)
     env.reset(seed=0)
     infos, rewards, _ = _drive(env, overtaker(int(preferred_y / 4)))
     assert infos[-1]["is_success"] and not infos[-1]["crashed"]
@@ -116,7 +119,7 @@ def test_success_flag_on_scripted_overtakes(scenario, human_y, other_y, preferre
 
 
 def test_a_crash_is_absorbing_and_costs_the_crash_penalty_until_the_end():
-    env = gym.make("MAHighwayRight-v0", **NO_TRAFFIC)
+    env = gym.make("MAHighwayRight-v0", **NO_TRAFFIC, **STEADY)
     env.reset(seed=0)
     infos, rewards, terminated = _drive(env, lambda base: np.array([1.0, 0.0], dtype=np.float32))  # full throttle
     crash = next(t for t, info in enumerate(infos) if info["crashed"])
@@ -125,7 +128,7 @@ def test_a_crash_is_absorbing_and_costs_the_crash_penalty_until_the_end():
     assert all(info["crashed"] and not info["is_success"] for info in infos[crash:])  # ... crashed ...
     assert rewards[crash:] == [-1.0] * (150 - crash)  # ... at the lowest reward of Table 5 per step
     # highway-env's rule on request: the crash ends the episode.
-    env = gym.make("MAHighwayRight-v0", config={**NO_TRAFFIC["config"], "crash_terminal": True})
+    env = gym.make("MAHighwayRight-v0", config={**NO_TRAFFIC["config"], "crash_terminal": True}, **STEADY)
     env.reset(seed=0)
     infos, rewards, terminated = _drive(env, lambda base: np.array([1.0, 0.0], dtype=np.float32))
     assert terminated and len(infos) == crash + 1 and rewards[-1] == -1.0
@@ -198,9 +201,32 @@ def test_the_three_drivers_behave_differently():
     assert np.abs(actions["driver_cautious"] - actions["driver_hasty"]).mean() > 0.05
 
 
+RIGHT_EXPERTS = ["highwayovertakeright_seed0", "highwayovertakeright_seed1", "highwayovertakeright_seed2"]
+
+
+def test_right_defaults_to_the_centralised_sac_experts_and_the_other_tasks_to_the_drivers():
+    """Appendix A's human on Right: the human halves of three centralised SAC experts, the
+    first for Specified Orchestration; Left and Middle keep the IDM drivers until theirs ship."""
+    right = gym.make("MAHighwayRight-v0")
+    assert [repr(h) for h in right.get_wrapper_attr("human_policies")] == [
+        f"MLPActorHuman('{RIGHT_EXPERTS[0]}.npz', dims=[0, 1])"
+    ]
+    flexible = gym.make("MAHighwayRight-v0", human_policies="flexible").get_wrapper_attr("human_policies")
+    assert [repr(h) for h in flexible] == [f"MLPActorHuman('{name}.npz', dims=[0, 1])" for name in RIGHT_EXPERTS]
+    # Three distinct humans: on the same states, each pair's human-car actions differ.
+    states = [right.reset(seed=s)[0] for s in range(20)]
+    actions = [np.array([h(s) for s in states]) for h in flexible]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert np.abs(actions[i] - actions[j]).mean() > 0.05, (RIGHT_EXPERTS[i], RIGHT_EXPERTS[j])
+    for env_id in ("MAHighwayLeft-v0", "MAHighwayMiddle-v0"):
+        humans = gym.make(env_id, human_policies="flexible").get_wrapper_attr("human_policies")
+        assert [repr(h) for h in humans] == [repr(d) for d in DRIVERS.values()]
+
+
 def test_flexible_set_and_highway_defaults_reach_the_model():
     model = TeamPbrlSAC("MAHighwayRight", human_policies="flexible", buffer_size=1000)
-    assert [repr(h) for h in model.env.get_attr("human_policies")[0]] == [repr(d) for d in DRIVERS.values()]
+    assert [h.path.stem for h in model.env.get_attr("human_policies")[0]] == RIGHT_EXPERTS
     # Table 6, MA Highway
     assert (model.segment_length, model.feedback_freq, model.queries_per_session, model.max_labels) == (30, 500, 25, 800)
     assert model.unsupervised_steps == 1000
@@ -223,10 +249,22 @@ def test_short_learn_on_highway(tiny_schedule):
     assert np.isfinite(mean)
 
 
+def test_sanity_band_of_right_has_the_experts_own_ai_half_at_80_percent_success():
+    """``team_sanity_band`` at its defaults (5 episodes from seed 100): the expert team's
+    ceiling with its success rate, above the random AI agent's floor."""
+    from sb3_teampref.evaluation import team_sanity_band
+
+    band = team_sanity_band("MAHighwayRight-v0")
+    assert set(band) == {"random_ai", "expert_ai"}
+    assert set(band["expert_ai"]) == set(band["random_ai"]) == {"mean", "std", "success_rate"}
+    assert band["expert_ai"]["success_rate"] >= 0.8 and band["random_ai"]["success_rate"] == 0.0
+    assert band["expert_ai"]["mean"] > 90 > 0 > band["random_ai"]["mean"]
+
+
 def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor():
     from sb3_teampref.evaluation import team_sanity_band
 
-    band = team_sanity_band("MAHighwayRight", n_episodes=2)
+    band = team_sanity_band("MAHighwayMiddle", n_episodes=2)
     assert set(band) == {"random_ai"} and band["random_ai"]["mean"] < 0  # a random AI car leaves the road
     # The env reports is_success, so the band gives the success rate: a random AI car never overtakes.
     assert set(band["random_ai"]) == {"mean", "std", "success_rate"} and band["random_ai"]["success_rate"] == 0.0

@@ -299,6 +299,14 @@ _HIGHWAY_TASKS = {
     "in its lane, without crashing."
     for lane, via in (("Right", "bottom"), ("Left", "top"), ("Middle", "top"))
 }
+#: Each task's humans: the human halves of centralised SAC experts (appendix A) where they are
+#: trained, else the scripted IDM drivers (``sb3_teampref.humans.drivers``), named alternatives
+#: everywhere.
+_HIGHWAY_HUMANS = {
+    "Right": ("highwayovertakeright_seed0", "highwayovertakeright_seed1", "highwayovertakeright_seed2"),
+    "Left": ("driver_steady", "driver_cautious", "driver_hasty"),
+    "Middle": ("driver_steady", "driver_cautious", "driver_hasty"),
+}
 for _scenario in ("Right", "Left", "Middle"):
     gym.register(
         id=f"sb3_teampref/HighwayOvertake{_scenario}-v0",
@@ -311,7 +319,7 @@ for _scenario in ("Right", "Left", "Middle"):
             base_env_id=f"sb3_teampref/HighwayOvertake{_scenario}-v0",
             human_dims=(0, 1),  # the human car
             agent_dims=(2, 3),  # the AI car
-            oracles=("driver_steady", "driver_cautious", "driver_hasty"),
+            oracles=_HIGHWAY_HUMANS[_scenario],
             actuator_names=("human_acceleration", "human_steering", "ai_acceleration", "ai_steering"),
             max_episode_steps=150,  # 30 s at 5 Hz
             family="highway",
