@@ -204,9 +204,9 @@ def test_the_three_drivers_behave_differently():
 RIGHT_EXPERTS = ["highwayovertakeright_seed0", "highwayovertakeright_seed1", "highwayovertakeright_seed2"]
 
 
-def test_right_defaults_to_the_centralised_sac_experts_and_the_other_tasks_to_the_drivers():
-    """Appendix A's human on Right: the human halves of three centralised SAC experts, the
-    first for Specified Orchestration; Left and Middle keep the IDM drivers until theirs ship."""
+def test_right_and_left_default_to_centralised_sac_experts_and_middle_to_the_drivers():
+    """Appendix A's human: on Right the human halves of three centralised SAC experts, the
+    first for Specified Orchestration; on Left one; Middle keeps the IDM drivers until its own ships."""
     right = gym.make("MAHighwayRight-v0")
     assert [repr(h) for h in right.get_wrapper_attr("human_policies")] == [
         f"MLPActorHuman('{RIGHT_EXPERTS[0]}.npz', dims=[0, 1])"
@@ -219,9 +219,13 @@ def test_right_defaults_to_the_centralised_sac_experts_and_the_other_tasks_to_th
     for i in range(3):
         for j in range(i + 1, 3):
             assert np.abs(actions[i] - actions[j]).mean() > 0.05, (RIGHT_EXPERTS[i], RIGHT_EXPERTS[j])
-    for env_id in ("MAHighwayLeft-v0", "MAHighwayMiddle-v0"):
-        humans = gym.make(env_id, human_policies="flexible").get_wrapper_attr("human_policies")
-        assert [repr(h) for h in humans] == [repr(d) for d in DRIVERS.values()]
+    # Left ships one expert (no flexibility set); Middle keeps the IDM drivers.
+    left = gym.make("MAHighwayLeft-v0").get_wrapper_attr("human_policies")
+    assert [repr(h) for h in left] == ["MLPActorHuman('highwayovertakeleft_seed0.npz', dims=[0, 1])"]
+    with pytest.raises(ValueError, match="ships a single human oracle"):
+        gym.make("MAHighwayLeft-v0", human_policies="flexible")
+    humans = gym.make("MAHighwayMiddle-v0", human_policies="flexible").get_wrapper_attr("human_policies")
+    assert [repr(h) for h in humans] == [repr(d) for d in DRIVERS.values()]
 
 
 def test_flexible_set_and_highway_defaults_reach_the_model():
@@ -270,16 +274,18 @@ def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor():
     assert set(band["random_ai"]) == {"mean", "std", "success_rate"} and band["random_ai"]["success_rate"] == 0.0
 
 
-def test_the_shipped_right_expert_overtakes_in_at_least_80_percent_of_20_episodes():
+@pytest.mark.parametrize("env_id", ["MAHighwayRight-v0", "MAHighwayLeft-v0"])
+def test_the_default_expert_overtakes_in_at_least_80_percent_of_20_episodes(env_id):
     """Issue 13's bar for the centralised SAC expert, on its shipped numpy actor (trained behind
     VecNormalize, whose statistics the actor folds in): its two halves as the team."""
+    from sb3_teampref import DOMAINS
     from sb3_teampref.evaluation import rollout_team_return
     from sb3_teampref.humans.policies import MLPActorHuman, oracle_path, oracle_provenance
 
-    name = "highwayovertakeright_seed0"
+    name = DOMAINS[env_id].oracles[0]
     expert = MLPActorHuman(oracle_path(name))
     assert expert.obs_normalization is not None and oracle_provenance(name)["normalize_obs"]
-    team = gym.make("MAHighwayRight-v0", human_policies=name)
+    team = gym.make(env_id, human_policies=name)
     successes: list[bool] = []
     returns = rollout_team_return(team, lambda obs: expert(obs)[[2, 3]], 20, seed=1000, successes=successes)
     assert np.mean(successes) >= 0.8, successes

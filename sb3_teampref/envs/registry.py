@@ -304,7 +304,7 @@ _HIGHWAY_TASKS = {
 #: everywhere.
 _HIGHWAY_HUMANS = {
     "Right": ("highwayovertakeright_seed0", "highwayovertakeright_seed1", "highwayovertakeright_seed2"),
-    "Left": ("driver_steady", "driver_cautious", "driver_hasty"),
+    "Left": ("highwayovertakeleft_seed0",),
     "Middle": ("driver_steady", "driver_cautious", "driver_hasty"),
 }
 for _scenario in ("Right", "Left", "Middle"):
