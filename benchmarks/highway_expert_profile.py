@@ -102,7 +102,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("model", nargs="?", help="a FastSAC / SAC zip of a centralised expert, or its exported .npz actor")
     parser.add_argument("--scripted", action="store_true", help="profile ScriptedTeamDriver instead of a model")
-    parser.add_argument("--task", default="Right", choices=["Right", "Left", "Middle"])
+    parser.add_argument(
+        "--task", choices=["Right", "Left", "Middle"], help="default: the task in the .npz's provenance, else Right"
+    )
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--out", default=str(RESULTS / "highway_expert_profile"))
@@ -113,6 +115,12 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("give a model zip or --scripted (one of them)")
     if args.model is not None and not Path(args.model).is_file():
         parser.error(f"no model zip or .npz actor at {args.model!r}")
+    provenance = Path(args.model or "").with_suffix(".json")
+    trained_on = json.loads(provenance.read_text()).get("env", "") if args.model and provenance.is_file() else ""
+    trained_task = next((t for t in ("Right", "Left", "Middle") if trained_on.endswith(f"HighwayOvertake{t}-v0")), None)
+    if args.task is not None and trained_task is not None and args.task != trained_task:
+        parser.error(f"--task {args.task}: {args.model!r} was trained on {trained_on!r} ({provenance.name})")
+    args.task = args.task or trained_task or "Right"
 
     rows = profile(args.task, args.model, args.episodes, args.first_seed)
     counts = collections.Counter(r["outcome"] for r in rows)
