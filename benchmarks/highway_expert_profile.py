@@ -16,7 +16,7 @@ which also folds in ``--normalize-obs``'s statistics; or a ``ScriptedTeamDriver`
 Usage::
 
     python benchmarks/highway_expert_profile.py runs/oracle_right/best_model.zip --episodes 20
-    python benchmarks/highway_expert_profile.py oracles/highwayovertakeright_seed0.npz
+    python benchmarks/highway_expert_profile.py oracles/highwayovertakeleft_seed0.npz   # the task: its .json's
     python benchmarks/highway_expert_profile.py --scripted --task Left
 
 Writes ``benchmarks/results/highway_expert_profile.json`` and ``.png`` (``--out`` to change).
