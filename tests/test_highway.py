@@ -237,10 +237,10 @@ def test_flexible_set_and_highway_defaults_reach_the_model():
 
 
 def test_a_vec_env_of_a_highway_domain_gets_the_highway_defaults_and_is_remembered():
-    env = make_vec_env("MAHighwayMiddle-v0", n_envs=2, env_kwargs={"human_policies": "flexible", "access_budget": 0.5})
+    env = make_vec_env("MAHighwayRight-v0", n_envs=2, env_kwargs={"human_policies": "flexible", "access_budget": 0.5})
     model = TeamPbrlSAC(env, method="rune", buffer_size=1000)
     assert (model.segment_length, model.feedback_freq, model.max_labels) == (20, 500, 800)  # Tables 6 and 8
-    assert (model.team_env_id, model.human_policies, model.access_budget) == ("MAHighwayMiddle-v0", "flexible", 0.5)
+    assert (model.team_env_id, model.human_policies, model.access_budget) == ("MAHighwayRight-v0", "flexible", 0.5)
     eval_env = model.make_eval_env()  # the same humans, full access
     assert eval_env.get_wrapper_attr("access_budget") == 1.0 and len(eval_env.get_wrapper_attr("human_policies")) == 3
 
@@ -265,10 +265,24 @@ def test_sanity_band_of_right_has_the_experts_own_ai_half_at_80_percent_success(
     assert band["expert_ai"]["mean"] > 90 > 0 > band["random_ai"]["mean"]
 
 
-def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor():
+@pytest.fixture
+def scripted_right():
+    """A user's domain: Right with the IDM drivers as its humans (one ``TeamDomain`` entry)."""
+    import dataclasses
+
+    from sb3_teampref import DOMAINS
+    from sb3_teampref.envs.registry import register_domain
+
+    register_domain(dataclasses.replace(DOMAINS["MAHighwayRight-v0"], env_id="MAHighwayRightScripted-v0", oracles=tuple(DRIVERS)))
+    yield "MAHighwayRightScripted-v0"
+    DOMAINS.pop("MAHighwayRightScripted-v0")
+    gym.registry.pop("MAHighwayRightScripted-v0")
+
+
+def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor(scripted_right):
     from sb3_teampref.evaluation import team_sanity_band
 
-    band = team_sanity_band("MAHighwayMiddle", n_episodes=2)
+    band = team_sanity_band(scripted_right, n_episodes=2)
     assert set(band) == {"random_ai"} and band["random_ai"]["mean"] < 0  # a random AI car leaves the road
     # The env reports is_success, so the band gives the success rate: a random AI car never overtakes.
     assert set(band["random_ai"]) == {"mean", "std", "success_rate"} and band["random_ai"]["success_rate"] == 0.0
