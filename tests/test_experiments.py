@@ -45,6 +45,8 @@ def tiny_spec(tmp_path, **overrides):
 # ---------------------------------------------------------------------- specs
 def test_shipped_specs_load_with_the_papers_grids():
     assert {"figure4", "figure5", "appendix_highway", "figure4_cheetah_cpu"} <= set(shipped_specs())
+    for name in shipped_specs():  # every shipped spec, e.g. no `flexible` on a domain of one oracle
+        assert load_spec(name).cells(), name
     fig4 = load_spec("figure4")
     assert fig4.envs == ["MAHighwayRight-v0", "MAHalfCheetah-v0"] and fig4.profile == "paper"
     assert len(fig4.cells()) == 2 * 4 * 3 * 3 + 2 * 3  # + one SAC reference per env and seed

@@ -204,9 +204,9 @@ def test_the_three_drivers_behave_differently():
 RIGHT_EXPERTS = ["highwayovertakeright_seed0", "highwayovertakeright_seed1", "highwayovertakeright_seed2"]
 
 
-def test_right_and_left_default_to_centralised_sac_experts_and_middle_to_the_drivers():
+def test_highway_defaults_to_centralised_sac_experts():
     """Appendix A's human: on Right the human halves of three centralised SAC experts, the
-    first for Specified Orchestration; on Left one; Middle keeps the IDM drivers until its own ships."""
+    first for Specified Orchestration; on Left and Middle one each."""
     right = gym.make("MAHighwayRight-v0")
     assert [repr(h) for h in right.get_wrapper_attr("human_policies")] == [
         f"MLPActorHuman('{RIGHT_EXPERTS[0]}.npz', dims=[0, 1])"
@@ -219,13 +219,15 @@ def test_right_and_left_default_to_centralised_sac_experts_and_middle_to_the_dri
     for i in range(3):
         for j in range(i + 1, 3):
             assert np.abs(actions[i] - actions[j]).mean() > 0.05, (RIGHT_EXPERTS[i], RIGHT_EXPERTS[j])
-    # Left ships one expert (no flexibility set); Middle keeps the IDM drivers.
-    left = gym.make("MAHighwayLeft-v0").get_wrapper_attr("human_policies")
-    assert [repr(h) for h in left] == ["MLPActorHuman('highwayovertakeleft_seed0.npz', dims=[0, 1])"]
-    with pytest.raises(ValueError, match="ships a single human oracle"):
-        gym.make("MAHighwayLeft-v0", human_policies="flexible")
-    humans = gym.make("MAHighwayMiddle-v0", human_policies="flexible").get_wrapper_attr("human_policies")
-    assert [repr(h) for h in humans] == [repr(d) for d in DRIVERS.values()]
+    # Left and Middle ship one expert each (no flexibility set); the IDM drivers stay named humans.
+    for task in ("left", "middle"):
+        env_id = f"MAHighway{task.capitalize()}-v0"
+        humans = gym.make(env_id).get_wrapper_attr("human_policies")
+        assert [repr(h) for h in humans] == [f"MLPActorHuman('highwayovertake{task}_seed0.npz', dims=[0, 1])"]
+        with pytest.raises(ValueError, match="ships a single human oracle"):
+            gym.make(env_id, human_policies="flexible")
+        drivers = gym.make(env_id, human_policies=list(DRIVERS)).get_wrapper_attr("human_policies")
+        assert [repr(h) for h in drivers] == [repr(d) for d in DRIVERS.values()]
 
 
 def test_flexible_set_and_highway_defaults_reach_the_model():
@@ -288,7 +290,7 @@ def test_sanity_band_of_a_scripted_human_domain_has_only_the_random_floor(script
     assert set(band["random_ai"]) == {"mean", "std", "success_rate"} and band["random_ai"]["success_rate"] == 0.0
 
 
-@pytest.mark.parametrize("env_id", ["MAHighwayRight-v0", "MAHighwayLeft-v0"])
+@pytest.mark.parametrize("env_id", HIGHWAY_IDS)
 def test_the_default_expert_overtakes_in_at_least_80_percent_of_20_episodes(env_id):
     """Issue 13's bar for the centralised SAC expert, on its shipped numpy actor (trained behind
     VecNormalize, whose statistics the actor folds in): its two halves as the team."""

@@ -299,13 +299,13 @@ _HIGHWAY_TASKS = {
     "in its lane, without crashing."
     for lane, via in (("Right", "bottom"), ("Left", "top"), ("Middle", "top"))
 }
-#: Each task's humans: the human halves of centralised SAC experts (appendix A) where they are
-#: trained, else the scripted IDM drivers (``sb3_teampref.humans.drivers``), named alternatives
-#: everywhere.
+#: Each task's humans: the human halves of centralised SAC experts (appendix A); Right's three
+#: are its Human Flexibility set. The scripted IDM drivers (``sb3_teampref.humans.drivers``) are
+#: named alternatives everywhere.
 _HIGHWAY_HUMANS = {
     "Right": ("highwayovertakeright_seed0", "highwayovertakeright_seed1", "highwayovertakeright_seed2"),
     "Left": ("highwayovertakeleft_seed0",),
-    "Middle": ("driver_steady", "driver_cautious", "driver_hasty"),
+    "Middle": ("highwayovertakemiddle_seed0",),
 }
 for _scenario in ("Right", "Left", "Middle"):
     gym.register(
