@@ -154,3 +154,67 @@ def test_normalize_obs_trains_behind_vecnormalize_and_exports_an_actor_of_raw_ob
     main([*args[:3], "450", *args[4:]])
     resumed = VecNormalize.load(str(work / "last_vecnormalize.pkl"), DummyVecEnv([lambda: gym.make(RIGHT)]))
     assert resumed.obs_rms.count >= count + 149
+
+
+class _EvaluationOutcomes(gym.Wrapper):
+    """The real MA Highway env, whose episodes report the ``is_success`` and the extra return that
+    the test sets for the model's current timestep: a few hundred steps of SAC overtake nobody."""
+
+    def __init__(self, env: gym.Env, outcome):
+        super().__init__(env)
+        self.outcome = outcome
+
+    def reset(self, **kwargs):
+        self.success, self.bonus = self.outcome()
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        steps = self.env.unwrapped.config["duration"] * self.env.unwrapped.config["policy_frequency"]
+        return obs, reward + self.bonus / steps, terminated, truncated, {**info, "is_success": self.success}
+
+
+@pytest.mark.parametrize("select_by", ["success", "return"])
+def test_the_best_model_is_the_evaluation_of_the_best_success_rate_even_against_a_better_return(tmp_path, select_by):
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.monitor import Monitor
+
+    from sb3_teampref.humans.train_oracle import _EvalCallbackBySuccess
+
+    # (is_success, extra return) of the evaluation at each timestep: the success at step 50
+    # comes with a lower return than the failure at step 100.
+    outcomes = {50: (True, 0.0), 100: (False, 1000.0), 150: (True, -1000.0), 200: (True, 2000.0)}
+    model = FastSAC("MlpPolicy", gym.make(RIGHT), learning_starts=1000, seed=0)
+    eval_env = Monitor(_EvaluationOutcomes(gym.make(RIGHT), lambda: outcomes.get(model.num_timesteps, (False, 0.0))))
+    kinds = {"success": _EvalCallbackBySuccess, "return": EvalCallback}
+
+    def evaluations() -> EvalCallback:
+        return kinds[select_by](eval_env, n_eval_episodes=1, eval_freq=50, best_model_save_path=str(tmp_path), verbose=0)
+
+    first = evaluations()
+    model.learn(100, callback=first)
+    if select_by == "return":  # SB3's choice: the failure of the better return
+        assert first.best_mean_reward > 500 and not (tmp_path / "best_model.json").exists()
+        return
+    assert first.best_mean_reward < 500
+    assert json.loads((tmp_path / "best_model.json").read_text())["timestep"] == 50
+    # A resumed run reads the record back: a success of lower return does not replace it, a better one does.
+    model.learn(50, callback=evaluations(), reset_num_timesteps=False)
+    assert json.loads((tmp_path / "best_model.json").read_text())["timestep"] == 50
+    model.learn(50, callback=evaluations(), reset_num_timesteps=False)
+    best = json.loads((tmp_path / "best_model.json").read_text())
+    assert best["timestep"] == 200 and best["success_rate"] == 1.0 and best["return_mean"] > 1000
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--env", "HalfCheetah-v5", "--select-by", "success"], "'HalfCheetah-v5' does not"),
+        (["--env", RIGHT, "--select-by", "success", "--stop-at", "50"], "cannot be combined with --select-by success"),
+    ],
+)
+def test_bad_selection_stops_before_any_training(tmp_path, capsys, args, message):
+    with pytest.raises(SystemExit):
+        main([*args, "--workdir", str(tmp_path / "work"), "--out", str(tmp_path / "out")])
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "work" / "last.zip").exists()

@@ -164,6 +164,50 @@ class _SaveNormalizerOnNewBest(BaseCallback):
         return True
 
 
+class _EvalCallbackBySuccess(EvalCallback):
+    """SB3's ``EvalCallback``, keeping as ``best_model.zip`` the model of the highest success rate
+    (``is_success``), ties broken by the mean return, instead of the highest mean return.
+
+    MA Highway judges its expert by how often it overtakes; its return also counts progress and
+    lane rewards, and the model of the best return can overtake less often than another
+    (issue 13). Each new best is recorded in ``best_model.json`` (timestep, success rate, mean
+    return), which a resumed run reads back so that it never replaces a better model; a run that
+    chose by return until then has no such record, and its next evaluation starts the choice afresh.
+
+    :param args: passed to ``EvalCallback``.
+    :param kwargs: passed to ``EvalCallback``.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.best_score = (-np.inf, -np.inf)
+        record = Path(self.best_model_save_path or ".") / "best_model.json"
+        if self.best_model_save_path is not None and record.exists():
+            best = json.loads(record.read_text())
+            if best.get("select_by") == "success":
+                self.best_score = (best["success_rate"], best["return_mean"])
+
+    def _on_step(self) -> bool:
+        if not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
+            return super()._on_step()
+        # SB3's own choice by return is switched off for this evaluation (it never beats inf).
+        best_mean_reward, self.best_mean_reward = self.best_mean_reward, np.inf
+        continue_training = super()._on_step()
+        self.best_mean_reward = best_mean_reward
+        if not self._is_success_buffer:
+            raise RuntimeError("--select-by success: the evaluation episodes reported no is_success")
+        score = (float(np.mean(self._is_success_buffer)), float(self.last_mean_reward))
+        if score > self.best_score:
+            self.best_score, self.best_mean_reward = score, score[1]
+            if self.best_model_save_path is not None:
+                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+                best = {"select_by": "success", "timestep": self.num_timesteps, "success_rate": score[0], "return_mean": score[1]}
+                (Path(self.best_model_save_path) / "best_model.json").write_text(json.dumps(best, indent=2) + "\n")
+            if self.callback_on_new_best is not None:
+                continue_training = self.callback_on_new_best.on_step() and continue_training
+        return continue_training
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="HalfCheetah-v5")
@@ -189,7 +233,16 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="train behind VecNormalize(norm_obs=True, norm_reward=False); the exported actor folds it in",
     )
+    parser.add_argument(
+        "--select-by",
+        choices=("return", "success"),
+        default="return",
+        help="the model to export: the evaluation of the best mean return (SB3's EvalCallback), "
+        "or of the best success rate, ties broken by return (envs that report is_success)",
+    )
     args = parser.parse_args(argv)
+    if args.select_by == "success" and args.stop_at is not None:
+        parser.error("--stop-at stops on the best mean return; it cannot be combined with --select-by success")
     if args.demonstrations < 0:
         parser.error(f"--demonstrations must be >= 0 episodes, got {args.demonstrations}")
 
@@ -201,6 +254,12 @@ def main(argv: list[str] | None = None) -> None:
 
     def make_env() -> gym.Env:
         return Monitor(gym.make(args.env, **args.env_kwargs))
+
+    if args.select_by == "success":
+        probe = make_env()
+        probe.reset(seed=args.seed)
+        if "is_success" not in probe.step(probe.action_space.sample())[-1]:
+            parser.error(f"--select-by success needs an env that reports is_success; {args.env!r} does not")
 
     env: gym.Env | VecNormalize = make_env()
     eval_env: gym.Env | VecNormalize = make_env()
@@ -242,7 +301,7 @@ def main(argv: list[str] | None = None) -> None:
         on_new_best.append(StopTrainingOnRewardThreshold(args.stop_at, verbose=1))
     if args.normalize_obs:
         on_new_best.append(_SaveNormalizerOnNewBest(workdir / "best_vecnormalize.pkl"))
-    eval_cb = EvalCallback(
+    eval_cb = (_EvalCallbackBySuccess if args.select_by == "success" else EvalCallback)(
         eval_env,
         n_eval_episodes=args.eval_episodes,
         eval_freq=args.eval_freq,
@@ -263,7 +322,8 @@ def main(argv: list[str] | None = None) -> None:
         eval_cb.evaluations_length = history["ep_lengths"].tolist()
         if "successes" in history:  # the env reports is_success (MA Highway)
             eval_cb.evaluations_successes = history["successes"].tolist()
-        eval_cb.best_mean_reward = float(np.max(np.mean(history["results"], axis=1)))
+        if args.select_by == "return":
+            eval_cb.best_mean_reward = float(np.max(np.mean(history["results"], axis=1)))
     start, resumed_from_step = time.time(), int(model.num_timesteps)
     remaining = args.steps - model.num_timesteps
     if remaining > 0:
@@ -312,6 +372,10 @@ def main(argv: list[str] | None = None) -> None:
         if (workdir / "demonstrations.json").exists()
         else None,
         "normalize_obs": bool(args.normalize_obs),
+        "selected_by": args.select_by,  # the evaluation that chose the exported model (--select-by)
+        "best_model": json.loads((workdir / "best_model.json").read_text())
+        if args.select_by == "success" and (workdir / "best_model.json").exists()
+        else None,
         "eval_return_mean": float(np.mean(returns)),
         "eval_return_std": float(np.std(returns)),
         "eval_episodes": args.final_episodes,
