@@ -94,9 +94,11 @@ def test_train_oracle_with_demonstrations_records_them_and_a_resume_adds_none(tm
     [
         (["--env", "HalfCheetah-v5", "--demonstrations", "2"], "'HalfCheetah-v5' is not an MA Highway base env"),
         (["--env", RIGHT, "--demonstrations", "-1"], "--demonstrations must be >= 0 episodes, got -1"),
+        (["--env", "HalfCheetah-v5", "--select-by", "success"], "'HalfCheetah-v5' does not"),
+        (["--env", RIGHT, "--select-by", "success", "--stop-at", "50"], "cannot be combined with --select-by success"),
     ],
 )
-def test_bad_demonstrations_stop_before_any_training(tmp_path, capsys, args, message):
+def test_bad_flags_stop_before_any_training(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit):
         main([*args, "--workdir", str(tmp_path / "work"), "--out", str(tmp_path / "out")])
     assert message in capsys.readouterr().err
@@ -204,17 +206,3 @@ def test_the_best_model_is_the_evaluation_of_the_best_success_rate_even_against_
     model.learn(50, callback=evaluations(), reset_num_timesteps=False)
     best = json.loads((tmp_path / "best_model.json").read_text())
     assert best["timestep"] == 200 and best["success_rate"] == 1.0 and best["return_mean"] > 1000
-
-
-@pytest.mark.parametrize(
-    ("args", "message"),
-    [
-        (["--env", "HalfCheetah-v5", "--select-by", "success"], "'HalfCheetah-v5' does not"),
-        (["--env", RIGHT, "--select-by", "success", "--stop-at", "50"], "cannot be combined with --select-by success"),
-    ],
-)
-def test_bad_selection_stops_before_any_training(tmp_path, capsys, args, message):
-    with pytest.raises(SystemExit):
-        main([*args, "--workdir", str(tmp_path / "work"), "--out", str(tmp_path / "out")])
-    assert message in capsys.readouterr().err
-    assert not (tmp_path / "work" / "last.zip").exists()
