@@ -44,7 +44,7 @@ def tiny_spec(tmp_path, **overrides):
 
 # ---------------------------------------------------------------------- specs
 def test_shipped_specs_load_with_the_papers_grids():
-    assert {"figure4", "figure5", "appendix_highway", "figure4_cheetah_cpu"} <= set(shipped_specs())
+    assert {"figure4", "figure5", "appendix_highway", "figure4_cheetah_cpu", "figure4_highway_cpu"} <= set(shipped_specs())
     for name in shipped_specs():  # every shipped spec, e.g. no `flexible` on a domain of one oracle
         assert load_spec(name).cells(), name
     fig4 = load_spec("figure4")
