@@ -4,7 +4,7 @@
 # true team reward. Its pebble cells are bc_cheetah_cpu's specified cells and its sac cells are
 # fastsac_cheetah_cpu's: give the three specs one --out and no cell runs twice.
 # 12 cells; SURF's take about 2.5 core-hours each here (7 504 s of feedback sessions per cell in the
-# methods benchmark), the others about 25 core-minutes.
+# methods benchmark), the others about 55 core-minutes (as figure4_cheetah_cpu's).
 #   sb3-teampref experiment run methods_cheetah_cpu --workers 2 --out runs/cheetah_cpu
 #   sb3-teampref experiment run methods_cheetah_cpu --only method=surf seed=0,1 --out runs/cheetah_cpu   # SURF, 2 seeds
 #   sb3-teampref experiment report methods_cheetah_cpu --out runs/cheetah_cpu
