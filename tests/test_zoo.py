@@ -24,6 +24,9 @@ ROOT = Path(__file__).parents[1]
 CLI = str(Path(sys.executable).parent / "sb3-teampref")
 # A schedule that reaches feedback sessions within a few hundred steps.
 TINY = ["learning_starts:100", "unsupervised_steps:50", "feedback_freq:100", "queries_per_session:5", "max_labels:100"]
+#: TINY with a few reward-model epochs a session: the tests of the zoo's plumbing, not of the reward
+#: model (SURF's 50 epochs took 13 of a 200-step run's 42 s).
+TINY_TRAIN = [*TINY, "reward_epochs:5"]
 
 
 def cli(*args, cwd, check=True, timeout=300, env=None):
@@ -112,7 +115,7 @@ def test_plain_import_keeps_rl_zoo3_and_its_patches_out():
 def test_cli_train_enjoy_and_load_on_mujoco(tmp_path):
     flags = "--env MAHalfCheetah-v0 -n 300 -f logs --seed 3 --eval-freq 150 --eval-episodes 2"
     team = "--env-kwargs human_policies:'flexible' access_budget:0.5"
-    out = cli("train", *flags.split(), *team.split(), "-params", *TINY, "segment_length:20", cwd=tmp_path)
+    out = cli("train", *flags.split(), *team.split(), "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
     run = tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_1"
     assert "[pref] step 150: session 1" in out.stdout  # after 100 seed + 50 pre-training steps
     model = TeamPbrlSAC.load(run / "MAHalfCheetah-v0.zip")
@@ -160,8 +163,8 @@ def test_cli_enjoy_without_any_model_says_so_in_one_line(tmp_path):
 def test_plot_runs_draws_a_line_per_condition(tmp_path):
     """Two real zoo runs of different conditions: two curves (all_plots would average them into one)."""
     flags = "--env MAHalfCheetah-v0 -n 600 -f logs --seed 1 --eval-freq 300 --eval-episodes 1"
-    cli("train", *flags.split(), "-params", *TINY, "segment_length:20", cwd=tmp_path)
-    cli("train", *flags.split(), "--env-kwargs", "access_budget:0.0", "-params", *TINY, "segment_length:20", cwd=tmp_path)
+    cli("train", *flags.split(), "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
+    cli("train", *flags.split(), "--env-kwargs", "access_budget:0.0", "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
     (tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_3").mkdir()  # no evaluations: left out
 
     out = cli("plot_runs", "-f", "logs", "--env", "MAHalfCheetah-v0", "-o", "figures/curves.png", cwd=tmp_path)
@@ -182,7 +185,7 @@ def test_plot_runs_draws_a_line_per_condition(tmp_path):
 
 def test_cli_method_key_on_highway_applies_the_method_defaults(tmp_path):
     flags = "--algo team_surf --env MAHighwayRight-v0 -n 200 -f logs --eval-freq -1"
-    cli("train", *flags.split(), "-params", *TINY, cwd=tmp_path)
+    cli("train", *flags.split(), "-params", *TINY_TRAIN, cwd=tmp_path)
     run = tmp_path / "logs" / "team_surf" / "MAHighwayRight-v0_1"
     config = dict(yaml.load((run / "MAHighwayRight-v0" / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
     assert config["method"] == "surf" and config["segment_length"] == 15  # Table 7, over the file's 30
