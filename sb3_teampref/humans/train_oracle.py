@@ -181,8 +181,8 @@ class _EvalCallbackBySuccess(EvalCallback):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.best_score = (-np.inf, -np.inf)
-        record = Path(self.best_model_save_path or ".") / "best_model.json"
-        if self.best_model_save_path is not None and record.exists():
+        record = None if self.best_model_save_path is None else Path(self.best_model_save_path) / "best_model.json"
+        if record is not None and record.exists():
             best = json.loads(record.read_text())
             if best.get("select_by") == "success":
                 self.best_score = (best["success_rate"], best["return_mean"])
@@ -258,7 +258,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.select_by == "success":
         probe = make_env()
         probe.reset(seed=args.seed)
-        if "is_success" not in probe.step(probe.action_space.sample())[-1]:
+        reports_success = "is_success" in probe.step(probe.action_space.sample())[-1]
+        probe.close()
+        if not reports_success:
             parser.error(f"--select-by success needs an env that reports is_success; {args.env!r} does not")
 
     env: gym.Env | VecNormalize = make_env()
