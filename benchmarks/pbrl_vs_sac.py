@@ -53,6 +53,8 @@ PBRL_KWARGS = {
 
 #: benchmark algo name -> TeamPbrlSAC method ("pbrl" is PEBBLE, the name of the first runs)
 METHOD = {"pbrl": "pebble", "surf": "surf", "rune": "rune"}
+#: Issue 13's bar for MA Highway: the success rate SAC on the true reward must reach.
+SUCCESS_THRESHOLD = 0.6
 LABELS = {
     "pbrl": ("TeamPbrlSAC, PEBBLE (preferences)", "tab:blue"),
     "surf": ("TeamPbrlSAC, SURF (preferences)", "tab:green"),
@@ -194,7 +196,9 @@ def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> di
 
     runs = finished_runs(env_id, steps)
     table: dict = {"env": env_id, "steps": steps, "seeds": seeds, "pbrl_kwargs": pbrl_kwargs(env_id), "per_seed": [], "algos": {}}
-    fig, ax = plt.subplots(figsize=(7, 4))
+    with_success = any("eval_success_rates" in r for r in runs.values())
+    fig, axes = plt.subplots(1, 2 if with_success else 1, figsize=(12 if with_success else 7, 4), squeeze=False)
+    ax = axes[0, 0]
     for algo in algos:
         label, color = LABELS[algo]
         rs = [runs[(algo, s)] for s in seeds if (algo, s) in runs]
@@ -218,10 +222,20 @@ def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> di
             "train_seconds": [r["train_seconds"] for r in rs],
             "last_session_epochs": [r.get("last_session", {}).get("epochs") for r in rs],
         }
-        success = [r.get("eval_success_rates", [None] * n)[n - 1] for r in rs]
-        if all(v is not None for v in success):
-            table["algos"][algo]["final_success_rate_mean"] = float(np.mean(success))
-            table["algos"][algo]["final_success_rates"] = success
+        if all("eval_success_rates" in r for r in rs):
+            rates = np.array([r["eval_success_rates"][:n] for r in rs])
+            table["algos"][algo].update(
+                final_success_rate_mean=float(rates[:, -1].mean()),
+                final_success_rates=[float(v) for v in rates[:, -1]],
+                # 20-episode evaluations are noisy (one episode = 5 points): the last three, averaged
+                last_3_evals_success_rate_mean=float(rates[:, -3:].mean()),
+                # per seed, the first evaluation at or above SUCCESS_THRESHOLD (None: never)
+                first_step_at_success_threshold=[
+                    int(x[np.argmax(row >= SUCCESS_THRESHOLD)]) if (row >= SUCCESS_THRESHOLD).any() else None for row in rates
+                ],
+            )
+            axes[0, 1].plot(x, 100 * rates.mean(0), label=f"{label}, {len(rs)} seeds", color=color)
+            axes[0, 1].fill_between(x, 100 * rates.min(0), 100 * rates.max(0), color=color, alpha=0.2)
     for s in seeds:
         if ("pbrl", s) in runs and ("sac", s) in runs:
             p, q = runs[("pbrl", s)], runs[("sac", s)]
@@ -251,10 +265,25 @@ def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> di
         floor = band["random_ai"]["mean"]
         gains = [table["algos"][a]["final_return_mean"] - floor for a in ("pbrl", "sac")]
         table["gain_ratio_over_random_ai"] = gains[0] / gains[1]
+    if all("final_success_rate_mean" in table["algos"].get(a, {}) for a in ("pbrl", "sac")):
+        pbrl, sac = table["algos"]["pbrl"], table["algos"]["sac"]
+        table["success_threshold"] = SUCCESS_THRESHOLD
+        table["success_ratio"] = pbrl["final_success_rate_mean"] / max(sac["final_success_rate_mean"], 1e-9)
+        table["last_3_evals_success_ratio"] = pbrl["last_3_evals_success_rate_mean"] / max(
+            sac["last_3_evals_success_rate_mean"], 1e-9
+        )
+    if with_success:
+        if "expert_ai" in band and "success_rate" in band["expert_ai"]:
+            axes[0, 1].axhline(100 * band["expert_ai"]["success_rate"], color="gray", ls="--", lw=1, label="expert's own AI half")
+        axes[0, 1].axhline(100 * SUCCESS_THRESHOLD, color="gray", ls=":", lw=1, label=f"{SUCCESS_THRESHOLD:.0%}")
+        axes[0, 1].set_xlabel("env steps")
+        axes[0, 1].set_ylabel("success rate, % (band: min to max over seeds)")
+        axes[0, 1].set_ylim(0, 100)
+        axes[0, 1].legend(loc="upper left", fontsize="small")
     ax.set_xlabel("env steps")
     ax.set_ylabel("true team return (default human)")
     ax.set_title(f"{env_id}, Specified Orchestration")
-    ax.legend()
+    ax.legend(loc="lower right", fontsize="small")
     fig.tight_layout()
     methods = [a for a in algos if a != "sac" and a in table["algos"]]
     if len(methods) > 1:
