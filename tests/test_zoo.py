@@ -18,6 +18,7 @@ import yaml
 
 from sb3_teampref import DOMAINS, TeamPbrlSAC
 from sb3_teampref.zoo import PROFILES, ZOO_KEYS, ZooConfigError, validate_zoo_config, zoo_config_path
+from sb3_teampref.zoo.plots import main as plots_main
 from sb3_teampref.zoo.plots import run_groups, zoo_runs
 
 ROOT = Path(__file__).parents[1]
@@ -160,7 +161,7 @@ def test_cli_enjoy_without_any_model_says_so_in_one_line(tmp_path):
     assert "No model found" in explicit.stderr  # an --exp-id given is rl_zoo3's to check
 
 
-def test_plot_runs_draws_a_line_per_condition(tmp_path):
+def test_plot_runs_draws_a_line_per_condition(tmp_path, monkeypatch):
     """Two real zoo runs of different conditions: two curves (all_plots would average them into one)."""
     flags = "--env MAHalfCheetah-v0 -n 600 -f logs --seed 1 --eval-freq 300 --eval-episodes 1"
     cli("train", *flags.split(), "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
@@ -179,8 +180,9 @@ def test_plot_runs_draws_a_line_per_condition(tmp_path):
     assert runs.timestep.tolist() == [300, 600, 300, 600] and runs.seed.tolist() == [1, 1, 1, 1]
     assert "pebble, no_access: 1 run(s), step 600" in out.stdout and "pebble, specified: 1 run(s), step 600" in out.stdout
 
-    empty = cli("plot_runs", "-f", "logs", "--env", "MAHopper-v0", cwd=tmp_path, check=False)
-    assert empty.returncode != 0 and "no MAHopper-v0 run under logs has an evaluations.npz" in empty.stderr
+    monkeypatch.chdir(tmp_path)  # in this process: the CLI's dispatch is tested above
+    with pytest.raises(SystemExit, match=r"no MAHopper-v0 run under logs has an evaluations\.npz"):
+        plots_main(["-f", "logs", "--env", "MAHopper-v0"])
 
 
 def test_cli_method_key_on_highway_applies_the_method_defaults(tmp_path):
