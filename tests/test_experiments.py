@@ -131,6 +131,13 @@ def _check_finished_grid(spec, out):
     np.testing.assert_array_equal(labels.labels, model.preferences.labels)
     assert model.num_timesteps == 500 and model.feedback_sessions == 3
     assert not (pebble / CELL_FILES["checkpoint"]).exists()  # the final model replaces it
+    # Each evaluation carries the training episodes ended since the one before: together, every
+    # episode of the run (Hopper falls within tens of steps: fewer than SB3's last 100), with
+    # Monitor's true team returns.
+    returns = [info["r"] for info in model.ep_info_buffer]
+    assert sum(e["training_episodes"] for e in evaluations) == len(returns) == model._episode_num < 100
+    windows = [e["training_return_mean"] * e["training_episodes"] for e in evaluations if e["training_episodes"]]
+    assert sum(windows) == pytest.approx(sum(returns))
 
 
 def test_a_two_cell_grid_runs_on_the_local_pool_and_is_not_run_again(tmp_path):
@@ -215,6 +222,9 @@ def test_kill_9_mid_grid_then_the_same_command_finishes_it_without_rerun_or_lost
     np.testing.assert_array_equal(labels_after.labels[: len(labels_before)], labels_before.labels)
     np.testing.assert_array_equal(labels_after.observations[: len(labels_before)], labels_before.observations)
     assert sorted(set(labels_after.session)) == [0, 1, 2]  # no session repeated
+    # The checkpoint keeps the training episodes of the evaluation window it was taken in.
+    evaluations = json.loads((second / CELL_FILES["evaluations"]).read_text())
+    assert sum(e["training_episodes"] for e in evaluations) == TeamPbrlSAC.load(second / CELL_FILES["model"])._episode_num
 
 
 def test_run_cell_is_exclusive_per_cell(tmp_path):
@@ -231,7 +241,7 @@ def test_run_cell_is_exclusive_per_cell(tmp_path):
 
 
 # ---------------------------------------------------------------------- report
-def _fake_cell(out, cell_key, returns, steps, finished=True):
+def _fake_cell(out, cell_key, returns, steps, finished=True, training_returns=None):
     """Evaluations as a cell writes them (for report tests: no training needed to test statistics)."""
     folder = out / cell_key
     folder.mkdir(parents=True)
@@ -239,6 +249,8 @@ def _fake_cell(out, cell_key, returns, steps, finished=True):
         {"timestep": t, "return_mean": r, "return_std": 1.0, "success_rate": None, "labels": 10, "wall_seconds": t / 10}
         for t, r in zip(steps, returns, strict=True)
     ]
+    for row, training_return in zip(rows, training_returns or [], strict=False):
+        row.update(training_return_mean=training_return, training_episodes=10)
     (folder / CELL_FILES["evaluations"]).write_text(json.dumps(rows))
     if finished:
         (folder / CELL_FILES["result"]).write_text("{}")
@@ -281,6 +293,37 @@ def test_report_writes_table_figures_and_claims_with_verdicts(tmp_path):
     text = (tmp_path / "report" / "claims.md").read_text()
     assert "| 1 | Specified Orchestration beats Human Flexibility with 3 policies. | **holds** |" in text
     assert "MAHalfCheetah-v0 | specified | pebble | 3 | 960 ± 8 |" in text
+
+
+def test_claim_3_also_reads_the_team_as_it_trains(tmp_path):
+    # With the real human the return rises after the budget (10k steps); the training episodes,
+    # where the human's actions turn random, fall: the verdict reads the first, a note the second.
+    spec = load_spec(
+        tiny_spec(
+            tmp_path,
+            envs=["MAHalfCheetah-v0"],
+            conditions=["partial_access"],
+            seeds=[0, 1, 2],
+            n_timesteps=100_000,
+            eval_freq=10_000,
+            references=[],
+        )
+    )
+    out = tmp_path / "out"
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    for seed in range(3):
+        cell = f"MAHalfCheetah-v0/partial_access/pebble/seed_{seed}"
+        _fake_cell(out, cell, [300 + seed, 400 + seed], [10_000, 20_000], training_returns=[500 + seed, -100 + 5 * seed])
+    from sb3_teampref.experiments.report import collect_results
+
+    df = collect_results(spec, out)
+    assert df.training_return_mean.tolist() == [500, -100, 501, -95, 502, -90]
+    (claim,) = [c for c in evaluate_claims(spec, df, band) if c.number == 3]
+    assert claim.verdict == "does not hold" and "drop -0.10" in claim.rows[0][1]
+    assert "the team as it trains" in claim.note and "drop 0.60 [" in claim.note and "]: holds." in claim.note
+    old = collect_results(spec, out).assign(training_return_mean=None)  # cells from before the record
+    (claim,) = [c for c in evaluate_claims(spec, old, band) if c.number == 3]
+    assert claim.note == ""
 
 
 def test_claims_are_inconclusive_when_the_cis_overlap(tmp_path):

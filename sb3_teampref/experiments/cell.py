@@ -11,6 +11,10 @@
   states at every evaluation of a cell: the evaluation env is reseeded with
   ``EVAL_SEED_OFFSET + seed`` before each one, so evaluations are reproducible, survive a
   resume, and differ between a cell's training seeds;
+* with each evaluation, the mean true team return of the training episodes that ended since the
+  previous one (``training_return_mean``, ``training_episodes``): the team as it trains, with
+  the human who acted (random actions once a partial access budget is spent), which is what a
+  learning curve of training episodes shows;
 * a checkpoint after every evaluation and every feedback session: the model (with its reward
   model, labels and schedule), the replay buffer (with human actions and true rewards) and the
   evaluations so far, written to a staging folder and swapped in, so a run killed at any
@@ -258,6 +262,8 @@ def _make_callback(
             self.wall_before = state["wall_seconds"] if state else 0.0
             self.start = time.perf_counter()
             self.untimed = 0.0  # evaluation and checkpoint seconds of this process
+            # true returns (Monitor's) of the training episodes ended since the last evaluation
+            self.training_returns: list[float] = list(state.get("training_returns", [])) if state else []
             self.sessions = None
             self.eval_env = None
 
@@ -296,6 +302,8 @@ def _make_callback(
                     "return_std": float(std),
                     "success_rate": float(np.mean(ends)) if ends else None,
                     "labels": preferences.n_labelled if preferences is not None else None,
+                    "training_return_mean": float(np.mean(self.training_returns)) if self.training_returns else None,
+                    "training_episodes": len(self.training_returns),
                     "train_seconds": self.train_seconds(),
                     "wall_seconds": self.wall_seconds(),
                 }
@@ -303,6 +311,7 @@ def _make_callback(
             atomic_write_text(folder / CELL_FILES["evaluations"], json.dumps(self.evaluations, indent=1))
             if verbose:
                 print(f"[{cell.key}] step {self.num_timesteps}: team return {mean:.1f} +/- {std:.1f}", flush=True)
+            self.training_returns = []
             self.untimed += time.perf_counter() - t0
             self.checkpoint()
 
@@ -311,6 +320,7 @@ def _make_callback(
             state = {
                 "timestep": int(self.num_timesteps),
                 "evaluations": self.evaluations,
+                "training_returns": self.training_returns,
                 "train_seconds": self.train_seconds(),
                 "wall_seconds": self.wall_seconds(),
             }
@@ -319,6 +329,7 @@ def _make_callback(
 
         def _on_step(self) -> bool:
             t = self.num_timesteps
+            self.training_returns += [float(info["episode"]["r"]) for info in self.locals["infos"] if "episode" in info]
             if t % _PROGRESS_EVERY == 0:
                 progress = {"timestep": t, "n_timesteps": n_timesteps, "updated": time.time()}
                 atomic_write_text(folder / CELL_FILES["progress"], json.dumps(progress))

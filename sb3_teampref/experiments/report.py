@@ -5,11 +5,14 @@
 * ``results.csv``: one row per cell and evaluation (:data:`RESULT_COLUMNS`, and ``finished``);
 * ``figure4.png/.pdf``: a row per env; columns (a) flexible vs specified, (b) no access,
   (c) partial access (each against specified, dotted); a line per method, mean +/- std over
-  seeds; SB3 SAC on the true reward in grey where the grid has it;
+  seeds; SB3 SAC on the true reward in grey where the grid has it; dash-dotted, where the cells
+  recorded it, the team as it trains (``training_return_mean``: the training episodes, with the
+  human who acted);
 * ``figure5.png/.pdf``: a panel per env, the methods under Specified Orchestration;
 * ``aggregate.png/.pdf``: the IQM and 95% stratified-bootstrap CIs (``rliable``) of the final
   normalised score per method and condition;
-* ``claims.md``: per claim of the paper, the numbers measured, their CIs, the scale, a verdict;
+* ``claims.md``: per claim of the paper, the numbers measured, their CIs, the scale, a verdict
+  (claim 3's drop is read on the evaluations, and in a note on the team as it trains);
   and, where the grid has ``partial_access_bc`` with ``partial_access`` and ``specified``, the
   share of the gap that the behaviour-cloned human closes (:func:`bc_gap_closed`, beyond the
   paper), also as ``human_model_gap.json``;
@@ -71,6 +74,7 @@ RESULT_COLUMNS = (
     "return_std",
     "success_rate",
     "labels",
+    "training_return_mean",
     "wall_seconds",
 )
 #: Claim 5's threshold: a normalised score of at least this is "near-optimal".
@@ -351,6 +355,21 @@ def _combine(verdicts: Sequence[str]) -> str:
     return "inconclusive"
 
 
+def _drop_at(cell_df, end: int, span: tuple[float, float], column: str) -> tuple[tuple[float, float, float], str] | None:
+    """Per seed, ``column`` at the last evaluation at or before step ``end`` minus the next one,
+    normalised by ``span``; the mean with its CI and a verdict (``None``: no seed has both)."""
+    drops = []
+    for _, seed_df in cell_df[cell_df[column].notna()].groupby("seed"):
+        before = seed_df[seed_df.timestep <= end].sort_values("timestep")
+        after = seed_df[seed_df.timestep > end].sort_values("timestep")
+        if not before.empty and not after.empty:
+            drops.append((before[column].iloc[-1] - after[column].iloc[0]) / (span[1] - span[0]))
+    if not drops:
+        return None
+    est = _mean_ci(np.array(drops))
+    return est, "holds" if est[1] > 0 else "does not hold" if est[2] < 0 else "inconclusive"
+
+
 def _fmt(x: tuple[float, float, float]) -> str:
     if np.isnan(x[1]):
         return f"{x[0]:.2f} (one seed: no CI)"
@@ -401,7 +420,7 @@ def evaluate_claims(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
 
     # 3: the drop when access ends (paired per seed), then partial between no access and full access.
     final = df.copy()
-    verdicts, rows = [], []
+    verdicts, rows, notes = [], [], []
     for method in methods:
         for env_id in spec.envs:
             if "partial_access" not in spec.conditions:
@@ -416,22 +435,21 @@ def evaluate_claims(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
             span = _score_range(df, env_id, bands[env_id])
             if span is None:
                 continue
-            drops = []
-            for _, seed_df in cell_df.groupby("seed"):
-                before = seed_df[seed_df.timestep <= end].sort_values("timestep")
-                after = seed_df[seed_df.timestep > end].sort_values("timestep")
-                if before.empty or after.empty:
-                    continue
-                drops.append((before.return_mean.iloc[-1] - after.return_mean.iloc[0]) / (span[1] - span[0]))
-            if drops:
-                est = _mean_ci(np.array(drops))
-                verdict = "holds" if est[1] > 0 else "does not hold" if est[2] < 0 else "inconclusive"
-                verdicts.append(verdict)
+            drop = _drop_at(cell_df, end, span, "return_mean")
+            if drop is not None:
+                verdicts.append(drop[1])
                 rows.append(
                     (
                         f"{method} on {env_id}: score at the last evaluation with access (step <= {end}) minus the next one",
-                        f"drop {_fmt(est)}: {verdict}",
+                        f"drop {_fmt(drop[0])}: {drop[1]}",
                     )
+                )
+            drop = _drop_at(cell_df, end, span, "training_return_mean")
+            if drop is not None:
+                notes.append(
+                    f"{method} on {env_id}, the team as it trains (training episodes' true return, with the human "
+                    f"who acted: random actions after the budget), last window with access minus the next: "
+                    f"drop {_fmt(drop[0])}: {drop[1]}."
                 )
         a, lo, hi = (scores.get((method, c)) for c in ("partial_access", "no_access", "specified"))
         if a and lo and hi:
@@ -446,8 +464,20 @@ def evaluate_claims(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
                         f"{_fmt(est['none'])} < {_fmt(est['partial'])} < {_fmt(est['full'])}: {between}",
                     )
                 )
+    if notes:
+        notes.insert(
+            0,
+            "The verdict reads the evaluations, with the real human. The paper's curves may show the team as it "
+            "trains instead, where the human's actions turn random when the budget ends:",
+        )
     claims.append(
-        Claim(3, "Partial access drops once access ends, and ends between no access and full access.", _combine(verdicts), rows)
+        Claim(
+            3,
+            "Partial access drops once access ends, and ends between no access and full access.",
+            _combine(verdicts),
+            rows,
+            note=" ".join(notes),
+        )
     )
 
     fig5_envs = ["MAWalker-v0", "MAHopper-v0", "MAAnt-v0", "MASwimmer-v0"]
@@ -595,19 +625,21 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
     return "\n".join(lines) + "\n"
 
 
-def plot_curves(ax, df, env_id: str, condition: str, method: str, **style: Any) -> bool:
+def plot_curves(ax, df, env_id: str, condition: str, method: str, column: str = "return_mean", **style: Any) -> bool:
     """Draw one group's evaluations on ``ax``: mean over seeds per timestep, +/- std shaded.
 
     :param ax: a matplotlib axis.
     :param df: a results table (:func:`collect_results`).
     :param env_id: the group's env, ``condition`` and ``method``.
+    :param column: what to draw: ``return_mean`` (the evaluations, with the real human) or
+        ``training_return_mean`` (the training episodes, with the human who acted).
     :param style: matplotlib line style; ``label`` gets the seed count appended.
-    :return: whether the group has any evaluation.
+    :return: whether the group has any value to draw.
     """
-    sub = df[(df.env_id == env_id) & (df.condition == condition) & (df.method == method)]
+    sub = df[(df.env_id == env_id) & (df.condition == condition) & (df.method == method) & df[column].notna()]
     if sub.empty:
         return False
-    grouped = sub.groupby("timestep").return_mean
+    grouped = sub.groupby("timestep")[column]
     mean, std, n = grouped.mean(), grouped.std(ddof=0).fillna(0), grouped.count()
     label = style.pop("label")
     ax.plot(mean.index, mean.to_numpy(), label=f"{label} (n={n.max()})", **style)
@@ -650,13 +682,16 @@ def plot_figure4(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], pat
                 plot_curves(ax, df, env_id, "specified", method, color=color, ls=":", label=f"{method}, specified")
                 if condition == "partial_access_bc":
                     plot_curves(ax, df, env_id, "partial_access", method, color=color, ls="--", label=f"{method}, random after")
+                if condition != "specified":
+                    as_trains = dict(color=color, ls="-.", lw=0.8, label=f"{method}, {condition}, as it trains")
+                    plot_curves(ax, df, env_id, condition, method, column="training_return_mean", **as_trains)
             if _REFERENCE in spec.references:
                 plot_curves(ax, df, env_id, "specified", _REFERENCE, color="gray", lw=1, label="SAC, true reward")
             _band_lines(ax, bands.get(env_id, {"random_ai": {"mean": np.nan}}))
             ax.set_title(f"{env_id}: {title}", fontsize=9)
             ax.set_xlabel("env steps")
             if col == 0:
-                ax.set_ylabel("true team return (real human)")
+                ax.set_ylabel("true team return (real human; -. as it trains)")
             ax.legend(fontsize=6)
     return _save(fig, path)
 
