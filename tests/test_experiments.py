@@ -321,9 +321,12 @@ def test_claim_3_also_reads_the_team_as_it_trains(tmp_path):
     (claim,) = [c for c in evaluate_claims(spec, df, band) if c.number == 3]
     assert claim.verdict == "does not hold" and "drop -0.10" in claim.rows[0][1]
     assert "the team as it trains" in claim.note and "drop 0.60 [" in claim.note and "]: holds." in claim.note
-    old = collect_results(spec, out).assign(training_return_mean=None)  # cells from before the record
+    # A results.csv from before the record reads with the column empty, and claim 3 has no note.
+    df.drop(columns="training_return_mean").to_csv(tmp_path / "old.csv", index=False)
+    old = load_results(tmp_path / "old.csv")
+    assert list(old.columns[: len(RESULT_COLUMNS)]) == list(RESULT_COLUMNS) and old.training_return_mean.isna().all()
     (claim,) = [c for c in evaluate_claims(spec, old, band) if c.number == 3]
-    assert claim.note == ""
+    assert claim.verdict == "does not hold" and claim.note == ""
 
 
 def test_claims_are_inconclusive_when_the_cis_overlap(tmp_path):

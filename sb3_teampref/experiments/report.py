@@ -122,12 +122,17 @@ def collect_results(spec: ExperimentSpec, out: str | Path):
 
 
 def load_results(path: str | Path):
-    """A ``results.csv`` written by :func:`write_report`, as the ``DataFrame`` of :func:`collect_results`."""
+    """A ``results.csv`` written by :func:`write_report`, as the ``DataFrame`` of :func:`collect_results`.
+
+    A file from an earlier version lacks the newer columns (``training_return_mean``): they
+    read as empty.
+    """
     import pandas as pd
 
     df = pd.read_csv(path)
     df["finished"] = df["finished"].astype(bool)
-    return df
+    columns = [*RESULT_COLUMNS, "finished"]
+    return df.reindex(columns=[*columns, *(c for c in df.columns if c not in columns)])
 
 
 def sanity_bands(spec: ExperimentSpec, cache: Path, n_episodes: int = 5) -> dict[str, dict[str, Any]]:
