@@ -13,9 +13,14 @@ which also folds in ``--normalize-obs``'s statistics; or a ``ScriptedTeamDriver`
 * ``passed_wrong_lane``: it passed through a lane other than the preferred one;
 * ``ahead_not_in_human_lane``: it passed through the preferred lane, ends ahead, in another lane.
 
+With ``--team``, the model is instead a team's AI agent (a ``TeamPbrlSAC`` or SAC zip trained
+on ``MAHighway<task>-v0``): it drives the AI car beside the env's default human, full access,
+as the evaluations of ``benchmarks/pbrl_vs_sac.py`` do.
+
 Usage::
 
     python benchmarks/highway_expert_profile.py runs/oracle_right/best_model.zip --episodes 20
+    python benchmarks/highway_expert_profile.py --team runs/benchmark_checkpoints/MAHighwayRight-v0/<human>/pbrl_seed0/model.zip
     python benchmarks/highway_expert_profile.py oracles/highwayovertakeleft_seed0.npz   # the task: its .json's
     python benchmarks/highway_expert_profile.py --scripted --task Left
 
@@ -49,24 +54,32 @@ def outcome(base, info: dict, crash: tuple[str, bool] | None) -> str:
     return "ahead_not_in_human_lane"
 
 
-def profile(task: str, model_path: str | None, episodes: int, first_seed: int) -> list[dict]:
+def profile(task: str, model_path: str | None, episodes: int, first_seed: int, team: bool = False) -> list[dict]:
+    import zipfile
+
     import gymnasium as gym
     import torch as th
+    from stable_baselines3 import SAC
 
     import sb3_teampref  # noqa: F401  (registers the base envs)
-    from sb3_teampref import FastSAC
+    from sb3_teampref import FastSAC, TeamPbrlSAC
     from sb3_teampref.humans.drivers import ScriptedTeamDriver
     from sb3_teampref.humans.policies import MLPActorHuman
 
     th.set_num_threads(1)
-    env = gym.make(f"sb3_teampref/HighwayOvertake{task}-v0")
+    # --team: the AI car's half, beside the team env's default human; else both cars.
+    env = gym.make(f"MAHighway{task}-v0" if team else f"sb3_teampref/HighwayOvertake{task}-v0")
     base = env.unwrapped
     if model_path is None:
         model = None
     elif model_path.endswith(".npz"):  # an exported actor: raw observations in, the deterministic action out
         model = MLPActorHuman(model_path).full_action
     else:
-        sac = FastSAC.load(model_path, device="cpu")
+        if not team:
+            cls = FastSAC
+        else:  # a TeamPbrlSAC zip holds its reward model beside the policy
+            cls = TeamPbrlSAC if "reward_model.pth" in zipfile.ZipFile(model_path).namelist() else SAC
+        sac = cls.load(model_path, device="cpu")
         model = lambda obs: sac.predict(obs, deterministic=True)[0]  # noqa: E731
     scripted = ScriptedTeamDriver.for_env(base)
     rows = []
@@ -102,6 +115,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("model", nargs="?", help="a FastSAC / SAC zip of a centralised expert, or its exported .npz actor")
     parser.add_argument("--scripted", action="store_true", help="profile ScriptedTeamDriver instead of a model")
+    parser.add_argument("--team", action="store_true", help="the model is a team's AI agent, beside the default human")
     parser.add_argument(
         "--task", choices=["Right", "Left", "Middle"], help="default: the task in the .npz's provenance, else Right"
     )
@@ -115,6 +129,8 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("give a model zip or --scripted (one of them)")
     if args.model is not None and not Path(args.model).is_file():
         parser.error(f"no model zip or .npz actor at {args.model!r}")
+    if args.team and (args.scripted or args.model.endswith(".npz")):
+        parser.error("--team profiles a team's AI agent: give its TeamPbrlSAC or SAC zip")
     provenance = Path(args.model or "").with_suffix(".json")
     trained_on = json.loads(provenance.read_text()).get("env", "") if args.model and provenance.is_file() else ""
     trained_task = next((t for t in ("Right", "Left", "Middle") if trained_on.endswith(f"HighwayOvertake{t}-v0")), None)
@@ -122,12 +138,13 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--task {args.task}: {args.model!r} was trained on {trained_on!r} ({provenance.name})")
     args.task = args.task or trained_task or "Right"
 
-    rows = profile(args.task, args.model, args.episodes, args.first_seed)
+    rows = profile(args.task, args.model, args.episodes, args.first_seed, team=args.team)
     counts = collections.Counter(r["outcome"] for r in rows)
     crash_steps = [r["crash_step"] for r in rows if r["crash_step"] is not None]
     record = {
         "task": f"MAHighway{args.task}-v0",
         "driver": args.model or "ScriptedTeamDriver",
+        "team": args.team,  # the model drove the AI car only, beside the default human
         "episodes": args.episodes,
         "first_seed": args.first_seed,
         "outcomes": dict(counts.most_common()),
