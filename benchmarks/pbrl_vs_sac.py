@@ -278,7 +278,7 @@ def aggregate(env_id: str, steps: int, seeds: list[int], algos: list[str]) -> di
         axes[0, 1].axhline(100 * SUCCESS_THRESHOLD, color="gray", ls=":", lw=1, label=f"{SUCCESS_THRESHOLD:.0%}")
         axes[0, 1].set_xlabel("env steps")
         axes[0, 1].set_ylabel("success rate, % (band: min to max over seeds)")
-        axes[0, 1].set_ylim(0, 100)
+        axes[0, 1].set_ylim(-3, 100)  # a curve at 0 % stays visible
         axes[0, 1].legend(loc="upper left", fontsize="small")
     ax.set_xlabel("env steps")
     ax.set_ylabel("true team return (default human)")
