@@ -15,7 +15,7 @@ import yaml
 from conftest import TINY_GRID_PARAMS as TINY_PARAMS
 
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
-from sb3_teampref.experiments.cell import CELL_FILES, cell_hyperparams, run_cell
+from sb3_teampref.experiments.cell import CELL_FILES, cell_hyperparams, cell_settings, run_cell
 from sb3_teampref.experiments.report import RESULT_COLUMNS, evaluate_claims, load_results, write_report
 from sb3_teampref.experiments.runner import experiment_status, filter_cells, run_experiment
 from sb3_teampref.experiments.spec import ExperimentSpecError, load_spec, shipped_specs
@@ -63,6 +63,24 @@ def test_shipped_specs_load_with_the_papers_grids():
     assert cpu.env_kwargs(flexible) == {"human_policies": "flexible", "access_budget": 1.0}
     sac = next(c for c in cpu.cells() if c.method == "sac")
     assert cpu.env_kwargs(sac) == {"access_budget": 1.0} and sac.condition == "specified"
+
+
+@pytest.mark.parametrize(
+    "names",
+    [
+        ("bc_cheetah_cpu", "methods_cheetah_cpu"),
+        ("methods_cheetah_cpu", "fastsac_cheetah_cpu"),
+        ("bc_highway_cpu", "figure4_highway_cpu"),
+    ],
+)
+def test_shipped_specs_said_to_share_cells_resolve_them_alike(names):
+    # Their comments and the reproducing page tell users to give them one --out.
+    first, second = (load_spec(name) for name in names)
+    theirs = {c.key: c for c in second.cells()}
+    common = [c for c in first.cells() if c.key in theirs]
+    assert common
+    for cell in common:
+        assert cell_settings(first, cell) == cell_settings(second, theirs[cell.key]), cell.key
 
 
 @pytest.mark.parametrize(
@@ -148,6 +166,16 @@ def test_a_two_cell_grid_runs_on_the_local_pool_and_is_not_run_again(tmp_path):
     _check_finished_grid(spec, out)
     stamp = (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["result"]).stat().st_mtime_ns
     assert run_experiment(spec, out, workers=2, progress_bar=False) == {}  # nothing left to run
+    assert (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["result"]).stat().st_mtime_ns == stamp
+    # Another spec shares the cells whose settings agree, and refuses the folder where they differ.
+    settings = yaml.safe_load((tmp_path / "tiny.yml").read_text())
+    (tmp_path / "same.yml").write_text(yaml.safe_dump({**settings, "description": "the same cells"}))
+    assert run_experiment(load_spec(tmp_path / "same.yml"), out, workers=1, progress_bar=False) == {}
+    (tmp_path / "other.yml").write_text(yaml.safe_dump({**settings, "eval_episodes": 2, "methods": []}))
+    with pytest.raises(
+        ExperimentSpecError, match=r"1 cell\(s\) in .* other settings than spec 'other'.*eval_episodes: 1 there, 2"
+    ):
+        run_experiment(load_spec(tmp_path / "other.yml"), out, workers=1, progress_bar=False)
     assert (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["result"]).stat().st_mtime_ns == stamp
 
 

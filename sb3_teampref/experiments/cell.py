@@ -56,11 +56,13 @@ __all__ = [
     "EVAL_SEED_OFFSET",
     "cell_hyperparams",
     "cell_is_locked",
+    "cell_settings",
     "evaluate_zoo_strings",
     "read_json",
     "restore_checkpoint",
     "run_cell",
     "save_checkpoint",
+    "settings_mismatch",
 ]
 
 #: What a cell's folder holds.
@@ -130,6 +132,38 @@ def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
         if segment is not None and "segment_length" not in spec.params:
             hyperparams["segment_length"] = segment
     return hyperparams
+
+
+def cell_settings(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
+    """What a cell trains and evaluates with, as ``config.json`` records it (JSON values).
+
+    Two specs that give one ``--out`` share a cell only where these agree: the cell's steps,
+    evaluation schedule, profile, env arguments (its condition) and hyperparameters.
+    """
+    settings = {
+        "n_timesteps": spec.n_timesteps[cell.env_id],
+        "eval_freq": spec.eval_freq,
+        "eval_episodes": spec.eval_episodes,
+        "profile": spec.profile,
+        "env_kwargs": spec.env_kwargs(cell),
+        "hyperparams": cell_hyperparams(spec, cell),
+    }
+    return json.loads(json.dumps(settings, default=repr))
+
+
+def settings_mismatch(spec: ExperimentSpec, cell: Cell, out: str | Path) -> str | None:
+    """Why the cell already in ``out`` was not made with ``spec``'s settings, or ``None``.
+
+    ``None`` also when ``out`` holds no ``config.json`` for the cell yet.
+    """
+    recorded = read_json(Path(out) / cell.key / CELL_FILES["config"])
+    if recorded is None:
+        return None
+    wanted = cell_settings(spec, cell)
+    differ = [f"{k}: {recorded.get(k)!r} there, {v!r} in {spec.name!r}" for k, v in wanted.items() if recorded.get(k) != v]
+    if not differ:
+        return None
+    return f"{cell.key} in {out} was made by spec {recorded.get('spec')!r} with other settings ({'; '.join(differ)})"
 
 
 def evaluate_zoo_strings(hyperparams: dict[str, Any]) -> dict[str, Any]:
@@ -414,12 +448,7 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
         config = {
             "spec": spec.name,
             "cell": {"env_id": cell.env_id, "condition": cell.condition, "method": cell.method, "seed": cell.seed},
-            "n_timesteps": n_timesteps,
-            "eval_freq": spec.eval_freq,
-            "eval_episodes": spec.eval_episodes,
-            "profile": spec.profile,
-            "env_kwargs": spec.env_kwargs(cell),
-            "hyperparams": hyperparams,
+            **cell_settings(spec, cell),
             "torch_threads": 1,
             "versions": _versions(),
             "git_commit": _git_commit(),

@@ -11,7 +11,9 @@
 
 Nothing here schedules: the engines do. A finished cell (``result.json``) is skipped; an
 unfinished one resumes from its checkpoint; a failed one keeps its traceback while the others
-go on. A progress bar shows cells and steps, read from each cell's ``progress.json``.
+go on. Specs may share an output folder, and so their common cells, only where those cells'
+settings agree (:func:`~sb3_teampref.experiments.cell.cell_settings`): otherwise nothing runs.
+A progress bar shows cells and steps, read from each cell's ``progress.json``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sb3_teampref.data.atomic import atomic_write_text
-from sb3_teampref.experiments.cell import CELL_FILES, cell_is_locked, read_json, run_cell
+from sb3_teampref.experiments.cell import CELL_FILES, cell_is_locked, read_json, run_cell, settings_mismatch
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec, ExperimentSpecError
 
 __all__ = ["BACKENDS", "CellStatus", "describe_status", "experiment_status", "filter_cells", "run_experiment"]
@@ -197,6 +199,12 @@ def run_experiment(
         raise ExperimentSpecError(f"workers must be a positive integer, got {workers!r}")
     out = Path(out).resolve()
     cells = filter_cells(spec.cells(), only)
+    mismatched = [m for m in (settings_mismatch(spec, c, out) for c in cells) if m is not None]
+    if mismatched:
+        raise ExperimentSpecError(
+            f"{len(mismatched)} cell(s) in {out} were made with other settings than spec {spec.name!r}, so they are "
+            f"not reused; give another --out. {mismatched[0]}"
+        )
     out.mkdir(parents=True, exist_ok=True)
     saved = read_json(out / "spec.json")
     if saved is not None and saved != json.loads(json.dumps(spec.to_dict())):

@@ -1,0 +1,18 @@
+# Issue 15's Highway half: a behaviour-cloned human after the access budget on Figure 4's
+# MAHighwayRight row at the scale this 2-core CPU machine runs (figure4_highway_cpu's settings:
+# the cpu profile, 100k steps, 20-episode evaluations every 5 000 steps; H_B = 0.5: access for
+# the first 50 000 steps). partial_access_bc against partial_access (random actions after the
+# budget, the paper) and specified (full access). Its specified and partial_access cells are
+# figure4_highway_cpu's: give both specs one --out and no cell runs twice. 9 cells of about
+# 35 to 65 core-minutes each (PbRL on MAHighwayRight took 2 118 s beside one other training).
+#   sb3-teampref experiment run bc_highway_cpu --workers 2 --out runs/highway_cpu
+#   sb3-teampref experiment report bc_highway_cpu --out runs/highway_cpu
+description: "Behaviour-cloned human after the budget (issue 15): MAHighwayRight, H_B = 0.5, PEBBLE, 100k steps, cpu profile"
+envs: [MAHighwayRight-v0]
+conditions: [specified, partial_access, partial_access_bc]
+methods: [pebble]
+seeds: [0, 1, 2]
+n_timesteps: 100000
+eval_freq: 5000
+eval_episodes: 20
+profile: cpu
