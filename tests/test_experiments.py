@@ -386,9 +386,17 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     out = tmp_path / "out"
     band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
     finals = {"specified": [900, 910, 920], "partial_access": [300, 310, 320], "partial_access_bc": [700, 720, 740]}
+    # As it trains, random actions after the budget fall far below (section 6.4's drop).
+    training = {"specified": [880, 890, 900], "partial_access": [10, 20, 30], "partial_access_bc": [400, 440, 480]}
     for condition, returns in finals.items():
         for seed, final in enumerate(returns):
-            _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", [final], [500])
+            _fake_cell(
+                out,
+                f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}",
+                [final],
+                [500],
+                training_returns=[training[condition][seed]],
+            )
     _fake_cell(out, "MAHalfCheetah-v0/partial_access_bc/pebble/seed_3", [0], [500])  # not in the spec: ignored
     from sb3_teampref.experiments.report import bc_gap_closed, collect_results
 
@@ -397,6 +405,15 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     low, high = row["gap_closed_ci95"]
     assert 0.5 < low < row["gap_closed"] < high < 1.0
     assert row["verdict"] == "met" and row["seeds"]["partial_access_bc"] == [0, 1, 2]
+    assert row["training_gap_closed"] == pytest.approx((440 - 20) / (890 - 20))  # 0.483
+    assert row["training_gap_closed_ci95"][0] < row["training_gap_closed"] < row["training_gap_closed_ci95"][1]
+    assert row["training_final_return"]["partial_access"]["mean"] == pytest.approx(20)
+    (tmp_path / "report_met").mkdir()
+    (tmp_path / "report_met" / "sanity_band.json").write_text(json.dumps(band))
+    write_report(spec, out, tmp_path / "report_met")
+    text = (tmp_path / "report_met" / "claims.md").read_text()
+    assert "| evaluation |" in text and "68% [" in text and "| met |" in text
+    assert "| as it trains | 20 ± 8 (n=3) | 440 ± 33 (n=3) | 890 ± 8 (n=3) | 48% [" in text
     # A cloned human no better than random actions closes none of it, and misses the target.
     for seed, final in enumerate(finals["partial_access"]):
         (out / f"MAHalfCheetah-v0/partial_access_bc/pebble/seed_{seed}/evaluations.json").write_text(
@@ -404,12 +421,14 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
         )
     (row,) = bc_gap_closed(spec, collect_results(spec, out))
     assert abs(row["gap_closed"]) < 0.05 and row["gap_closed_ci95"][1] < 0.5 and row["verdict"] == "not met"
+    assert row["training_gap_closed"] is None  # those cells recorded no training episodes
     (tmp_path / "report").mkdir()
     (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
     names = {p.name for p in write_report(spec, out, tmp_path / "report")}
     assert {"human_model_gap.json", "figure4.png", "claims.md"} <= names
     text = (tmp_path / "report" / "claims.md").read_text()
     assert "## Beyond the paper: a behaviour-cloned human after the budget" in text and "| not met |" in text
+    assert "| evaluation |" in text and "| as it trains |" not in text
 
 
 def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):

@@ -272,7 +272,10 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     ``specified``; 0 means BC is no better than random actions, 1 that it matches full access.
     Its 95% CI is a percentile bootstrap with each condition resampled over its own seeds.
     The verdict on :data:`BC_GAP_TARGET`: *met* when the CI lies at or above it, *not met* when
-    below, *inconclusive* when it straddles it.
+    below, *inconclusive* when it straddles it. The final returns are the evaluations' (with the
+    real human, who is what the team meets after training); ``training_gap_closed`` is the same
+    share of the training episodes' true return since the previous evaluation (the human who
+    acted: the real one, random actions or the model), ``None`` where a cell did not record it.
     """
     final = _final(df)
     rows = []
@@ -288,6 +291,10 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
             bc, random, full = (returns[c] for c in conditions)
             est = _independent_ci(_gap_share, (bc, random, full))
             verdict = "met" if est[1] >= BC_GAP_TARGET else "not met" if est[2] < BC_GAP_TARGET else "inconclusive"
+            training = [
+                sub[sub.condition == c].sort_values("seed").training_return_mean.to_numpy(dtype=float) for c in conditions
+            ]
+            trained = None if any(np.isnan(v).any() for v in training) else _independent_ci(_gap_share, training)
             rows.append(
                 {
                     "env_id": env_id,
@@ -296,6 +303,11 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
                     "final_return": {c: {"mean": float(v.mean()), "std": float(v.std())} for c, v in returns.items()},
                     "gap_closed": est[0],
                     "gap_closed_ci95": [est[1], est[2]],
+                    "training_final_return": None
+                    if trained is None
+                    else {c: {"mean": float(v.mean()), "std": float(v.std())} for c, v in zip(conditions, training, strict=True)},
+                    "training_gap_closed": None if trained is None else trained[0],
+                    "training_gap_closed_ci95": None if trained is None else [trained[1], trained[2]],
                     "target": BC_GAP_TARGET,
                     "verdict": verdict if not np.isnan(est[1]) else "inconclusive (one seed: no CI)",
                 }
@@ -613,20 +625,28 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
             "The share of the gap between random human actions after the access budget (`partial_access`, the "
             "paper) and full access (`specified`) that the cloned human closes (`partial_access_bc`): "
             "(bc - random) / (full - random) of the mean final returns, with a 95% bootstrap CI (each condition "
-            f"resampled over its seeds). Target: at least {BC_GAP_TARGET:.0%}.",
+            f"resampled over its seeds). Target: at least {BC_GAP_TARGET:.0%}. The evaluations play with the real "
+            "human; *as it trains* is the same share of the training episodes since the last-but-one evaluation, "
+            "with the human who acted (after the budget: random actions or the cloned human).",
             "",
-            "| env | method | random after budget | cloned human after budget | full access | gap closed [95% CI] | target |",
-            "|---|---|---|---|---|---|---|",
+            "| env | method | returns | random after budget | cloned human after budget | full access "
+            "| gap closed [95% CI] | target |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for row in gap:
-            r = row["final_return"]
-            cell = " | ".join(
-                f"{r[c]['mean']:.0f} ± {r[c]['std']:.0f} (n={len(row['seeds'][c])})"
-                for c in ("partial_access", "partial_access_bc", "specified")
-            )
-            low, high = row["gap_closed_ci95"]
-            ci = "" if np.isnan(low) else f" [{low:.0%}, {high:.0%}]"
-            lines.append(f"| {row['env_id']} | {row['method']} | {cell} | {row['gap_closed']:.0%}{ci} | {row['verdict']} |")
+            for label, returns, share, ci95 in (
+                ("evaluation", row["final_return"], row["gap_closed"], row["gap_closed_ci95"]),
+                ("as it trains", row["training_final_return"], row["training_gap_closed"], row["training_gap_closed_ci95"]),
+            ):
+                if returns is None:
+                    continue
+                cell = " | ".join(
+                    f"{returns[c]['mean']:.0f} ± {returns[c]['std']:.0f} (n={len(row['seeds'][c])})"
+                    for c in ("partial_access", "partial_access_bc", "specified")
+                )
+                ci = "" if np.isnan(ci95[0]) else f" [{ci95[0]:.0%}, {ci95[1]:.0%}]"
+                verdict = row["verdict"] if label == "evaluation" else "(not the verdict)"
+                lines.append(f"| {row['env_id']} | {row['method']} | {label} | {cell} | {share:.0%}{ci} | {verdict} |")
     return "\n".join(lines) + "\n"
 
 
