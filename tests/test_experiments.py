@@ -426,9 +426,36 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
     names = {p.name for p in write_report(spec, out, tmp_path / "report")}
     assert {"human_model_gap.json", "figure4.png", "claims.md"} <= names
+    assert "figure5.png" not in names  # one method and no reference: nothing to compare there
     text = (tmp_path / "report" / "claims.md").read_text()
     assert "## Beyond the paper: a behaviour-cloned human after the budget" in text and "| not met |" in text
     assert "| evaluation |" in text and "| as it trains |" not in text
+
+
+def test_the_final_evaluation_is_the_last_row_whole_not_the_last_value_per_column(tmp_path):
+    # Each cell records training episodes at its first evaluation only: the final one has none, so
+    # the as-it-trains share is not given (pandas' groupby().last() took the earlier value instead).
+    spec = load_spec(
+        tiny_spec(
+            tmp_path,
+            envs=["MAHalfCheetah-v0"],
+            conditions=["specified", "partial_access", "partial_access_bc"],
+            seeds=[0, 1],
+            references=[],
+        )
+    )
+    out = tmp_path / "out"
+    for condition, final in {"specified": 900, "partial_access": 300, "partial_access_bc": 600}.items():
+        for seed in range(2):
+            cell = f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}"
+            _fake_cell(out, cell, [final - 50, final + seed], [250, 500], training_returns=[final - 100])
+    from sb3_teampref.experiments.report import bc_gap_closed, collect_results
+
+    df = collect_results(spec, out)
+    assert df.training_return_mean.notna().sum() == 6
+    (row,) = bc_gap_closed(spec, df)
+    assert row["final_return"]["partial_access_bc"]["mean"] == pytest.approx(600.5)
+    assert row["training_gap_closed"] is None and row["training_final_return"] is None
 
 
 def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):

@@ -8,7 +8,8 @@
   seeds; SB3 SAC on the true reward in grey where the grid has it; dash-dotted, where the cells
   recorded it, the team as it trains (``training_return_mean``: the training episodes, with the
   human who acted);
-* ``figure5.png/.pdf``: a panel per env, the methods under Specified Orchestration;
+* ``figure5.png/.pdf``: a panel per env, the methods under Specified Orchestration (where it has
+  more than one curve);
 * ``aggregate.png/.pdf``: the IQM and 95% stratified-bootstrap CIs (``rliable``) of the final
   normalised score per method and condition;
 * ``claims.md``: per claim of the paper, the numbers measured, their CIs, the scale, a verdict
@@ -161,11 +162,12 @@ def _score_range(df, env_id: str, band: dict[str, Any]) -> tuple[float, float] |
 
 
 def _final(df):
-    """The last evaluation of each finished cell."""
+    """The last evaluation of each finished cell: its whole row (a value it lacks stays NaN)."""
     done = df[df.finished]
     if done.empty:
         return done
-    return done.sort_values("timestep").groupby(["env_id", "condition", "method", "seed"], as_index=False).last()
+    last = done.sort_values("timestep", kind="stable").groupby(["env_id", "condition", "method", "seed"]).tail(1)
+    return last.sort_values(["env_id", "condition", "method", "seed"]).reset_index(drop=True)
 
 
 def final_scores(df, bands: dict[str, dict[str, Any]]) -> dict[tuple[str, str], dict[str, np.ndarray]]:
@@ -743,12 +745,15 @@ def _specified_panels(
 
 
 def plot_figure5(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], path: Path) -> list[Path]:
-    """Figure 5's layout: a panel per env, the methods under Specified Orchestration."""
-    if "specified" not in spec.conditions:
-        return []
+    """Figure 5's layout: a panel per env, the methods under Specified Orchestration.
+
+    Not drawn for a grid with one curve there (one method, no reference): Figure 4 holds it.
+    """
     curves = [(m, {"color": _METHOD_COLORS.get(m), "label": m}) for m in spec.methods]
     if _REFERENCE in spec.references:
         curves.append((_REFERENCE, {"color": "gray", "lw": 1, "label": "SAC, true reward"}))
+    if "specified" not in spec.conditions or len(curves) < 2:
+        return []
     return _specified_panels(spec, df, bands, path, curves, "Specified Orchestration")
 
 
