@@ -458,6 +458,37 @@ def test_the_final_evaluation_is_the_last_row_whole_not_the_last_value_per_colum
     assert row["training_gap_closed"] is None and row["training_final_return"] is None
 
 
+def test_report_sets_the_methods_side_by_side_against_the_first(tmp_path):
+    spec = load_spec(
+        tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], methods=["pebble", "rune", "surf"], seeds=[0, 1, 2], references=[])
+    )
+    out = tmp_path / "out"
+    finals = {"pebble": [5400, 5500, 5450], "rune": [5420, 5480, 5460], "surf": [4000, 4100, 4050]}
+    for method, returns in finals.items():
+        for seed, final in enumerate(returns):
+            _fake_cell(out, f"MAHalfCheetah-v0/specified/{method}/seed_{seed}", [final - 1000, final], [250, 500])
+    _fake_cell(out, "MAHalfCheetah-v0/specified/surf/seed_3", [0, 0], [250, 500])  # not in the spec: ignored
+    from sb3_teampref.experiments.report import collect_results, method_comparison
+
+    rows = {r["method"]: r for r in method_comparison(spec, collect_results(spec, out))}
+    assert rows["pebble"]["final_return"] == {0: 5400, 1: 5500, 2: 5450} and rows["pebble"]["difference"] is None
+    assert rows["pebble"]["curve_mean"] == pytest.approx(5450 - 500)
+    assert rows["rune"]["difference"] == pytest.approx(10 / 3) and rows["rune"]["verdict"] == "agree within seed noise"
+    low, high = rows["surf"]["difference_ci95"]
+    assert rows["surf"]["difference"] == pytest.approx(-1400) and high < -1300 and rows["surf"]["verdict"] == "surf lower"
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 6000.0, "std": 1.0}}}
+    (tmp_path / "report").mkdir()
+    (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
+    names = {p.name for p in write_report(spec, out, tmp_path / "report")}
+    assert {"methods.json", "figure5.png"} <= names
+    text = (tmp_path / "report" / "claims.md").read_text()
+    assert "| MAHalfCheetah-v0 | surf | 4000, 4100, 4050 | 4050 ± 41 | 3550 | 1 | -1400 [" in text
+    assert "| surf lower |" in text
+    # One method: nothing to set side by side.
+    one = load_spec(tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], seeds=[0, 1, 2], references=[]))
+    assert method_comparison(one, collect_results(one, out)) == []
+
+
 def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):
     from stable_baselines3 import SAC
 

@@ -19,6 +19,9 @@
   paper), also as ``human_model_gap.json``;
 * where the grid has both references, ``sac`` and ``fastsac``: whether FastSAC learns as SB3's
   SAC does (:func:`reference_agreement`, in ``claims.md`` and ``references.png/.pdf``).
+* where the grid has more than one method under Specified Orchestration: each method's final
+  returns per seed, the mean over its evaluations, its cost, and its difference to the grid's
+  first method with a CI (:func:`method_comparison`, in ``claims.md`` and ``methods.json``).
 
 The normalised score is 0 for a random AI agent with the default human and 1 for the expert's
 own AI half with it (the team sanity band, :func:`~sb3_teampref.evaluation.team_sanity_band`);
@@ -54,6 +57,7 @@ __all__ = [
     "evaluate_claims",
     "final_scores",
     "load_results",
+    "method_comparison",
     "plot_aggregate",
     "plot_curves",
     "plot_figure4",
@@ -317,6 +321,58 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     return rows
 
 
+def _difference_verdict(est: tuple[float, float, float], name: str) -> str:
+    """The verdict on ``mean(name) - mean(other)`` and its CI: apart from 0 or within seed noise."""
+    if np.isnan(est[1]):
+        return "inconclusive (one seed: no CI)"
+    if est[1] <= 0 <= est[2]:
+        return "agree within seed noise"
+    return f"{name} higher" if est[1] > 0 else f"{name} lower"
+
+
+def method_comparison(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
+    """The methods under Specified Orchestration, side by side (issue 20's table).
+
+    Per env and method with finished ``specified`` cells: the final return per seed, its mean and
+    std, the mean over every evaluation of the curve (averaged over seeds: how early it learns),
+    the wall seconds of a cell (training and evaluations, from its last evaluation), and
+    ``method - first`` of the mean final returns against the grid's first method with a 95%
+    bootstrap CI (each resampled over its seeds) and a verdict (:func:`reference_agreement`'s).
+    Empty for a grid with one method.
+    """
+    rows: list[dict[str, Any]] = []
+    final = _final(df)
+    if len(spec.methods) < 2 or "specified" not in spec.conditions or final.empty:
+        return rows
+    done = df[df.finished & (df.condition == "specified")]
+    for env_id in spec.envs:
+        sub = final[(final.env_id == env_id) & (final.condition == "specified")]
+        returns = {m: sub[sub.method == m].sort_values("seed") for m in spec.methods}
+        first = returns[spec.methods[0]].return_mean.to_numpy(dtype=float)
+        for method, runs in returns.items():
+            if runs.empty:
+                continue
+            values = runs.return_mean.to_numpy(dtype=float)
+            curve = done[(done.env_id == env_id) & (done.method == method)].groupby("seed").return_mean.mean()
+            est = None if method == spec.methods[0] or len(first) == 0 else _independent_ci(_difference, (values, first))
+            rows.append(
+                {
+                    "env_id": env_id,
+                    "method": method,
+                    "final_return": dict(zip(runs.seed.tolist(), values.tolist(), strict=True)),
+                    "mean": float(values.mean()),
+                    "std": float(values.std()),
+                    "curve_mean": float(curve.mean()),
+                    "wall_seconds": float(runs.wall_seconds.mean()),
+                    "versus": spec.methods[0],
+                    "difference": None if est is None else est[0],
+                    "difference_ci95": None if est is None else [est[1], est[2]],
+                    "verdict": None if est is None else _difference_verdict(est, method),
+                }
+            )
+    return rows
+
+
 def reference_agreement(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     """FastSAC against SB3's SAC, both on the true team reward: do they learn alike?
 
@@ -335,12 +391,6 @@ def reference_agreement(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
             continue
         returns = {m: r.return_mean.to_numpy(dtype=float) for m, r in runs.items()}
         est = _independent_ci(_difference, (returns["fastsac"], returns["sac"]))
-        if np.isnan(est[1]):
-            verdict = "inconclusive (one seed: no CI)"
-        elif est[1] <= 0 <= est[2]:
-            verdict = "agree within seed noise"
-        else:
-            verdict = "fastsac higher" if est[1] > 0 else "fastsac lower"
         rows.append(
             {
                 "env_id": env_id,
@@ -349,7 +399,7 @@ def reference_agreement(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
                 "std": {m: float(v.std()) for m, v in returns.items()},
                 "difference": est[0],
                 "difference_ci95": [est[1], est[2]],
-                "verdict": verdict,
+                "verdict": _difference_verdict(est, "fastsac"),
             }
         )
     return rows
@@ -618,6 +668,32 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
                 f"| {row['env_id']} | {per_seed[0]} | {per_seed[1]} | {means[0]} | {means[1]} | "
                 f"{row['difference']:.0f}{ci} | {row['verdict']} |"
             )
+    methods = method_comparison(spec, df)
+    if methods:
+        lines += [
+            "",
+            "## The methods under Specified Orchestration",
+            "",
+            f"Difference: method - {spec.methods[0]} of the mean final returns, with a 95% bootstrap CI (each "
+            "resampled over its seeds). Mean over the curve: every evaluation's return, averaged per seed, then "
+            "over seeds. Minutes: a cell's wall time (training and evaluations).",
+            "",
+            "| env | method | final return per seed | final return (mean ± std) | mean over the curve | minutes "
+            "per cell | difference [95% CI] | verdict |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for row in methods:
+            per_seed = ", ".join(f"{v:.0f}" for v in row["final_return"].values())
+            if row["difference"] is None:
+                difference, verdict = "", ""
+            else:
+                low, high = row["difference_ci95"]
+                difference = f"{row['difference']:.0f}" + ("" if np.isnan(low) else f" [{low:.0f}, {high:.0f}]")
+                verdict = row["verdict"]
+            lines.append(
+                f"| {row['env_id']} | {row['method']} | {per_seed} | {row['mean']:.0f} ± {row['std']:.0f} | "
+                f"{row['curve_mean']:.0f} | {row['wall_seconds'] / 60:.0f} | {difference} | {verdict} |"
+            )
     gap = bc_gap_closed(spec, df)
     if gap:
         lines += [
@@ -814,6 +890,10 @@ def render_report(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], re
     claims = report_dir / "claims.md"
     claims.write_text(claims_markdown(spec, df, bands))
     written.append(claims)
+    methods = method_comparison(spec, df)
+    if methods:
+        (report_dir / "methods.json").write_text(json.dumps(methods, indent=1) + "\n")
+        written.append(report_dir / "methods.json")
     gap = bc_gap_closed(spec, df)
     if gap:
         (report_dir / "human_model_gap.json").write_text(json.dumps(gap, indent=1) + "\n")
