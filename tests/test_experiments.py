@@ -475,7 +475,8 @@ def test_report_sets_the_methods_side_by_side_against_the_first(tmp_path):
     assert rows["pebble"]["curve_mean"] == pytest.approx(5450 - 500)
     assert rows["rune"]["difference"] == pytest.approx(10 / 3) and rows["rune"]["verdict"] == "agree within seed noise"
     low, high = rows["surf"]["difference_ci95"]
-    assert rows["surf"]["difference"] == pytest.approx(-1400) and high < -1300 and rows["surf"]["verdict"] == "surf lower"
+    assert rows["surf"]["difference"] == pytest.approx(-1400) and rows["surf"]["verdict"] == "surf lower"
+    assert -1500 <= low < -1400 < high < -1300  # the CI holds the difference, within the seeds' extremes
     band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 6000.0, "std": 1.0}}}
     (tmp_path / "report").mkdir()
     (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))

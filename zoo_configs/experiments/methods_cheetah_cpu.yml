@@ -3,8 +3,8 @@
 # the oracle teacher, disagreement sampler; the cpu profile is that schedule), plus SB3 SAC on the
 # true team reward. Its pebble cells are bc_cheetah_cpu's specified cells and its sac cells are
 # fastsac_cheetah_cpu's: give the three specs one --out and no cell runs twice.
-# 12 cells; SURF's take about 2.5 core-hours each here (7 504 s of feedback sessions per cell in the
-# methods benchmark), the others about 55 core-minutes (as figure4_cheetah_cpu's).
+# 12 cells; SURF's took 1.8 core-hours each here (6 456 and 6 523 s, 4 700 s of them feedback
+# sessions), PEBBLE's and RUNE's 23 to 25 core-minutes two at a time (31 for two paused for CI).
 #   sb3-teampref experiment run methods_cheetah_cpu --workers 2 --out runs/cheetah_cpu
 #   sb3-teampref experiment run methods_cheetah_cpu --only method=surf seed=0,1 --out runs/cheetah_cpu   # SURF, 2 seeds
 #   sb3-teampref experiment report methods_cheetah_cpu --out runs/cheetah_cpu
