@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import torch as th
 import yaml
 from conftest import TINY_GRID_PARAMS as TINY_PARAMS
 
@@ -140,6 +141,7 @@ def _check_finished_grid(spec, out):
     config = json.loads((pebble / CELL_FILES["config"]).read_text())
     assert config["cell"]["seed"] == 0 and config["hyperparams"]["max_labels"] == 12
     assert {"torch", "stable_baselines3", "sb3_teampref"} <= set(config["versions"]) and "git_commit" in config
+    assert config["cpu"] and config["cpu_count"] >= 1 and config["cpu_capability"] == th.backends.cpu.get_cpu_capability()
     result = json.loads((pebble / CELL_FILES["result"]).read_text())
     assert result["labels"] == 12 and result["timestep"] == 500 and result["wall_seconds"] > 0
     evaluations = json.loads((pebble / CELL_FILES["evaluations"]).read_text())
@@ -321,6 +323,27 @@ def test_report_writes_table_figures_and_claims_with_verdicts(tmp_path):
     text = (tmp_path / "report" / "claims.md").read_text()
     assert "| 1 | Specified Orchestration beats Human Flexibility with 3 policies. | **holds** |" in text
     assert "MAHalfCheetah-v0 | specified | pebble | 3 | 960 ± 8 |" in text
+
+
+def test_a_report_computes_its_sanity_band_once_and_says_on_which_machine(tmp_path):
+    """No cached band: the report rolls out the random and expert AI halves itself (real
+    MAHopper, 5 episodes each), keeps the band with its provenance, and reads it back next time."""
+    spec = load_spec(tiny_spec(tmp_path, n_timesteps=1000, eval_freq=500, seeds=[0, 1]))
+    out = tmp_path / "out"
+    for seed in range(2):
+        _fake_cell(out, f"MAHopper-v0/specified/pebble/seed_{seed}", [500.0, 900.0 + seed], [500, 1000])
+    write_report(spec, out, tmp_path / "report")
+    cache = tmp_path / "report" / "sanity_band.json"
+    band = json.loads(cache.read_text())["MAHopper-v0"]
+    assert band["random_ai"]["mean"] < band["expert_ai"]["mean"]
+    where = band["computed_on"]
+    assert where["episodes"] == 5 and where["cpu_capability"] == th.backends.cpu.get_cpu_capability()
+    assert where["cpu"] and "torch" in where["versions"] and "git_commit" in where
+    text = (tmp_path / "report" / "claims.md").read_text()
+    assert f"computed on {where['cpu']} ({where['cpu_capability']})" in text
+    stamp = cache.stat().st_mtime_ns
+    write_report(spec, out, tmp_path / "report")
+    assert cache.stat().st_mtime_ns == stamp  # read back, not computed again
 
 
 def test_claim_3_also_reads_the_team_as_it_trains(tmp_path):

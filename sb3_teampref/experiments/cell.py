@@ -21,8 +21,8 @@
   moment keeps its last whole checkpoint; the labels are also written atomically to
   ``labels.npz`` after every session.
 
-The cell's folder holds ``config.json`` (the resolved hyperparameters, package versions, git
-commit, seed), ``evaluations.json``, ``progress.json``, ``checkpoint/``, ``labels.npz``,
+The cell's folder holds ``config.json`` (the resolved hyperparameters, seed and :func:`provenance`:
+package versions, git commit, CPU), ``evaluations.json``, ``progress.json``, ``checkpoint/``, ``labels.npz``,
 ``model.zip`` and ``result.json`` once finished, or ``error.txt`` with the traceback of a
 failure. A finished cell never runs again; an unfinished one resumes from its checkpoint
 (SB3's ``load`` + ``learn(..., reset_num_timesteps=False)``; the random streams restart, so a
@@ -58,6 +58,7 @@ __all__ = [
     "cell_is_locked",
     "cell_settings",
     "evaluate_zoo_strings",
+    "provenance",
     "read_json",
     "restore_checkpoint",
     "run_cell",
@@ -193,6 +194,31 @@ def _versions() -> dict[str, str]:
         except PackageNotFoundError:
             pass
     return versions
+
+
+def provenance() -> dict[str, Any]:
+    """Where a number was measured: package versions, git commit and machine.
+
+    The machine matters: torch picks its CPU kernels (``cpu_capability``: AVX2, AVX-512) by CPU,
+    and chaotic rollouts (MuJoCo) carry the last-bit differences into the returns, so the same
+    code and seed give other numbers on another CPU.
+    """
+    import torch as th
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {
+        "versions": _versions(),
+        "git_commit": _git_commit(),
+        "host": socket.gethostname(),
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "cpu_capability": th.backends.cpu.get_cpu_capability(),
+    }
 
 
 def _git_commit() -> str | None:
@@ -450,9 +476,7 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
             "cell": {"env_id": cell.env_id, "condition": cell.condition, "method": cell.method, "seed": cell.seed},
             **cell_settings(spec, cell),
             "torch_threads": 1,
-            "versions": _versions(),
-            "git_commit": _git_commit(),
-            "host": socket.gethostname(),
+            **provenance(),
         }
         atomic_write_text(folder / CELL_FILES["config"], json.dumps(config, indent=1, default=repr))
         state = restore_checkpoint(folder / CELL_FILES["checkpoint"])

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_teampref.experiments.cell import CELL_FILES, read_json
+from sb3_teampref.experiments.cell import CELL_FILES, provenance, read_json
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec
 
 __all__ = [
@@ -141,13 +141,19 @@ def load_results(path: str | Path):
 
 
 def sanity_bands(spec: ExperimentSpec, cache: Path, n_episodes: int = 5) -> dict[str, dict[str, Any]]:
-    """The team sanity band of each env of the grid, computed once and kept in ``cache``."""
+    """The team sanity band of each env of the grid, computed once and kept in ``cache``.
+
+    A band computed here records where (``"computed_on"``: :func:`~sb3_teampref.experiments.cell.provenance`
+    and the episodes): like any rollout, it differs with the CPU, so normalised scores compare
+    within one report, against one band.
+    """
     from sb3_teampref.evaluation import team_sanity_band
 
     bands = read_json(cache) or {}
     missing = [e for e in spec.envs if e not in bands]
     for env_id in missing:
         bands[env_id] = team_sanity_band(env_id, n_episodes=n_episodes)
+        bands[env_id]["computed_on"] = {**provenance(), "episodes": n_episodes}
     if missing:
         cache.parent.mkdir(parents=True, exist_ok=True)
         cache.write_text(json.dumps(bands, indent=1) + "\n")
@@ -636,7 +642,10 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
         lines.append(f"| {env_id} | {condition} | {method} | {len(g)} | {returns} | {labels} |")
     for env_id in spec.envs:
         band = bands.get(env_id, {})
-        parts = [f"{k} {v['mean']:.0f} ± {v['std']:.0f}" for k, v in band.items()]
+        parts = [f"{k} {band[k]['mean']:.0f} ± {band[k]['std']:.0f}" for k in ("random_ai", "expert_ai") if k in band]
+        where = band.get("computed_on")
+        if where:
+            parts.append(f"computed on {where['cpu']} ({where['cpu_capability']}) at {str(where['git_commit'])[:7]}")
         lines.append(f"\nSanity band, {env_id}: {'; '.join(parts)}.")
     for c in claims:
         lines += ["", f"## Claim {c.number}: {c.verdict}", "", c.text, ""]
