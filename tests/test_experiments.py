@@ -455,6 +455,34 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     assert "| evaluation |" in text and "| as it trains |" not in text
 
 
+def test_the_gap_share_over_the_last_evaluations_reads_each_cells_last_three(tmp_path):
+    """Full access dips at its last evaluation: the verdict's share (the last evaluation) is over
+    1, the share of each cell's mean over its last 3 evaluations is not; the first is left out."""
+    spec = load_spec(
+        tiny_spec(tmp_path, conditions=["specified", "partial_access", "partial_access_bc"], seeds=[0, 1], references=[])
+    )
+    out = tmp_path / "out"
+    curves = {"specified": [0, 1000, 1000, 400], "partial_access": [0, 100, 100, 100], "partial_access_bc": [0, 550, 550, 550]}
+    for condition, curve in curves.items():
+        for seed in (0, 1):
+            returns = [r + 10 * seed for r in curve]
+            _fake_cell(out, f"MAHopper-v0/{condition}/pebble/seed_{seed}", returns, [100, 200, 300, 400])
+    from sb3_teampref.experiments.report import bc_gap_closed, collect_results
+
+    (row,) = bc_gap_closed(spec, collect_results(spec, out))
+    assert row["gap_closed"] == pytest.approx((555 - 105) / (405 - 105))  # 1.5
+    assert row["late_evaluations"] == 3 and row["late_final_return"]["specified"]["mean"] == pytest.approx(805)
+    assert row["late_gap_closed"] == pytest.approx((555 - 105) / (805 - 105))  # 0.64
+    low, high = row["late_gap_closed_ci95"]
+    assert low <= row["late_gap_closed"] <= high
+    (tmp_path / "report").mkdir()
+    band = {"MAHopper-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
+    write_report(spec, out, tmp_path / "report")
+    text = (tmp_path / "report" / "claims.md").read_text()
+    assert "| last 3 evaluations | 105 ± 5 (n=2) | 555 ± 5 (n=2) | 805 ± 5 (n=2) | 64%" in text
+
+
 def test_the_final_evaluation_is_the_last_row_whole_not_the_last_value_per_column(tmp_path):
     # Each cell records training episodes at its first evaluation only: the final one has none, so
     # the as-it-trains share is not given (pandas' groupby().last() took the earlier value instead).

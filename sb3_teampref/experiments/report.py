@@ -48,6 +48,7 @@ from sb3_teampref.experiments.spec import Cell, ExperimentSpec
 
 __all__ = [
     "BC_GAP_TARGET",
+    "LATE_EVALUATIONS",
     "NEAR_OPTIMAL",
     "RESULT_COLUMNS",
     "Claim",
@@ -87,6 +88,8 @@ NEAR_OPTIMAL = 0.9
 #: The share of the gap between random actions after the budget and full access that the
 #: behaviour-cloned human should close (issue 15's target).
 BC_GAP_TARGET = 0.5
+#: Evaluations per cell in the gap share's late estimate (beside the verdict's last evaluation).
+LATE_EVALUATIONS = 3
 #: Figure 4's columns: the condition each one sets against Specified Orchestration; the last,
 #: beyond the paper, also draws ``partial_access`` (random actions after the budget), dashed.
 FIGURE4_COLUMNS = (
@@ -178,6 +181,14 @@ def _final(df):
         return done
     last = done.sort_values("timestep", kind="stable").groupby(["env_id", "condition", "method", "seed"]).tail(1)
     return last.sort_values(["env_id", "condition", "method", "seed"]).reset_index(drop=True)
+
+
+def _late(df, n: int = LATE_EVALUATIONS):
+    """Each finished cell's mean evaluation return over its last ``n`` evaluations (a row a cell)."""
+    keys = ["env_id", "condition", "method", "seed"]
+    done = df[df.finished]
+    last = done.sort_values("timestep", kind="stable").groupby(keys).tail(n)
+    return last.groupby(keys, as_index=False).return_mean.mean()
 
 
 def final_scores(df, bands: dict[str, dict[str, Any]]) -> dict[tuple[str, str], dict[str, np.ndarray]]:
@@ -275,6 +286,16 @@ def _difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
     return a.mean(axis) - b.mean(axis)
 
 
+def _per_condition(frame, conditions: Sequence[str], column: str) -> list[np.ndarray]:
+    """``column`` of each condition's rows, in seed order."""
+    return [frame[frame.condition == c].sort_values("seed")[column].to_numpy(dtype=float) for c in conditions]
+
+
+def _mean_std(conditions: Sequence[str], values) -> dict[str, dict[str, float]]:
+    """``{condition: {"mean": ..., "std": ...}}`` of each condition's values."""
+    return {c: {"mean": float(v.mean()), "std": float(v.std())} for c, v in zip(conditions, values, strict=True)}
+
+
 def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     """The share of the gap that a behaviour-cloned human closes after the access budget.
 
@@ -288,38 +309,43 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     real human, who is what the team meets after training); ``training_gap_closed`` is the same
     share of the training episodes' true return since the previous evaluation (the human who
     acted: the real one, random actions or the model), ``None`` where a cell did not record it.
+    ``late_gap_closed`` is the share of each cell's mean over its last :data:`LATE_EVALUATIONS`
+    evaluations: more episodes a cell, so less noise, but not the verdict's statistic.
     """
     final = _final(df)
     rows = []
     conditions = ("partial_access_bc", "partial_access", "specified")
     if not set(conditions) <= set(spec.conditions) or final.empty:
         return rows
+    late = _late(df)
     for env_id in spec.envs:
         for method in spec.methods:
             sub = final[(final.env_id == env_id) & (final.method == method)]
-            returns = {c: sub[sub.condition == c].sort_values("seed").return_mean.to_numpy(dtype=float) for c in conditions}
+            returns = dict(zip(conditions, _per_condition(sub, conditions, "return_mean"), strict=True))
             if any(len(v) == 0 for v in returns.values()):
                 continue
-            bc, random, full = (returns[c] for c in conditions)
-            est = _independent_ci(_gap_share, (bc, random, full))
+            est = _independent_ci(_gap_share, tuple(returns.values()))
             verdict = "met" if est[1] >= BC_GAP_TARGET else "not met" if est[2] < BC_GAP_TARGET else "inconclusive"
-            training = [
-                sub[sub.condition == c].sort_values("seed").training_return_mean.to_numpy(dtype=float) for c in conditions
-            ]
+            late_sub = late[(late.env_id == env_id) & (late.method == method)]
+            late_returns = _per_condition(late_sub, conditions, "return_mean")
+            late_est = _independent_ci(_gap_share, late_returns)
+            training = _per_condition(sub, conditions, "training_return_mean")
             trained = None if any(np.isnan(v).any() for v in training) else _independent_ci(_gap_share, training)
             rows.append(
                 {
                     "env_id": env_id,
                     "method": method,
                     "seeds": {c: sub[sub.condition == c].seed.sort_values().tolist() for c in conditions},
-                    "final_return": {c: {"mean": float(v.mean()), "std": float(v.std())} for c, v in returns.items()},
+                    "final_return": _mean_std(conditions, returns.values()),
                     "gap_closed": est[0],
                     "gap_closed_ci95": [est[1], est[2]],
-                    "training_final_return": None
-                    if trained is None
-                    else {c: {"mean": float(v.mean()), "std": float(v.std())} for c, v in zip(conditions, training, strict=True)},
+                    "training_final_return": None if trained is None else _mean_std(conditions, training),
                     "training_gap_closed": None if trained is None else trained[0],
                     "training_gap_closed_ci95": None if trained is None else [trained[1], trained[2]],
+                    "late_evaluations": LATE_EVALUATIONS,
+                    "late_final_return": _mean_std(conditions, late_returns),
+                    "late_gap_closed": late_est[0],
+                    "late_gap_closed_ci95": [late_est[1], late_est[2]],
                     "target": BC_GAP_TARGET,
                     "verdict": verdict if not np.isnan(est[1]) else "inconclusive (one seed: no CI)",
                 }
@@ -714,7 +740,9 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
             "(bc - random) / (full - random) of the mean final returns, with a 95% bootstrap CI (each condition "
             f"resampled over its seeds). Target: at least {BC_GAP_TARGET:.0%}. The evaluations play with the real "
             "human; *as it trains* is the same share of the training episodes since the last-but-one evaluation, "
-            "with the human who acted (after the budget: random actions or the cloned human).",
+            "with the human who acted (after the budget: random actions or the cloned human); *last "
+            f"{LATE_EVALUATIONS} evaluations* is the share of each cell's mean over its last {LATE_EVALUATIONS} "
+            "evaluations (more episodes a cell, less noise). The verdict reads the last evaluation alone.",
             "",
             "| env | method | returns | random after budget | cloned human after budget | full access "
             "| gap closed [95% CI] | target |",
@@ -724,6 +752,12 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
             for label, returns, share, ci95 in (
                 ("evaluation", row["final_return"], row["gap_closed"], row["gap_closed_ci95"]),
                 ("as it trains", row["training_final_return"], row["training_gap_closed"], row["training_gap_closed_ci95"]),
+                (
+                    f"last {row['late_evaluations']} evaluations",
+                    row["late_final_return"],
+                    row["late_gap_closed"],
+                    row["late_gap_closed_ci95"],
+                ),
             ):
                 if returns is None:
                     continue
