@@ -174,21 +174,23 @@ def _score_range(df, env_id: str, band: dict[str, Any]) -> tuple[float, float] |
     return floor, float(ref.return_mean.mean())
 
 
+_CELL_KEYS = ["env_id", "condition", "method", "seed"]
+
+
+def _last_evaluations(df, n: int):
+    """The last ``n`` evaluations of each finished cell, whole rows."""
+    done = df[df.finished]
+    return done.sort_values("timestep", kind="stable").groupby(_CELL_KEYS).tail(n)
+
+
 def _final(df):
     """The last evaluation of each finished cell: its whole row (a value it lacks stays NaN)."""
-    done = df[df.finished]
-    if done.empty:
-        return done
-    last = done.sort_values("timestep", kind="stable").groupby(["env_id", "condition", "method", "seed"]).tail(1)
-    return last.sort_values(["env_id", "condition", "method", "seed"]).reset_index(drop=True)
+    return _last_evaluations(df, 1).sort_values(_CELL_KEYS).reset_index(drop=True)
 
 
 def _late(df, n: int = LATE_EVALUATIONS):
     """Each finished cell's mean evaluation return over its last ``n`` evaluations (a row a cell)."""
-    keys = ["env_id", "condition", "method", "seed"]
-    done = df[df.finished]
-    last = done.sort_values("timestep", kind="stable").groupby(keys).tail(n)
-    return last.groupby(keys, as_index=False).return_mean.mean()
+    return _last_evaluations(df, n).groupby(_CELL_KEYS, as_index=False).return_mean.mean()
 
 
 def final_scores(df, bands: dict[str, dict[str, Any]]) -> dict[tuple[str, str], dict[str, np.ndarray]]:
