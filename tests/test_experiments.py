@@ -346,6 +346,38 @@ def test_a_report_computes_its_sanity_band_once_and_says_on_which_machine(tmp_pa
     assert cache.stat().st_mtime_ns == stamp  # read back, not computed again
 
 
+def test_a_report_reads_its_numbers_from_the_copies_it_keeps(tmp_path, monkeypatch):
+    """A cell still training writes an evaluation while the report renders: the kept copy and
+    results.csv agree on what was read, and that the cell had not finished."""
+    from sb3_teampref.experiments import report
+
+    spec = load_spec(tiny_spec(tmp_path, n_timesteps=1000, eval_freq=250, seeds=[0, 1]))
+    out, report_dir = tmp_path / "out", tmp_path / "report"
+    report_dir.mkdir()
+    band = {"MAHopper-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    (report_dir / "sanity_band.json").write_text(json.dumps(band))
+    _fake_cell(out, "MAHopper-v0/specified/pebble/seed_0", [500.0, 900.0], [500, 1000])
+    _fake_cell(out, "MAHopper-v0/specified/pebble/seed_1", [400.0], [250], finished=False)
+    training = out / "MAHopper-v0/specified/pebble/seed_1"
+    render = report.render_report
+
+    def render_while_the_cell_trains(*args):
+        rows = json.loads((training / CELL_FILES["evaluations"]).read_text())
+        rows.append({**rows[-1], "timestep": 500, "return_mean": 450.0})
+        (training / CELL_FILES["evaluations"]).write_text(json.dumps(rows))
+        return render(*args)
+
+    monkeypatch.setattr(report, "render_report", render_while_the_cell_trains)
+    write_report(spec, out, report_dir)
+    df = pd.read_csv(report_dir / "results.csv")
+    kept = json.loads((report_dir / "cells" / "MAHopper-v0/specified/pebble/seed_1" / CELL_FILES["evaluations"]).read_text())
+    assert len(json.loads((training / CELL_FILES["evaluations"]).read_text())) == 2  # the cell went on
+    assert [e["timestep"] for e in kept] == df[df.seed == 1].timestep.tolist() == [250]
+    assert not df[df.seed == 1].finished.any() and df[df.seed == 0].finished.all()
+    assert not (report_dir / "cells" / "MAHopper-v0/specified/pebble/seed_1" / CELL_FILES["result"]).exists()
+    assert sorted(p.name for p in report_dir.iterdir() if p.is_dir()) == ["cells"]  # no snapshot left behind
+
+
 def test_claim_3_also_reads_the_team_as_it_trains(tmp_path):
     # With the real human the return rises after the budget (10k steps); the training episodes,
     # where the human's actions turn random, fall: the verdict reads the first, a note the second.

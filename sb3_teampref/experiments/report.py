@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -954,19 +955,22 @@ def write_report(spec: ExperimentSpec, out: str | Path, report_dir: str | Path |
     :param report_dir: where to write (default: ``out``); it also caches the sanity bands. When
         it is another folder, each cell's ``config.json``, ``evaluations.json`` and
         ``result.json`` are copied to ``report_dir/cells/<cell>/``: the provenance of every number.
+        The copies are taken first and every number is read from them, so a cell that is still
+        training cannot write an evaluation that the copy has and the report lacks.
     """
     out = Path(out)
     report_dir = Path(report_dir) if report_dir is not None else out
     report_dir.mkdir(parents=True, exist_ok=True)
-    df = collect_results(spec, out)
-    bands = sanity_bands(spec, report_dir / "sanity_band.json")
-    written = render_report(spec, df, bands, report_dir)
-    if report_dir.resolve() != out.resolve():
+    if report_dir.resolve() == out.resolve():
+        return render_report(spec, collect_results(spec, out), sanity_bands(spec, report_dir / "sanity_band.json"), report_dir)
+    with tempfile.TemporaryDirectory(dir=report_dir) as snapshot:
         for cell in spec.cells():
-            for name in ("config", "evaluations", "result"):
+            for name in ("result", "config", "evaluations"):  # result.json is written last: then these are final
                 source = out / cell.key / CELL_FILES[name]
                 if source.exists():
-                    target = report_dir / "cells" / cell.key / CELL_FILES[name]
-                    target.parent.mkdir(parents=True, exist_ok=True)
-                    shutil.copyfile(source, target)
+                    (Path(snapshot) / cell.key).mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(source, Path(snapshot) / cell.key / CELL_FILES[name])
+        df = collect_results(spec, snapshot)
+        written = render_report(spec, df, sanity_bands(spec, report_dir / "sanity_band.json"), report_dir)
+        shutil.copytree(snapshot, report_dir / "cells", dirs_exist_ok=True)
     return written
