@@ -487,6 +487,32 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     assert "| evaluation |" in text and "| as it trains |" not in text
 
 
+def test_a_gap_share_without_a_ci_is_written_as_strict_json(tmp_path):
+    """One seed a condition: no CI. The JSON says null, which every parser reads, not NaN."""
+    spec = load_spec(
+        tiny_spec(
+            tmp_path,
+            envs=["MAHalfCheetah-v0"],
+            conditions=["specified", "partial_access", "partial_access_bc"],
+            references=[],
+        )
+    )
+    out, report_dir = tmp_path / "out", tmp_path / "report"
+    for condition, final in {"specified": 900.0, "partial_access": 300.0, "partial_access_bc": 600.0}.items():
+        _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_0", [final], [500])
+    report_dir.mkdir()
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    (report_dir / "sanity_band.json").write_text(json.dumps(band))
+    write_report(spec, out, report_dir)
+
+    def refuse(constant):
+        raise ValueError(f"not strict JSON: {constant}")
+
+    (row,) = json.loads((report_dir / "human_model_gap.json").read_text(), parse_constant=refuse)
+    assert row["gap_closed"] == pytest.approx(0.5) and row["gap_closed_ci95"] == [None, None]
+    assert row["verdict"].startswith("inconclusive")
+
+
 def test_the_gap_share_over_the_last_evaluations_reads_each_cells_last_three(tmp_path):
     """Full access dips at its last evaluation: the verdict's share (the last evaluation) is over
     1, the share of each cell's mean over its last 3 evaluations is not; the first is left out."""

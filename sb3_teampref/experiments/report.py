@@ -916,6 +916,22 @@ def plot_aggregate(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], p
     return _save(fig, path)
 
 
+def _strict_json(obj: Any) -> str:
+    """``obj`` as strict JSON, which every parser reads: a number that is not defined (the NaN
+    bounds of a CI from one seed) is ``null``, not Python's ``NaN``."""
+
+    def defined(x: Any) -> Any:
+        if isinstance(x, dict):
+            return {k: defined(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [defined(v) for v in x]
+        if isinstance(x, (float, np.floating)) and not np.isfinite(x):
+            return None
+        return x
+
+    return json.dumps(defined(obj), indent=1, allow_nan=False) + "\n"
+
+
 def render_report(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], report_dir: str | Path) -> list[Path]:
     """Write ``results.csv``, the figures and ``claims.md`` from a results table; return the paths.
 
@@ -938,11 +954,11 @@ def render_report(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]], re
     written.append(claims)
     methods = method_comparison(spec, df)
     if methods:
-        (report_dir / "methods.json").write_text(json.dumps(methods, indent=1) + "\n")
+        (report_dir / "methods.json").write_text(_strict_json(methods))
         written.append(report_dir / "methods.json")
     gap = bc_gap_closed(spec, df)
     if gap:
-        (report_dir / "human_model_gap.json").write_text(json.dumps(gap, indent=1) + "\n")
+        (report_dir / "human_model_gap.json").write_text(_strict_json(gap))
         written.append(report_dir / "human_model_gap.json")
     return written
 
