@@ -463,12 +463,16 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     assert row["training_gap_closed"] == pytest.approx((440 - 20) / (890 - 20))  # 0.483
     assert row["training_gap_closed_ci95"][0] < row["training_gap_closed"] < row["training_gap_closed_ci95"][1]
     assert row["training_final_return"]["partial_access"]["mean"] == pytest.approx(20)
+    gained, gap = row["return_differences"]["evaluation"].values()
+    assert gained[0] == pytest.approx(720 - 310) and gap[0] == pytest.approx(910 - 310)
+    assert 380 <= gained[1] < gained[0] < gained[2] <= 440 and 580 <= gap[1] < gap[0] < gap[2] <= 620  # the seeds' extremes
+    assert row["return_differences"]["as_it_trains"]["bc_minus_random"][0] == pytest.approx(420)
     (tmp_path / "report_met").mkdir()
     (tmp_path / "report_met" / "sanity_band.json").write_text(json.dumps(band))
     write_report(spec, out, tmp_path / "report_met")
     text = (tmp_path / "report_met" / "claims.md").read_text()
     assert "| evaluation |" in text and "68% [" in text and "| met |" in text
-    assert "| as it trains | 20 ± 8 (n=3) | 440 ± 33 (n=3) | 890 ± 8 (n=3) | 48% [" in text
+    assert "| as it trains | 20 ± 8 (n=3) | 440 ± 33 (n=3) | 890 ± 8 (n=3) | 420 [" in text and "] | 870 [" in text
     # A cloned human no better than random actions closes none of it, and misses the target.
     for seed, final in enumerate(finals["partial_access"]):
         (out / f"MAHalfCheetah-v0/partial_access_bc/pebble/seed_{seed}/evaluations.json").write_text(
@@ -485,6 +489,16 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     text = (tmp_path / "report" / "claims.md").read_text()
     assert "## Beyond the paper: a behaviour-cloned human after the budget" in text and "| not met |" in text
     assert "| evaluation |" in text and "| as it trains |" not in text
+    # Full access within seed noise of random actions: no gap to share out. The share (8.6, CI
+    # about -58 to 64, from a denominator near 0) means nothing, and the verdict says why.
+    for seed, (full, bc) in enumerate(zip([330, 290, 345], [400, 410, 420], strict=True)):
+        for condition, final in (("specified", full), ("partial_access_bc", bc)):
+            (out / f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}/evaluations.json").write_text(
+                json.dumps([{"timestep": 500, "return_mean": final, "return_std": 1.0}])
+            )
+    (row,) = bc_gap_closed(spec, collect_results(spec, out))
+    assert row["return_differences"]["evaluation"]["full_minus_random"][1] <= 0
+    assert row["verdict"] == "inconclusive (no gap: full access is within seed noise of random actions)"
 
 
 def test_a_gap_share_without_a_ci_is_written_as_strict_json(tmp_path):
@@ -538,7 +552,7 @@ def test_the_gap_share_over_the_last_evaluations_reads_each_cells_last_three(tmp
     (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
     write_report(spec, out, tmp_path / "report")
     text = (tmp_path / "report" / "claims.md").read_text()
-    assert "| last 3 evaluations | 105 ± 5 (n=2) | 555 ± 5 (n=2) | 805 ± 5 (n=2) | 64%" in text
+    assert "| last 3 evaluations | 105 ± 5 (n=2) | 555 ± 5 (n=2) | 805 ± 5 (n=2) | 450 [440, 460] | 700 [690, 710] | 64%" in text
 
 
 def test_the_final_evaluation_is_the_last_row_whole_not_the_last_value_per_column(tmp_path):

@@ -299,6 +299,15 @@ def _mean_std(conditions: Sequence[str], values) -> dict[str, dict[str, float]]:
     return {c: {"mean": float(v.mean()), "std": float(v.std())} for c, v in zip(conditions, values, strict=True)}
 
 
+def _return_differences(bc: np.ndarray, random: np.ndarray, full: np.ndarray) -> dict[str, list[float]]:
+    """``bc - random`` and ``full - random`` of the means, each ``[point, low, high]`` with its
+    95% bootstrap CI (each condition resampled over its own seeds)."""
+    return {
+        "bc_minus_random": list(_independent_ci(_difference, (bc, random))),
+        "full_minus_random": list(_independent_ci(_difference, (full, random))),
+    }
+
+
 def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     """The share of the gap that a behaviour-cloned human closes after the access budget.
 
@@ -314,6 +323,12 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
     acted: the real one, random actions or the model), ``None`` where a cell did not record it.
     ``late_gap_closed`` is the share of each cell's mean over its last :data:`LATE_EVALUATIONS`
     evaluations: more episodes a cell, so less noise, but not the verdict's statistic.
+
+    A share is a ratio, and means nothing where its denominator does not stand apart from 0:
+    ``return_differences`` gives, for each reading, ``bc - random`` and ``full - random`` in
+    return units with their 95% CIs (``[point, low, high]``). Where the CI of ``full - random``
+    reaches 0, full access is not shown to beat random actions, there is no gap to close, and
+    the verdict is *inconclusive (no gap)*, whatever the share's CI says.
     """
     final = _final(df)
     rows = []
@@ -328,12 +343,25 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
             if any(len(v) == 0 for v in returns.values()):
                 continue
             est = _independent_ci(_gap_share, tuple(returns.values()))
-            verdict = "met" if est[1] >= BC_GAP_TARGET else "not met" if est[2] < BC_GAP_TARGET else "inconclusive"
             late_sub = late[(late.env_id == env_id) & (late.method == method)]
             late_returns = _per_condition(late_sub, conditions, "return_mean")
             late_est = _independent_ci(_gap_share, late_returns)
             training = _per_condition(sub, conditions, "training_return_mean")
             trained = None if any(np.isnan(v).any() for v in training) else _independent_ci(_gap_share, training)
+            differences = {
+                reading: None if values is None else _return_differences(*values)
+                for reading, values in (
+                    ("evaluation", tuple(returns.values())),
+                    ("as_it_trains", None if trained is None else training),
+                    ("last_evaluations", late_returns),
+                )
+            }
+            if np.isnan(est[1]):
+                verdict = "inconclusive (one seed: no CI)"
+            elif differences["evaluation"]["full_minus_random"][1] <= 0:
+                verdict = "inconclusive (no gap: full access is within seed noise of random actions)"
+            else:
+                verdict = "met" if est[1] >= BC_GAP_TARGET else "not met" if est[2] < BC_GAP_TARGET else "inconclusive"
             rows.append(
                 {
                     "env_id": env_id,
@@ -349,8 +377,9 @@ def bc_gap_closed(spec: ExperimentSpec, df) -> list[dict[str, Any]]:
                     "late_final_return": _mean_std(conditions, late_returns),
                     "late_gap_closed": late_est[0],
                     "late_gap_closed_ci95": [late_est[1], late_est[2]],
+                    "return_differences": differences,
                     "target": BC_GAP_TARGET,
-                    "verdict": verdict if not np.isnan(est[1]) else "inconclusive (one seed: no CI)",
+                    "verdict": verdict,
                 }
             )
     return rows
@@ -747,16 +776,27 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
             f"{LATE_EVALUATIONS} evaluations* is the share of each cell's mean over its last {LATE_EVALUATIONS} "
             "evaluations (more episodes a cell, less noise). The verdict reads the last evaluation alone.",
             "",
+            "A share is a ratio: it means nothing where the gap itself, full - random, does not stand apart from 0. "
+            "So the returns gained over random actions are given too, with their CIs; where full - random's CI "
+            "reaches 0, the verdict is inconclusive whatever the share's CI says.",
+            "",
             "| env | method | returns | random after budget | cloned human after budget | full access "
-            "| gap closed [95% CI] | target |",
-            "|---|---|---|---|---|---|---|---|",
+            "| cloned - random [95% CI] | full - random [95% CI] | gap closed [95% CI] | target |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for row in gap:
-            for label, returns, share, ci95 in (
-                ("evaluation", row["final_return"], row["gap_closed"], row["gap_closed_ci95"]),
-                ("as it trains", row["training_final_return"], row["training_gap_closed"], row["training_gap_closed_ci95"]),
+            for label, reading, returns, share, ci95 in (
+                ("evaluation", "evaluation", row["final_return"], row["gap_closed"], row["gap_closed_ci95"]),
+                (
+                    "as it trains",
+                    "as_it_trains",
+                    row["training_final_return"],
+                    row["training_gap_closed"],
+                    row["training_gap_closed_ci95"],
+                ),
                 (
                     f"last {row['late_evaluations']} evaluations",
+                    "last_evaluations",
                     row["late_final_return"],
                     row["late_gap_closed"],
                     row["late_gap_closed_ci95"],
@@ -768,9 +808,15 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
                     f"{returns[c]['mean']:.0f} ± {returns[c]['std']:.0f} (n={len(row['seeds'][c])})"
                     for c in ("partial_access", "partial_access_bc", "specified")
                 )
+                gains = " | ".join(
+                    f"{point:.0f}" + ("" if np.isnan(low) else f" [{low:.0f}, {high:.0f}]")
+                    for point, low, high in (
+                        row["return_differences"][reading][k] for k in ("bc_minus_random", "full_minus_random")
+                    )
+                )
                 ci = "" if np.isnan(ci95[0]) else f" [{ci95[0]:.0%}, {ci95[1]:.0%}]"
                 verdict = row["verdict"] if label == "evaluation" else "(not the verdict)"
-                lines.append(f"| {row['env_id']} | {row['method']} | {label} | {cell} | {share:.0%}{ci} | {verdict} |")
+                lines.append(f"| {row['env_id']} | {row['method']} | {label} | {cell} | {gains} | {share:.0%}{ci} | {verdict} |")
     return "\n".join(lines) + "\n"
 
 
