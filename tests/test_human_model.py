@@ -125,6 +125,47 @@ def test_the_source_switches_exactly_at_the_budget_step(tiny_schedule, n_envs, t
     assert mse.iloc[-1] == pytest.approx(model.last_human_model_fit.holdout_mse)
 
 
+class SnapshotAt(BaseCallback):
+    """The actor's and the reward model's weights, and the buffer's actions, at one step."""
+
+    def __init__(self, step: int):
+        super().__init__()
+        self.step, self.snapshot = step, None
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps == self.step:
+            self.snapshot = (
+                [p.detach().clone() for p in self.model.actor.parameters()],
+                [p.detach().clone() for p in self.model.reward_model.parameters()],
+                self.model.replay_buffer.actions[: self.step].copy(),
+            )
+        return True
+
+
+def test_with_one_seed_random_and_cloned_human_after_the_budget_are_one_run_until_the_budget(tiny_schedule):
+    """The human model draws its initial weights from a torch RNG of its own, so the cloned-human
+    condition is the random-actions condition's own run until the budget step: conditions compare
+    on common random numbers (fitting it twice, at step 300 and at the budget, draws no more)."""
+    snapshots = {}
+    for after, human_model_kwargs in (("random", None), ("bc", {"gradient_steps": 50})):
+        model = TeamPbrlSAC(
+            CHEETAH,
+            seed=3,
+            access_budget=0.5,
+            human_after_budget=after,
+            human_model_kwargs=human_model_kwargs,
+            **tiny_schedule,
+        )
+        snapshot = SnapshotAt(351)  # access ends at round(0.5 * 702)
+        model.learn(702, callback=snapshot)
+        snapshots[after] = snapshot.snapshot
+    assert model.human_model.fitted
+    (actor_r, reward_r, actions_r), (actor_bc, reward_bc, actions_bc) = snapshots["random"], snapshots["bc"]
+    assert len(actor_r) == len(actor_bc) and all(a.equal(b) for a, b in zip(actor_r, actor_bc, strict=True))
+    assert all(a.equal(b) for a, b in zip(reward_r, reward_bc, strict=True))
+    np.testing.assert_array_equal(actions_r, actions_bc)
+
+
 def test_save_and_load_keep_the_human_model_and_evaluation_uses_the_real_human(tiny_schedule, tmp_path):
     model = TeamPbrlSAC(
         "MAHalfCheetah", access_budget=0.5, human_after_budget="bc", human_model_kwargs={"gradient_steps": 50}, **tiny_schedule

@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+import torch as th
 from gymnasium.envs.registration import EnvSpec
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
@@ -413,9 +414,15 @@ class TeamPbrlSAC(FastSAC):
             self.query_rng = np.random.default_rng(self.seed)
         self.human_model = None
         if self.human_after_budget == "bc":
-            self.human_model = HumanModel(
-                obs_dim, self.human_action_space, device=self.device, seed=self.seed, **self.human_model_kwargs
-            )
+            # Its initial weights come from a torch RNG of its own (seeded with the run's seed),
+            # so SAC's and the reward model's draws are those of the same seed with random actions
+            # after the budget: the two conditions are the same run until the budget step.
+            with th.random.fork_rng(devices=[]):
+                if self.seed is not None:
+                    th.manual_seed(self.seed)
+                self.human_model = HumanModel(
+                    obs_dim, self.human_action_space, device=self.device, seed=self.seed, **self.human_model_kwargs
+                )
 
     def set_random_seed(self, seed: int | None = None) -> None:
         super().set_random_seed(seed)
