@@ -3,8 +3,8 @@
 # the cpu profile, 100k steps, 20-episode evaluations every 5 000 steps; H_B = 0.5: access for
 # the first 50 000 steps). partial_access_bc against partial_access (random actions after the
 # budget, the paper) and specified (full access). Its specified and partial_access cells are
-# figure4_highway_cpu's: give both specs one --out and no cell runs twice. 9 cells of about
-# 46 to 60 core-minutes each, two at a time (the 5 cells run: 2 770 to 3 591 training s).
+# figure4_highway_cpu's: give both specs one --out and no cell runs twice. 9 cells of 45 to
+# 68 core-minutes each, two at a time (measured: 2 712 to 4 069 training s, 8.1 core-hours).
 #   sb3-teampref experiment run bc_highway_cpu --workers 2 --out runs/highway_cpu
 #   sb3-teampref experiment report bc_highway_cpu --out runs/highway_cpu
 description: "Behaviour-cloned human after the budget (issue 15): MAHighwayRight, H_B = 0.5, PEBBLE, 100k steps, cpu profile"
