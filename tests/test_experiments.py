@@ -502,7 +502,8 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
 
 
 def test_a_gap_share_without_a_ci_is_written_as_strict_json(tmp_path):
-    """One seed a condition: no CI. The JSON says null, which every parser reads, not NaN."""
+    """One seed a condition: no CI. The JSON says null, which every parser reads, not NaN; and
+    the report leaves no figure open."""
     spec = load_spec(
         tiny_spec(
             tmp_path,
@@ -517,7 +518,11 @@ def test_a_gap_share_without_a_ci_is_written_as_strict_json(tmp_path):
     report_dir.mkdir()
     band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
     (report_dir / "sanity_band.json").write_text(json.dumps(band))
+    import matplotlib.pyplot as plt
+
+    open_figures = plt.get_fignums()
     write_report(spec, out, report_dir)
+    assert plt.get_fignums() == open_figures  # every figure the report drew is closed
 
     def refuse(constant):
         raise ValueError(f"not strict JSON: {constant}")

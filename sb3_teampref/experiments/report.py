@@ -843,11 +843,15 @@ def plot_curves(ax, df, env_id: str, condition: str, method: str, column: str = 
 
 
 def _save(fig, path: Path) -> list[Path]:
+    """Write ``fig`` as PNG and PDF, then close it (pyplot keeps every open figure alive)."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     written = []
     for suffix in (".png", ".pdf"):
         fig.savefig(path.with_suffix(suffix), dpi=120)
         written.append(path.with_suffix(suffix))
+    plt.close(fig)
     return written
 
 
