@@ -23,7 +23,7 @@
 
 The cell's folder holds ``config.json`` (the resolved hyperparameters, seed and :func:`provenance`:
 package versions, git commit, CPU), ``evaluations.json``, ``progress.json``, ``checkpoint/``, ``labels.npz``,
-``model.zip`` and ``result.json`` once finished, or ``error.txt`` with the traceback of a
+``model.zip``, ``policy.zip`` (the final policy alone) and ``result.json`` once finished, or ``error.txt`` with the traceback of a
 failure. A finished cell never runs again; an unfinished one resumes from its checkpoint
 (SB3's ``load`` + ``learn(..., reset_num_timesteps=False)``; the random streams restart, so a
 resumed cell is not bit-identical to an uninterrupted one).
@@ -76,6 +76,7 @@ CELL_FILES = {
     "checkpoint": "checkpoint",
     "labels": "labels.npz",
     "model": "model.zip",
+    "policy": "policy.zip",
     "lock": "lock",
 }
 #: RL Zoo keys the grid applies itself; other RL Zoo-only keys (``normalize``, wrappers, ...)
@@ -499,6 +500,9 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
         if remaining > 0:
             model.learn(remaining, callback=callback, reset_num_timesteps=state is None, log_interval=None)
         model.save(folder / CELL_FILES["model"])
+        # The final policy alone (SB3's policy file, which the policy class's ``load`` opens: no
+        # buffer, no labels), kept with the cell's results so anyone can re-evaluate it.
+        model.policy.save(folder / CELL_FILES["policy"])
         result = {
             "timestep": int(model.num_timesteps),
             "final": callback.evaluations[-1] if callback.evaluations else None,
