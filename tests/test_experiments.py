@@ -358,6 +358,8 @@ def test_a_report_reads_its_numbers_from_the_copies_it_keeps(tmp_path, monkeypat
     (report_dir / "sanity_band.json").write_text(json.dumps(band))
     _fake_cell(out, "MAHopper-v0/specified/pebble/seed_0", [500.0, 900.0], [500, 1000])
     _fake_cell(out, "MAHopper-v0/specified/pebble/seed_1", [400.0], [250], finished=False)
+    reevaluations = json.dumps([{"episodes": 2, "seed": 0, "returns": [880.0, 920.0]}])
+    (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["reevaluations"]).write_text(reevaluations)
     training = out / "MAHopper-v0/specified/pebble/seed_1"
     render = report.render_report
 
@@ -375,6 +377,8 @@ def test_a_report_reads_its_numbers_from_the_copies_it_keeps(tmp_path, monkeypat
     assert [e["timestep"] for e in kept] == df[df.seed == 1].timestep.tolist() == [250]
     assert not df[df.seed == 1].finished.any() and df[df.seed == 0].finished.all()
     assert not (report_dir / "cells" / "MAHopper-v0/specified/pebble/seed_1" / CELL_FILES["result"]).exists()
+    kept_reevaluations = report_dir / "cells" / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["reevaluations"]
+    assert kept_reevaluations.read_text() == reevaluations  # the re-evaluations travel with the cell
     assert sorted(p.name for p in report_dir.iterdir() if p.is_dir()) == ["cells"]  # no snapshot left behind
 
 
@@ -647,6 +651,75 @@ def test_a_cells_evaluations_are_reproducible(tmp_path):
         returns.append([e["return_mean"] for e in evaluations])
     assert len(returns[0]) == 2 and returns[0] == returns[1]
     assert returns[0][0] == returns[0][1]
+
+
+def test_evaluate_reruns_the_kept_policies_in_the_cells_own_evaluation_env(tmp_path, capsys):
+    import gymnasium as gym
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from stable_baselines3.sac.policies import SACPolicy
+
+    from sb3_teampref.experiments.cell import EVAL_SEED_OFFSET
+    from sb3_teampref.experiments.cli import main
+    from sb3_teampref.experiments.evaluate import ReevaluationError, reevaluate_experiment
+
+    # The human side differs from the training env's (no access: a random human) and from
+    # gym.make's default human: only the cell's own evaluation env (the flexible humans, full
+    # access) scores as it did. eval_freq divides n_timesteps: the last evaluation still comes
+    # after the last gradient update, so it is of the policy saved (an evaluation in the last
+    # step's on_step would precede that step's update: 2078.19 against 2121.16 before the fix).
+    condition = {"name": "flexible_no_access", "human_policies": "flexible", "access_budget": 0.0}
+    spec_path = tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], conditions=[condition], n_timesteps=300, eval_freq=150)
+    spec = load_spec(spec_path)
+    out = tmp_path / "out"
+    assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+    keys = {c.method: c.key for c in spec.cells()}
+    folders = {method: out / key for method, key in keys.items()}
+    assert set(folders) == {"pebble", "sac"}
+    finals = {m: json.loads((f / CELL_FILES["result"]).read_text())["final"]["return_mean"] for m, f in folders.items()}
+
+    with pytest.raises(ReevaluationError, match="episodes must be a positive integer, got 0"):
+        reevaluate_experiment(spec, out, 0, 0)
+    with pytest.raises(SystemExit):
+        main(["evaluate", str(spec_path), "--out", str(out), "--episodes", "0", "--seed", "0"])
+    assert "expected an integer >= 1, got '0'" in capsys.readouterr().err
+    assert not any(f.joinpath(CELL_FILES["reevaluations"]).exists() for f in folders.values())
+
+    main(["evaluate", str(spec_path), "--out", str(out), "--episodes", "2", "--seed", "7"])
+    assert "re-evaluated 2 cells, skipped 0" in capsys.readouterr().out
+    for folder in folders.values():
+        (entry,) = json.loads((folder / CELL_FILES["reevaluations"]).read_text())
+        assert (entry["episodes"], entry["seed"]) == (2, 7) and len(entry["returns"]) == 2
+        assert entry["return_mean"] == pytest.approx(np.mean(entry["returns"]))
+        assert len(entry["policy_sha256"]) == 64 and entry["git_commit"] and entry["cpu"]
+    table = pd.read_csv(out / "reevaluation_2ep_seed7.csv", float_precision="round_trip")
+    assert table.method.tolist() == ["pebble", "sac"] and table.final_return_mean.tolist() == [finals["pebble"], finals["sac"]]
+
+    # The cell's own settings (its eval episodes, from its evaluation seed) give its final
+    # evaluation again, to the last bit; the entry is added beside the first.
+    lines = []
+    again = reevaluate_experiment(spec, out, spec.eval_episodes, EVAL_SEED_OFFSET + 0, log=lines.append)
+    for method, folder in folders.items():
+        assert again.evaluated[keys[method]]["return_mean"] == finals[method], method
+        assert [(e["episodes"], e["seed"]) for e in json.loads((folder / CELL_FILES["reevaluations"]).read_text())] == [
+            (2, 7),
+            (1, EVAL_SEED_OFFSET),
+        ]
+    # ... which another env does not: the training env (a random human) or gym.make's default human.
+    policy = SACPolicy.load(str(folders["pebble"] / CELL_FILES["policy"]), device="cpu")
+    for kwargs in (spec.env_kwargs(spec.cells()[0]), {}):
+        env = DummyVecEnv([lambda kwargs=kwargs: gym.make("MAHalfCheetah-v0", **kwargs)])
+        env.seed(EVAL_SEED_OFFSET)
+        mean, _ = evaluate_policy(policy, env, n_eval_episodes=1, deterministic=True, warn=False)
+        assert mean != finals["pebble"], kwargs
+
+    # A cell without its policy is named and skipped; none at all to evaluate is an error.
+    (folders["sac"] / CELL_FILES["policy"]).unlink()
+    main(["evaluate", str(spec_path), "--out", str(out), "--episodes", "1", "--seed", str(EVAL_SEED_OFFSET)])
+    printed = capsys.readouterr().out
+    assert f"[{keys['sac']}] skipped: no policy.zip" in printed and "re-evaluated 1 cells, skipped 1" in printed
+    with pytest.raises(SystemExit, match=r"no cell in .* could be re-evaluated \(1 skipped\)"):
+        main(["evaluate", str(spec_path), "--out", str(out), "--episodes", "1", "--seed", "0", "--only", "method=sac"])
 
 
 def test_report_says_whether_fastsac_and_sac_learn_alike(tmp_path):

@@ -306,3 +306,32 @@ def test_the_default_expert_overtakes_in_at_least_80_percent_of_20_episodes(env_
     returns = rollout_team_return(team, lambda obs: expert(obs)[[2, 3]], 20, seed=1000, successes=successes)
     assert np.mean(successes) >= 0.8, successes
     assert np.mean(returns) > 90  # zero actions trail the human at about -60
+
+
+@pytest.mark.parametrize("ties", ["random", "equal"])
+def test_a_teacher_that_calls_exact_ties_equal_labels_the_crashed_pairs_half(tiny_schedule, ties):
+    # Early MA Highway training: the random AI car crashes within steps, and most queried pairs
+    # are two segments wholly in the crash state, tied at -1 a step (issue 33).
+    model = TeamPbrlSAC(
+        "MAHighwayRight",
+        seed=0,
+        policy_kwargs={"net_arch": [32, 32]},
+        teacher_kwargs={"ties": ties},
+        **{**tiny_schedule, "segment_length": 10, "query_sampler": "uniform"},
+    )
+    model.learn(1000)
+    stored = model.preferences
+    returns = stored.true_rewards[: len(stored)].astype(np.float64).sum(-1)
+    labels = stored.labels[: len(stored)]
+    tied = returns[:, 0] == returns[:, 1]
+    assert tied.sum() >= 5 and (~tied).sum() >= 1  # the real env gave both kinds
+    assert np.all(labels[~tied] == (returns[~tied, 1] > returns[~tied, 0]))
+    if ties == "equal":
+        assert np.all(labels[tied] == 0.5)
+    else:
+        assert set(np.unique(labels[tied])) <= {0.0, 1.0}
+
+
+def test_an_unknown_tie_rule_is_refused_with_its_name():
+    with pytest.raises(ValueError, match="'halves'"):
+        TeamPbrlSAC("MAHighwayRight", teacher_kwargs={"ties": "halves"}, buffer_size=100)

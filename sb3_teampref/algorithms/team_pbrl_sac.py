@@ -49,7 +49,7 @@ from sb3_teampref.humans.policies import HumanPolicySpec
 from sb3_teampref.rewards.reward_model import RewardEnsemble
 from sb3_teampref.rewards.surf import SurfConfig
 
-__all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "TeamPbrlSAC"]
+__all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "TeamPbrlSAC", "eval_env_kwargs", "team_env_kwargs"]
 
 #: Attributes that held the schedule's state before :class:`FeedbackSchedule` -> its fields.
 _LEGACY_SCHEDULE = {
@@ -60,6 +60,40 @@ _LEGACY_SCHEDULE = {
     "feedback_seconds": "seconds",
     "last_session_stats": "last_session",
 }
+
+
+def team_env_kwargs(
+    human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
+    access_budget: float | None = None,
+    human_after_budget: str = "random",
+) -> dict[str, Any]:
+    """The ``gym.make`` kwargs of a registered team env with these human settings.
+
+    :param human_policies: the human policy or policies (``None``: the domain's default, left out).
+    :param access_budget: the access budget (``None``: the domain's default, left out).
+    :param human_after_budget: who acts for the human once the budget is spent (``"random"``,
+        the default, is left out).
+    :return: the kwargs, e.g. ``{"human_policies": "flexible", "access_budget": 1.0}``.
+    """
+    kwargs: dict[str, Any] = {}
+    if human_policies is not None:
+        kwargs["human_policies"] = human_policies
+    if access_budget is not None:
+        kwargs["access_budget"] = access_budget
+    if human_after_budget != "random":
+        kwargs["human_after_budget"] = human_after_budget
+    return kwargs
+
+
+def eval_env_kwargs(human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None) -> dict[str, Any]:
+    """The ``gym.make`` kwargs of a team's evaluation env: the real human, always with full access.
+
+    What :meth:`TeamPbrlSAC.make_eval_env` builds (and so what a grid cell evaluates with).
+
+    :param human_policies: the team's human policy or policies (``None``: the domain's default).
+    :return: the kwargs, with ``access_budget=1.0``.
+    """
+    return team_env_kwargs(human_policies, access_budget=1.0)
 
 
 class TeamPbrlSAC(FastSAC):
@@ -336,15 +370,9 @@ class TeamPbrlSAC(FastSAC):
             with full access).
         :param n_envs: more than 1: a ``DummyVecEnv`` of that many (as ``make_vec_env``).
         """
-        kwargs: dict[str, Any] = {}
-        if self.human_policies is not None:
-            kwargs["human_policies"] = self.human_policies
         budget = self.access_budget if access_budget is None else access_budget
-        if budget is not None:
-            kwargs["access_budget"] = budget
         after = getattr(self, "human_after_budget", "random") if human_after_budget is None else human_after_budget
-        if after != "random":
-            kwargs["human_after_budget"] = after
+        kwargs = team_env_kwargs(self.human_policies, budget, after)
         if n_envs > 1:
             return make_vec_env(self.team_env_id, n_envs=n_envs, env_kwargs=kwargs)
         return gym.make(self.team_env_id, **kwargs)
@@ -591,7 +619,7 @@ class TeamPbrlSAC(FastSAC):
         """An evaluation env: the same domain and human policies, always with full access."""
         if self.team_env_id is None:
             raise ValueError("This model was built on an env instance: pass your own evaluation env")
-        return self._make_team_env(access_budget=1.0, human_after_budget="random")
+        return gym.make(self.team_env_id, **eval_env_kwargs(self.human_policies))
 
     def evaluate_team(self, n_eval_episodes: int = 10, deterministic: bool = True) -> tuple[float, float]:
         """Mean and std of the true team return with the real human policy (full access)."""

@@ -24,7 +24,8 @@
 The cell's folder holds ``config.json`` (the resolved hyperparameters, seed and :func:`provenance`:
 package versions, git commit, CPU), ``evaluations.json``, ``progress.json``, ``checkpoint/``, ``labels.npz``,
 ``model.zip``, ``policy.zip`` (the final policy alone) and ``result.json`` once finished, or ``error.txt`` with the traceback of a
-failure. A finished cell never runs again; an unfinished one resumes from its checkpoint
+failure; ``reevaluations.json`` once its policy is evaluated again
+(:mod:`sb3_teampref.experiments.evaluate`). A finished cell never runs again; an unfinished one resumes from its checkpoint
 (SB3's ``load`` + ``learn(..., reset_num_timesteps=False)``; the random streams restart, so a
 resumed cell is not bit-identical to an uninterrupted one).
 """
@@ -77,6 +78,7 @@ CELL_FILES = {
     "labels": "labels.npz",
     "model": "model.zip",
     "policy": "policy.zip",
+    "reevaluations": "reevaluations.json",
     "lock": "lock",
 }
 #: RL Zoo keys the grid applies itself; other RL Zoo-only keys (``normalize``, wrappers, ...)
@@ -394,8 +396,8 @@ def _make_callback(
             if t % _PROGRESS_EVERY == 0:
                 progress = {"timestep": t, "n_timesteps": n_timesteps, "updated": time.time()}
                 atomic_write_text(folder / CELL_FILES["progress"], json.dumps(progress))
-            if t % eval_freq == 0:
-                self.evaluate()
+            if t % eval_freq == 0 and t < n_timesteps:
+                self.evaluate()  # the last one waits for training's end: after the last update
             return True
 
         def _on_rollout_end(self) -> None:

@@ -1,4 +1,4 @@
-"""``sb3-teampref experiment {run,status,report} SPEC``: the paper's study from a grid spec.
+"""``sb3-teampref experiment {run,status,report,evaluate} SPEC``: the paper's study from a grid spec.
 
 ::
 
@@ -7,10 +7,14 @@
     sb3-teampref experiment run figure4 --only env=MAHalfCheetah-v0 --only method=pebble,rune
     sb3-teampref experiment status figure4_cheetah_cpu
     sb3-teampref experiment report figure4_cheetah_cpu               # results.csv, figures, claims.md
+    sb3-teampref experiment evaluate figure4_cheetah_cpu --episodes 20 --seed 0   # kept policies again, no training
 
 ``SPEC`` is a path or the name of a shipped spec (``zoo_configs/experiments/``). ``--out``
 defaults to ``runs/experiments/<spec name>``. Running the same command again skips finished
-cells and resumes unfinished ones from their checkpoints.
+cells and resumes unfinished ones from their checkpoints. ``evaluate`` runs each finished cell's
+``policy.zip`` over ``--episodes`` episodes from reset seed ``--seed`` in the cell's evaluation
+env, writes ``reevaluations.json`` per cell and ``reevaluation_<N>ep_seed<S>.csv`` in ``--out``,
+and names the cells it skips (no policy).
 """
 
 from __future__ import annotations
@@ -24,6 +28,17 @@ from sb3_teampref.experiments.spec import ExperimentSpecError, load_spec
 __all__ = ["main"]
 
 
+def _count(text: str, minimum: int) -> int:
+    """An integer argument of at least ``minimum``, refused with its value before any work."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < minimum:
+        raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-teampref experiment", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -33,6 +48,7 @@ def _parser() -> argparse.ArgumentParser:
         ("run", "run the cells not finished yet"),
         ("status", "cells done, running, to do and failed"),
         ("report", "results.csv, figures and claims.md"),
+        ("evaluate", "re-evaluate the finished cells' policy.zip, without training"),
     ):
         p = sub.add_parser(name, help=text, description=text)
         p.add_argument("spec", help="a spec file or a shipped spec's name (figure4, figure5, ...)")
@@ -48,6 +64,14 @@ def _parser() -> argparse.ArgumentParser:
             p.add_argument("--no-progress-bar", action="store_true")
         if name == "report":
             p.add_argument("--report-dir", default=None, help="where to write the report (default: the output folder)")
+        if name == "evaluate":
+            p.add_argument("--episodes", type=lambda text: _count(text, 1), required=True, help="evaluation episodes per cell")
+            p.add_argument(
+                "--seed",
+                type=lambda text: _count(text, 0),
+                required=True,
+                help="reset seed of each cell's first episode (the env is reseeded once)",
+            )
     return parser
 
 
@@ -77,6 +101,13 @@ def main(argv: Sequence[str] | None = None) -> None:
                 raise SystemExit(f"{len(failed)} cell(s) failed; their tracebacks are in {out}/<cell>/error.txt")
         elif args.command == "status":
             print(describe_status(experiment_status(spec, out, cells)))
+        elif args.command == "evaluate":
+            from sb3_teampref.experiments.evaluate import ReevaluationError, reevaluate_experiment
+
+            try:
+                reevaluate_experiment(spec, out, args.episodes, args.seed, cells)
+            except ReevaluationError as error:
+                raise SystemExit(f"sb3-teampref experiment evaluate: {error}") from None
         else:
             from sb3_teampref.experiments.report import write_report
 

@@ -1019,9 +1019,9 @@ def write_report(spec: ExperimentSpec, out: str | Path, report_dir: str | Path |
     :param spec: the grid.
     :param out: its output folder (the cells' folders).
     :param report_dir: where to write (default: ``out``); it also caches the sanity bands. When
-        it is another folder, each cell's ``config.json``, ``evaluations.json``, ``result.json``
-        and final ``policy.zip`` are copied to ``report_dir/cells/<cell>/``: the provenance of
-        every number, and a policy to re-evaluate.
+        it is another folder, each cell's ``config.json``, ``evaluations.json``, ``result.json``,
+        final ``policy.zip`` and ``reevaluations.json`` (where it has them) are copied to
+        ``report_dir/cells/<cell>/``: the provenance of every number, and a policy to re-evaluate.
         The copies are taken first and every number is read from them, so a cell that is still
         training cannot write an evaluation that the copy has and the report lacks.
     """
@@ -1033,7 +1033,7 @@ def write_report(spec: ExperimentSpec, out: str | Path, report_dir: str | Path |
     with tempfile.TemporaryDirectory(dir=report_dir) as snapshot:
         for cell in spec.cells():
             # result.json is written last: then these are final (a cell's policy exists once it finished)
-            for name in ("result", "config", "evaluations", "policy"):
+            for name in ("result", "config", "evaluations", "policy", "reevaluations"):
                 source = out / cell.key / CELL_FILES[name]
                 if source.exists():
                     (Path(snapshot) / cell.key).mkdir(parents=True, exist_ok=True)

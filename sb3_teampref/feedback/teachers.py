@@ -61,7 +61,9 @@ class ScriptedTeacher(Teacher):
     With segment returns ``R_i = Σ_t γ^(T-1-t) r_t`` (``T`` the segment length):
 
     * **skip**: queries where both undiscounted returns are below ``θ_skip`` get no label;
-    * **rational** (``beta=inf``): the segment with the larger ``R_i``, exact ties uniform;
+    * **rational** (``beta=inf``): the segment with the larger ``R_i``; exact ties uniform
+      (``ties="random"``, B-Pref) or ``0.5`` (``ties="equal"``: what a person shown two equally
+      good segments, e.g. two cars stopped in a crash, would say);
       **noisy** (finite ``beta > 0``): label ``~ Bernoulli(softmax(β R)[1])``;
     * **mistake**: each label is flipped with probability ``eps_mistake``;
     * **equal**: pairs whose undiscounted returns differ by less than ``θ_equal`` get ``0.5``.
@@ -76,8 +78,16 @@ class ScriptedTeacher(Teacher):
     :param eps_mistake: probability of flipping a label.
     :param eps_skip: skip threshold factor.
     :param eps_equal: equal threshold factor.
+    :param ties: exact ties of ``R_i`` (rational teacher): ``"random"`` (a coin flip, B-Pref's)
+        or ``"equal"`` (label ``0.5``). B-Pref's ``eps_equal`` does not catch them where returns
+        are negative (its threshold is then below 0), as on MA Highway.
     :param seed: seed of the teacher's random generator.
     """
+
+    #: The rules for exact ties (``ties=``).
+    TIE_RULES = ("random", "equal")
+    #: A teacher pickled before ``ties`` existed breaks ties at random.
+    ties = "random"
 
     def __init__(
         self,
@@ -86,9 +96,13 @@ class ScriptedTeacher(Teacher):
         eps_mistake: float = 0.0,
         eps_skip: float = 0.0,
         eps_equal: float = 0.0,
+        ties: str = "random",
         seed: int | None = None,
     ):
         super().__init__(seed)
+        if ties not in self.TIE_RULES:
+            raise ValueError(f"ties must be one of {self.TIE_RULES}, got {ties!r}")
+        self.ties = ties
         if not beta > 0:
             raise ValueError(f"beta must be > 0 (inf: rational), got {beta!r}")
         if not 0.0 < gamma <= 1.0:
@@ -114,12 +128,12 @@ class ScriptedTeacher(Teacher):
         if np.isinf(self.beta):
             labels = (weighted[:, 1] > weighted[:, 0]).astype(np.float32)
             ties = weighted[:, 0] == weighted[:, 1]
-            labels[ties] = self.rng.integers(0, 2, size=int(ties.sum()))
+            labels[ties] = self.rng.integers(0, 2, size=int(ties.sum())) if self.ties == "random" else 0.5
         else:
             logits = self.beta * (weighted[:, 1] - weighted[:, 0])
             labels = (self.rng.random(len(logits)) < 1.0 / (1.0 + np.exp(-logits))).astype(np.float32)
         flip = self.rng.random(len(labels)) < self.eps_mistake
-        labels[flip] = 1.0 - labels[flip]
+        labels[flip] = 1.0 - labels[flip]  # an equal label stays equal
         if self.eps_equal > 0:
             labels[np.abs(returns[:, 0] - returns[:, 1]) < self.threshold_equal] = 0.5
         if self.threshold_skip > 0:  # as B-Pref: no skipping before a positive threshold exists
@@ -129,7 +143,7 @@ class ScriptedTeacher(Teacher):
     def __repr__(self) -> str:
         return (
             f"ScriptedTeacher(beta={self.beta}, gamma={self.gamma}, eps_mistake={self.eps_mistake}, "
-            f"eps_skip={self.eps_skip}, eps_equal={self.eps_equal})"
+            f"eps_skip={self.eps_skip}, eps_equal={self.eps_equal}, ties={self.ties!r})"
         )
 
 
@@ -200,10 +214,10 @@ def make_teacher(
         return WebTeacher.from_params(params, seed=seed)
     if teacher not in TEACHERS:
         raise ValueError(f"Unknown teacher {teacher!r}; choose one of {sorted(TEACHER_NAMES)}, a Teacher or a callable")
-    unknown = sorted(set(params) - {"beta", "gamma", "eps_mistake", "eps_skip", "eps_equal"})
+    unknown = sorted(set(params) - {"beta", "gamma", "eps_mistake", "eps_skip", "eps_equal", "ties"})
     if unknown:
         raise ValueError(
-            f"Unknown teacher parameters {unknown}; ScriptedTeacher takes beta, gamma, eps_mistake, eps_skip, eps_equal"
+            f"Unknown teacher parameters {unknown}; ScriptedTeacher takes beta, gamma, eps_mistake, eps_skip, eps_equal, ties"
         )
     if teacher == "oracle" and not params:
         return OracleTeacher(seed=seed)
