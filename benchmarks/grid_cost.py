@@ -1,144 +1,181 @@
-"""Benchmark: what the shipped experiment grids cost, in core-hours, from measured steps per second.
+"""Benchmark: what each shipped experiment grid costs, in core-hours, from the shipped cells.
 
-For each profile (``cpu``, ``paper``) and domain family (MAHalfCheetah-v0 for MuJoCo,
-MAHighwayRight-v0 for MA Highway), builds the grid's SAC reference cell (the same networks and
-batch as its PbRL cells) through the experiment runner's own hyperparameter code, runs its seed
-phase, then times env steps with one gradient step each, on one torch thread. The four models
-run in turns, chunk by chunk, in one process, so their time ratios are measured under the same
-machine load; absolute steps per second are then anchored to SB3 SAC's speed on
-MAHalfCheetah-v0 measured by ``benchmarks/pbrl_vs_sac.py`` (two trainings side by side, one
-thread each: ``benchmarks/results/pbrl_vs_sac_MAHalfCheetah-v0.json``).
-
-A cell's cost is ``n_timesteps / steps_per_second`` plus its method's feedback seconds (queries,
-reward-model training, relabeling), taken as measured at CPU scale by the methods benchmark
-(``benchmarks/results/runs/MAHalfCheetah-v0/``: 100k steps, 950 labels). At the paper's
-scale a run has more sessions and labels, so the feedback part is a lower bound; for PEBBLE and
-RUNE it is small next to the SAC update either way.
+Fits :mod:`sb3_teampref.experiments.cost`'s per-unit costs (a training step per env and
+learner, a feedback session's seconds per labelled pair per family and method, an evaluation
+episode) to every finished cell under ``benchmarks/results/experiments/*/cells/`` (medians over
+the distinct cells, cells with a pause found in their evaluations left out of the fit), then
+checks the model against every shipped cell's ``train_seconds``, in sample and leave one out
+(the cell refitted away, all specs' copies of it), per cell, per env and method, and per spec.
+``benchmarks/results/runs/*/*.json`` (``pbrl_vs_sac.py``'s runs, most with SIGSTOP pauses in
+their seconds) are compared, not fitted. Nothing trains; it reads the measurements only.
 
 Usage::
 
-    python benchmarks/grid_cost.py                 # writes benchmarks/results/grid_cost.{json,png}
-    python benchmarks/grid_cost.py --rounds 10
-    python benchmarks/grid_cost.py --reuse         # the table again from the stored speeds
+    python benchmarks/grid_cost.py          # writes benchmarks/results/grid_cost.{json,png}
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import time
 from pathlib import Path
 
 RESULTS = Path(__file__).parent / "results"
-SPECS = ("figure4", "figure5", "appendix_highway", "figure4_cheetah_cpu")
-FAMILY_ENV = {"mujoco": "MAHalfCheetah-v0", "highway": "MAHighwayRight-v0"}
-#: benchmark algo name of the methods table -> method
-METHOD_ALGO = {"pebble": "pbrl", "surf": "surf", "rune": "rune"}
+TARGET = 0.25
 
 
-def build(profile: str, env_id: str):
-    """A SAC reference cell of ``profile`` on ``env_id``, past its seed phase."""
-    import gymnasium as gym
-    from stable_baselines3 import SAC
-
-    import sb3_teampref  # noqa: F401  (registers the envs)
-    from sb3_teampref.experiments.cell import cell_hyperparams, evaluate_zoo_strings
-    from sb3_teampref.experiments.spec import Cell, load_spec
-
-    grid = {"envs": [env_id], "conditions": ["specified"], "methods": ["pebble"], "seeds": [0], "n_timesteps": 10**6}
-    spec = load_spec({**grid, "profile": profile})
-    kwargs = evaluate_zoo_strings(cell_hyperparams(spec, Cell(env_id, "specified", "sac", 0)))
-    kwargs["buffer_size"] = 20_000
-    model = SAC("MlpPolicy", gym.make(env_id), seed=0, **kwargs)
-    model.learn(kwargs["learning_starts"])
-    return model, kwargs
-
-
-def measure(rounds: int, chunks: dict[str, int]) -> list[dict]:
-    """Seconds per env step (with its gradient step) of each profile x family, in turns."""
-    import torch as th
-
-    th.set_num_threads(1)
-    models = {}
-    for profile in ("cpu", "paper"):
-        for family, env_id in FAMILY_ENV.items():
-            models[(profile, family)] = build(profile, env_id)
-    seconds = dict.fromkeys(models, 0.0)
-    steps = dict.fromkeys(models, 0)
-    for _ in range(rounds):
-        for key, (model, _) in models.items():
-            t0 = time.perf_counter()
-            model.learn(chunks[key[0]], reset_num_timesteps=False)
-            seconds[key] += time.perf_counter() - t0
-            steps[key] += chunks[key[0]]
-    rows = []
-    for (profile, family), (_, kwargs) in models.items():
-        arch = (kwargs.get("policy_kwargs") or {}).get("net_arch", [256, 256])
-        rows.append(
-            {
-                "profile": profile,
-                "family": family,
-                "env_id": FAMILY_ENV[family],
-                "net_arch": arch,
-                "batch_size": kwargs.get("batch_size", 256),
-                "steps": steps[(profile, family)],
-                "seconds_per_step_here": seconds[(profile, family)] / steps[(profile, family)],
-            }
-        )
-    return rows
+def _error(predicted: float, measured: float) -> float:
+    return predicted / measured - 1.0
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--reuse", action="store_true", help="recompute the table from the speeds in grid_cost.json")
-    parser.add_argument("--rounds", type=int, default=5, help="turns of the four models")
-    parser.add_argument("--chunk-cpu", type=int, default=200, help="steps per turn, cpu profile")
-    parser.add_argument("--chunk-paper", type=int, default=10, help="steps per turn, paper profile (2 x 1024, batch 1024)")
-    args = parser.parse_args()
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sb3_teampref import DOMAINS
-    from sb3_teampref.experiments.spec import load_spec
+    from sb3_teampref.experiments.cost import (
+        FITTED_REPORTS,
+        SHIPPED_COSTS,
+        cell_work,
+        fit_cost_model,
+        load_measured_cells,
+        predict_spec,
+    )
+    from sb3_teampref.experiments.spec import Cell, load_spec, shipped_specs
 
-    if args.reuse:
-        rows = json.loads((RESULTS / "grid_cost.json").read_text())["speeds"]
-    else:
-        rows = measure(args.rounds, {"cpu": args.chunk_cpu, "paper": args.chunk_paper})
-        (RESULTS / "grid_cost.json").write_text(json.dumps({"speeds": rows}, indent=2) + "\n")
-    anchor = json.loads((RESULTS / "pbrl_vs_sac_MAHalfCheetah-v0.json").read_text())["algos"]["sac"]["steps_per_second_mean"]
-    reference = next(r for r in rows if r["profile"] == "cpu" and r["family"] == "mujoco")["seconds_per_step_here"]
-    speeds = {}
-    for row in rows:
-        row["ratio_to_cpu_mujoco"] = row["seconds_per_step_here"] / reference
-        row["steps_per_second"] = anchor / row["ratio_to_cpu_mujoco"]
-        speeds[(row["profile"], row["family"])] = row
-        print(json.dumps(row), flush=True)
-    feedback = {}
-    runs = [json.loads(p.read_text()) for p in sorted((RESULTS / "runs" / "MAHalfCheetah-v0").glob("*.json"))]
-    for method, algo in METHOD_ALGO.items():  # PEBBLE's first two runs predate feedback_seconds
-        values = [r["feedback_seconds"] for r in runs if r["algo"] == algo and r.get("feedback_seconds") is not None]
-        feedback[method] = sum(values) / len(values)
-    table = {"anchor_sac_steps_per_second": anchor, "speeds": rows, "feedback_seconds_at_cpu_scale": feedback, "specs": {}}
-    for name in SPECS:
+    cells = load_measured_cells(RESULTS / "experiments")
+    fitted_on = {c.cell_id for c in load_measured_cells(RESULTS / "experiments", FITTED_REPORTS)}
+    model = fit_cost_model([c for c in cells if c.cell_id in fitted_on])
+    fitted, shipped = model.to_dict(), SHIPPED_COSTS.to_dict()
+    drift = [
+        (part, key)
+        for part in ("step_seconds", "pair_seconds", "episode_seconds")
+        for key, value in fitted[part].items()
+        if abs(value - shipped[part].get(key, 0.0)) > 1e-5 * abs(value)
+    ]
+    if drift:
+        print(f"SHIPPED_COSTS in cost.py differs from this fit at {drift}; the fit:")
+        print(json.dumps(fitted, indent=1))
+    rows = []
+    for c in cells:
+        loo_model = fit_cost_model([o for o in cells if o.cell_id != c.cell_id])
+        inside, loo = model.predict(c.work), loo_model.predict(c.work)
+        rows.append(
+            {
+                "spec": c.spec,
+                "cell": c.key,
+                "learner": c.work.learner,
+                "git_commit": c.git_commit,
+                "measured_train_seconds": c.train_seconds,
+                "measured_feedback_seconds": c.feedback_seconds,
+                "paused_seconds": c.paused_seconds,
+                "paused_intervals_ending_at": c.paused_intervals,
+                "predicted_train_seconds": inside["train_seconds"],
+                "loo_predicted_train_seconds": loo["train_seconds"],
+                "error": _error(inside["train_seconds"], c.train_seconds),
+                "loo_error": _error(loo["train_seconds"], c.train_seconds),
+                "loo_step_source": loo["sources"]["step"],
+                "measured_wall_seconds": c.wall_seconds,
+                "predicted_wall_seconds": inside["wall_seconds"],
+            }
+        )
+
+    def summary(selected: list[dict]) -> dict:
+        out = {"cells": len(selected), "paused_cells": sum(r["paused_seconds"] > 0 for r in selected)}
+        for mode, key in (("in_sample", "predicted_train_seconds"), ("leave_one_out", "loo_predicted_train_seconds")):
+            measured = sum(r["measured_train_seconds"] for r in selected)
+            predicted = sum(r[key] for r in selected)
+            clean = [r for r in selected if r["paused_seconds"] == 0]
+            out[mode] = {
+                "measured_train_core_hours": measured / 3600,
+                "predicted_train_core_hours": predicted / 3600,
+                "error": _error(predicted, measured),
+                "error_without_paused_cells": _error(sum(r[key] for r in clean), sum(r["measured_train_seconds"] for r in clean))
+                if clean
+                else None,
+                "max_abs_cell_error": max(abs(r["error" if mode == "in_sample" else "loo_error"]) for r in selected),
+            }
+        return out
+
+    by_spec = {s: summary([r for r in rows if r["spec"] == s]) for s in sorted({r["spec"] for r in rows})}
+    by_env_method = {}
+    unique = {(r["cell"], r["git_commit"]): r for r in rows}.values()
+    for env, learner in sorted({(r["cell"].split("/")[0], r["learner"]) for r in unique}):
+        by_env_method[f"{env}|{learner}"] = summary(
+            [r for r in unique if r["cell"].startswith(env + "/") and r["learner"] == learner]
+        )
+    specs = {}
+    for name in shipped_specs():
         spec = load_spec(name)
-        profile = "paper" if spec.profile == "paper" else "cpu"
-        seconds = 0.0
-        for cell in spec.cells():
-            sps = speeds[(profile, DOMAINS[cell.env_id].family)]["steps_per_second"]
-            seconds += spec.n_timesteps[cell.env_id] / sps + (0.0 if cell.is_reference else feedback[cell.method])
-        table["specs"][name] = {"cells": len(spec.cells()), "profile": profile, "core_hours": seconds / 3600}
-        print(f"{name}: {len(spec.cells())} cells, {seconds / 3600:,.0f} core-hours", flush=True)
-    (RESULTS / "grid_cost.json").write_text(json.dumps(table, indent=2) + "\n")
-    fig, ax = plt.subplots(figsize=(6, 3))
-    names = list(table["specs"])
-    ax.barh(names, [table["specs"][n]["core_hours"] for n in names], color="tab:blue")
-    ax.set_xscale("log")
-    ax.set_xlabel("core-hours (one torch thread per cell), log scale")
-    ax.set_title("Cost of the shipped experiment grids on this CPU")
+        prediction = predict_spec(spec, model)
+        sources = sorted(
+            {v for r in prediction["per_cell"].values() for v in r["sources"].values() if v not in ("measured", "none")}
+        )
+        specs[name] = {
+            "cells": prediction["cells"],
+            "profile": spec.profile,
+            "core_hours": prediction["core_hours"],
+            "train_core_hours": prediction["train_seconds"] / 3600,
+            "minutes_per_cell": sorted({round(r["wall_seconds"] / 60) for r in prediction["per_cell"].values()}),
+            "unmeasured_units": sources,
+            "checked_against": by_spec.get(name),
+        }
+        print(f"{name}: {prediction['cells']} cells, {prediction['core_hours']:,.1f} core-hours predicted", flush=True)
+    runs = []
+    for path in sorted((RESULTS / "runs").glob("*/*.json")):
+        run = json.loads(path.read_text())
+        env_id = run.get("env", path.parent.name)
+        method = {"pbrl": "pebble"}.get(run["algo"], run["algo"])
+        grid = {"envs": [env_id], "seeds": [run["seed"]], "n_timesteps": run["steps"], "profile": "cpu"}
+        ref = method in ("sac", "fastsac")
+        grid.update(conditions=[] if ref else ["specified"], methods=[] if ref else [method], references=[method] if ref else [])
+        spec = load_spec(grid)
+        work = cell_work(spec, Cell(env_id, "specified", method, run["seed"]))
+        predicted = model.predict(work)["train_seconds"]
+        runs.append(
+            {
+                "run": str(path.relative_to(RESULTS)),
+                "measured_train_seconds": run["train_seconds"],
+                "predicted_train_seconds": predicted,
+                "error": _error(predicted, run["train_seconds"]),
+            }
+        )
+    table = {
+        "method": "per-unit costs fitted to the shipped cells (medians over distinct cells without pauses); "
+        "errors are predicted / measured train_seconds - 1, in sample and leave one out",
+        "target_abs_error_per_spec": TARGET,
+        "units": model.to_dict(),
+        "specs": specs,
+        "checked_per_spec": by_spec,
+        "checked_per_env_and_learner": by_env_method,
+        "cells": rows,
+        "pbrl_vs_sac_runs_not_fitted": runs,
+    }
+    (RESULTS / "grid_cost.json").write_text(json.dumps(table, indent=1) + "\n")
+    for name, s in by_spec.items():
+        i, o = s["in_sample"], s["leave_one_out"]
+        print(
+            f"{name:22s} {s['cells']:3d} cells  measured {i['measured_train_core_hours']:6.2f} h  in-sample {i['error']:+.1%}"
+            f"  LOO {o['error']:+.1%}  (no paused: {o['error_without_paused_cells']:+.1%})"
+        )
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    colors = {}
+    for r in rows:
+        color = colors.setdefault(r["learner"], f"C{len(colors)}")
+        marker = "x" if r["paused_seconds"] else "o"
+        ax.scatter(r["measured_train_seconds"] / 60, r["loo_predicted_train_seconds"] / 60, c=color, marker=marker, s=24)
+    for learner, color in colors.items():
+        ax.scatter([], [], c=color, label=learner)
+    ax.scatter([], [], c="k", marker="x", label="pause found (not fitted)")
+    top = max(r["measured_train_seconds"] for r in rows) / 60 * 1.1
+    ax.plot([0, top], [0, top], "k-", lw=0.8)
+    ax.plot([0, top], [0, top * (1 + TARGET)], "k:", lw=0.6)
+    ax.plot([0, top], [0, top * (1 - TARGET)], "k:", lw=0.6)
+    ax.set_xlabel("measured train minutes (result.json)")
+    ax.set_ylabel("predicted train minutes (leave one out)")
+    ax.set_title("grid cost model against the shipped cells (dotted: +-25 %)")
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(RESULTS / "grid_cost.png", dpi=120)
 

@@ -100,7 +100,12 @@ def main(argv: Sequence[str] | None = None) -> None:
             if failed:
                 raise SystemExit(f"{len(failed)} cell(s) failed; their tracebacks are in {out}/<cell>/error.txt")
         elif args.command == "status":
-            print(describe_status(experiment_status(spec, out, cells)))
+            statuses = experiment_status(spec, out, cells)
+            print(describe_status(statuses))
+            from sb3_teampref.experiments.cost import remaining_core_hours
+
+            left = sum(st.state != "done" for st in statuses)
+            print(f"predicted remaining: {remaining_core_hours(spec, statuses):.2f} core-hours ({left} cells not done)")
         elif args.command == "evaluate":
             from sb3_teampref.experiments.evaluate import ReevaluationError, reevaluate_experiment
 

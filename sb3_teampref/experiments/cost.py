@@ -1,0 +1,495 @@
+"""What a grid's cells cost, in core-hours, from per-unit costs fitted to the shipped cells.
+
+A cell's *work* (:class:`CellWork`, :func:`cell_work`) is counted from its spec: env steps
+(each one a gradient update once past ``learning_starts``), feedback sessions from the
+schedule (first after ``learning_starts + unsupervised_steps``, then every ``feedback_freq``
+steps while ``max_labels`` lasts, ``queries_per_session`` each; a spec's ``params`` override
+the profile), and evaluations (``eval_freq``, ``eval_episodes``). A :class:`CostModel` prices
+that work with seconds measured per unit (:func:`fit_cost_model`):
+
+* a training step (env step and its update, one torch thread, beside one other training on a
+  2-core machine as the shipped grids ran), per env where an env has cells, else per domain
+  family, per learner (``sac``, ``fastsac``, a PbRL method);
+* a feedback session's seconds per labelled pair it trains on (a session at ``L`` labels
+  costs ``L`` times that: the reward model's epochs grow with the labelled set), per family
+  and method;
+* an evaluation episode's seconds (evaluation and checkpoint, not in ``train_seconds``).
+
+Env steps and updates are not priced apart: every shipped cell has ``updates = steps -
+learning_starts`` (1 000), so no fit can tell them apart. A unit with no cell of its own is
+*transferred* and flagged: another family's learner-to-PEBBLE ratio, the ``paper`` profile's
+step from the ratio measured in turns in one process (:data:`PAPER_STEP_RATIO`).
+
+:data:`SHIPPED_COSTS` is the fit to the shipped cells (``benchmarks/grid_cost.py`` refits it,
+checks each cell's ``train_seconds`` and writes ``benchmarks/results/grid_cost.json``);
+``sb3-teampref experiment status SPEC`` prints :func:`remaining_core_hours` with it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sb3_teampref.algorithms.pbrl_config import METHOD_SEGMENT_LENGTH, PBRL_DEFAULTS
+from sb3_teampref.envs.registry import DOMAINS
+from sb3_teampref.experiments.spec import Cell, ExperimentSpec
+
+__all__ = [
+    "FEEDBACK_SHARE_LIMIT",
+    "FITTED_REPORTS",
+    "PAPER_STEP_RATIO",
+    "PAUSE_FACTOR",
+    "SB3_UPDATE_COMMITS",
+    "SHIPPED_COSTS",
+    "CellWork",
+    "CostModel",
+    "MeasuredCell",
+    "cell_work",
+    "fit_cost_model",
+    "load_measured_cells",
+    "predict_spec",
+    "remaining_core_hours",
+    "session_steps",
+]
+
+#: One training step under the ``paper`` profile (2 x 1024 networks, batch 1024) over one under
+#: ``cpu`` (2 x 256, batch 256), per family: SB3 SAC's steps timed in turns in one process
+#: (``benchmarks/grid_cost.py`` before this model; no paper-scale cell has run).
+PAPER_STEP_RATIO: dict[str, float] = {"mujoco": 29.92, "highway": 29.57}
+#: Commits whose TeamPbrlSAC ran SB3's own SAC update (before it took FastSAC's at 419e4c5):
+#: their PbRL cells are learner ``"<method>@sb3_update"``, a learner no new cell runs.
+SB3_UPDATE_COMMITS: tuple[str, ...] = ("31dedcc",)
+#: An interval between two evaluations whose training seconds, less its share of the feedback
+#: seconds, exceed this many times the cell's median interval is taken as a pause (SIGSTOP).
+PAUSE_FACTOR = 2.5
+#: Intervals whose share of the feedback seconds is more than this part of their seconds are
+#: not searched for pauses: a session's seconds are not spread by labels exactly (SURF's later
+#: sessions run more epochs), so the rest there says nothing.
+FEEDBACK_SHARE_LIMIT = 0.25
+
+
+@dataclass(frozen=True)
+class CellWork:
+    """The work of a cell (or of the rest of one) in the units a :class:`CostModel` prices.
+
+    :param env_id: the team env.
+    :param family: its domain family (``"mujoco"``, ``"highway"``).
+    :param learner: ``"sac"``, ``"fastsac"`` or the PbRL method.
+    :param profile: the spec's profile (``"paper"`` scales the step).
+    :param steps: env steps (each with its update past ``learning_starts``).
+    :param updates: gradient updates (``steps`` less the seed phase), counted, not priced apart.
+    :param sessions: feedback sessions.
+    :param labels: labels queried.
+    :param label_sessions: the labelled pairs each session trains on, summed over sessions.
+    :param evaluations: evaluations.
+    :param eval_episodes: evaluation episodes, all evaluations together.
+    """
+
+    env_id: str
+    family: str
+    learner: str
+    profile: str
+    steps: int
+    updates: int
+    sessions: int = 0
+    labels: int = 0
+    label_sessions: int = 0
+    evaluations: int = 0
+    eval_episodes: int = 0
+
+
+def session_steps(
+    n_timesteps: int, learning_starts: int, unsupervised_steps: int, feedback_freq: int, queries_per_session: int, max_labels: int
+) -> list[tuple[int, int]]:
+    """The feedback sessions of a PbRL cell: ``(env step, labels after it)`` each.
+
+    The first comes after the seed phase and PEBBLE's pre-training, the next every
+    ``feedback_freq`` steps while labels are left, the last possibly with fewer queries.
+
+    :param n_timesteps: the cell's env steps.
+    :param learning_starts: the seed phase.
+    :param unsupervised_steps: PEBBLE's pre-training steps after it.
+    :param feedback_freq: env steps between sessions.
+    :param queries_per_session: queries per session.
+    :param max_labels: the label budget.
+    """
+    sessions, labels, t = [], 0, max(learning_starts + unsupervised_steps, 1)
+    while t <= n_timesteps and labels < max_labels:
+        labels += min(queries_per_session, max_labels - labels)
+        sessions.append((t, labels))
+        t += feedback_freq
+    return sessions
+
+
+def _schedule(spec: ExperimentSpec, cell: Cell) -> dict[str, int]:
+    from sb3_teampref.experiments.cell import cell_hyperparams
+
+    family = DOMAINS[cell.env_id].family
+    params = cell_hyperparams(spec, cell)
+    schedule = {**PBRL_DEFAULTS[family], **{k: params[k] for k in PBRL_DEFAULTS[family] if k in params}}
+    if (cell.method, family) in METHOD_SEGMENT_LENGTH and "segment_length" not in params:
+        schedule["segment_length"] = METHOD_SEGMENT_LENGTH[(cell.method, family)]
+    schedule["learning_starts"] = int(params.get("learning_starts", 100))  # SB3's default
+    return {k: int(v) for k, v in schedule.items()}
+
+
+def cell_work(spec: ExperimentSpec, cell: Cell, start: int = 0) -> CellWork:
+    """The work of ``cell`` from env step ``start`` (a checkpoint's) to its end.
+
+    :param spec: the cell's spec.
+    :param cell: the cell.
+    :param start: the env steps already done (0: the whole cell).
+    """
+    n = spec.n_timesteps[cell.env_id]
+    schedule = _schedule(spec, cell)
+    family = DOMAINS[cell.env_id].family
+    steps = max(n - start, 0)
+    updates = max(n - max(start, schedule["learning_starts"]), 0)
+    every = []
+    if not cell.is_reference:
+        every = session_steps(n, *(schedule[k] for k in _SCHEDULE_ORDER))
+    sessions = [(t, labels) for t, labels in every if t > start]
+    before = [labels for t, labels in every if t <= start]
+    evaluations = sum(1 for t in range(spec.eval_freq, n, spec.eval_freq) if t > start) + (1 if steps else 0)
+    return CellWork(
+        env_id=cell.env_id,
+        family=family,
+        learner=cell.method,
+        profile=spec.profile,
+        steps=steps,
+        updates=updates,
+        sessions=len(sessions),
+        labels=(sessions[-1][1] - (before[-1] if before else 0)) if sessions else 0,
+        label_sessions=sum(labels for _, labels in sessions),
+        evaluations=evaluations,
+        eval_episodes=evaluations * spec.eval_episodes,
+    )
+
+
+@dataclass
+class MeasuredCell:
+    """A shipped cell: its work, its measured seconds and the pauses found in its evaluations.
+
+    :param spec: the spec whose ``cells/`` folder holds it.
+    :param key: ``env/condition/method/seed_k``.
+    :param work: its work (:func:`cell_work` of the whole cell), learner with its update.
+    :param train_seconds: ``result.json``'s training seconds (no evaluations, no checkpoints).
+    :param wall_seconds: ``result.json``'s wall seconds.
+    :param feedback_seconds: seconds in feedback sessions.
+    :param git_commit: the commit that ran it.
+    :param paused_seconds: seconds of the intervals taken as pauses, above the cell's median
+        interval (0: none found).
+    """
+
+    spec: str
+    key: str
+    work: CellWork
+    train_seconds: float
+    wall_seconds: float
+    feedback_seconds: float
+    git_commit: str
+    paused_seconds: float = 0.0
+    paused_intervals: list[int] = field(default_factory=list)
+
+    @property
+    def cell_id(self) -> tuple[str, str]:
+        """The cell itself: two specs' copies of one shared cell have the same id."""
+        return (self.key, self.git_commit)
+
+    @property
+    def paused(self) -> bool:
+        return self.paused_seconds > 0
+
+
+def _learner(method: str, commit: str) -> str:
+    if method in ("sac", "fastsac"):
+        return method
+    return f"{method}@sb3_update" if commit.startswith(SB3_UPDATE_COMMITS) else method
+
+
+def _pauses(
+    evaluations: Sequence[Mapping[str, Any]], sessions: Sequence[tuple[int, int]], feedback: float
+) -> tuple[float, list[int]]:
+    """Seconds of paused intervals (above the median), and those intervals' end steps."""
+    total_weight = sum(labels for _, labels in sessions) or 1
+    rows, before_t, before_s = [], 0, 0.0
+    for e in evaluations:
+        share = sum(labels for t, labels in sessions if before_t < t <= e["timestep"]) / total_weight * feedback
+        rows.append((e["timestep"], e["train_seconds"] - before_s - share, share))
+        before_t, before_s = e["timestep"], e["train_seconds"]
+    if len(rows) < 3:
+        return 0.0, []
+    median = statistics.median(s for _, s, _ in rows)
+    paused = [(t, s - median) for t, s, share in rows if s > PAUSE_FACTOR * median and share < FEEDBACK_SHARE_LIMIT * (s + share)]
+    return sum(s for _, s in paused), [t for t, _ in paused]
+
+
+#: The finished reports whose cells :data:`SHIPPED_COSTS` is fitted on. Reports still growing
+#: (``figure5_cpu``, ``highway_learning_cpu``) are predicted, not fitted: a new cell there
+#: checks the model out of sample and leaves the shipped fit as it is.
+FITTED_REPORTS: tuple[str, ...] = (
+    "bc_cheetah_cpu",
+    "bc_highway_cpu",
+    "fastsac_cheetah_cpu",
+    "figure4_cheetah_cpu",
+    "methods_cheetah_cpu",
+)
+
+
+def load_measured_cells(root: str | Path, reports: Iterable[str] | None = None) -> list[MeasuredCell]:
+    """Every finished cell under ``root/<report>/cells/`` (a report's copies), with its work.
+
+    :param root: a folder of reports, e.g. ``benchmarks/results/experiments``.
+    :param reports: only these reports' folders (default: every report under ``root``).
+    """
+    from sb3_teampref.experiments.spec import load_spec
+
+    cells = []
+    folders = ["*"] if reports is None else list(reports)
+    paths = sorted(p for folder in folders for p in Path(root).glob(f"{folder}/cells/**/result.json"))
+    for result_path in paths:
+        folder = result_path.parent
+        config = json.loads((folder / "config.json").read_text())
+        result = json.loads(result_path.read_text())
+        evaluations = json.loads((folder / "evaluations.json").read_text())
+        c = config["cell"]
+        cell = Cell(c["env_id"], c["condition"], c["method"], int(c["seed"]))
+        grid = {
+            "envs": [cell.env_id],
+            "conditions": [] if cell.is_reference else [cell.condition],
+            "methods": [] if cell.is_reference else [cell.method],
+            "seeds": [cell.seed],
+            "n_timesteps": config["n_timesteps"],
+            "eval_freq": config["eval_freq"],
+            "eval_episodes": config["eval_episodes"],
+            "profile": config["profile"],
+            "references": [cell.method] if cell.is_reference else [],
+        }
+        spec = load_spec(grid, name=config["spec"])
+        spec.params = {k: v for k, v in config["hyperparams"].items() if k not in ("method", "buffer_size")}
+        work = cell_work(spec, cell)
+        commit = str(config.get("git_commit") or "")
+        work = CellWork(**{**work.__dict__, "learner": _learner(cell.method, commit)})
+        sessions = (
+            []
+            if cell.is_reference
+            else session_steps(spec.n_timesteps[cell.env_id], *(_schedule(spec, cell)[k] for k in _SCHEDULE_ORDER))
+        )
+        feedback = float(result.get("feedback_seconds") or 0.0)
+        paused, intervals = _pauses(evaluations, sessions, feedback)
+        cells.append(
+            MeasuredCell(
+                spec=folder.relative_to(root).parts[0],
+                key=cell.key,
+                work=work,
+                train_seconds=float(result["train_seconds"]),
+                wall_seconds=float(result["wall_seconds"]),
+                feedback_seconds=feedback,
+                git_commit=commit,
+                paused_seconds=paused,
+                paused_intervals=intervals,
+            )
+        )
+    return cells
+
+
+_SCHEDULE_ORDER = ("learning_starts", "unsupervised_steps", "feedback_freq", "queries_per_session", "max_labels")
+
+
+@dataclass
+class CostModel:
+    """Seconds per unit of work, and how a cell's work is priced with them.
+
+    :param step_seconds: ``"scope|learner"`` -> seconds per training step (scope: an env id
+        or a family).
+    :param pair_seconds: ``"family|method"`` -> feedback seconds per labelled pair per session.
+    :param episode_seconds: ``"scope"`` -> seconds per evaluation episode (with checkpoints).
+    :param cells: ``"scope|learner"`` -> the cells each step cost was fitted on.
+    """
+
+    step_seconds: dict[str, float]
+    pair_seconds: dict[str, float]
+    episode_seconds: dict[str, float]
+    cells: dict[str, int] = field(default_factory=dict)
+
+    def _step(self, work: CellWork) -> tuple[float, str]:
+        for scope in (work.env_id, work.family):
+            if f"{scope}|{work.learner}" in self.step_seconds:
+                return self.step_seconds[f"{scope}|{work.learner}"], "measured"
+        base = work.learner.split("@")[0]
+        pebble = self.step_seconds.get(f"{work.env_id}|pebble", self.step_seconds.get(f"{work.family}|pebble"))
+        for family in sorted({d.family for d in DOMAINS.values()} - {work.family}):  # another family's ratio
+            other, other_pebble = self.step_seconds.get(f"{family}|{base}"), self.step_seconds.get(f"{family}|pebble")
+            if pebble is not None and other is not None and other_pebble:
+                return pebble * other / other_pebble, f"transferred ({family}'s {base}/pebble ratio)"
+        raise KeyError(f"no step cost for {work.learner} on {work.env_id}")
+
+    def _pair(self, work: CellWork) -> tuple[float, str]:
+        method = work.learner.split("@")[0]
+        key = f"{work.family}|{work.learner}"
+        if key in self.pair_seconds:
+            return self.pair_seconds[key], "measured"
+        if f"{work.family}|{method}" in self.pair_seconds:
+            return self.pair_seconds[f"{work.family}|{method}"], "measured"
+        pebble = self.pair_seconds.get(f"{work.family}|pebble")
+        for family in sorted({d.family for d in DOMAINS.values()} - {work.family}):
+            other, other_pebble = self.pair_seconds.get(f"{family}|{method}"), self.pair_seconds.get(f"{family}|pebble")
+            if pebble is not None and other is not None and other_pebble:
+                return pebble * other / other_pebble, f"transferred ({family}'s {method}/pebble ratio)"
+        raise KeyError(f"no feedback cost for {method} on {work.family}")
+
+    def _episode(self, work: CellWork) -> tuple[float, str]:
+        for scope in (work.env_id, work.family):
+            if scope in self.episode_seconds:
+                return self.episode_seconds[scope], "measured"
+        raise KeyError(f"no evaluation cost on {work.env_id}")
+
+    def predict(self, work: CellWork) -> dict[str, Any]:
+        """Seconds of ``work``: ``train_seconds`` (steps and sessions), ``wall_seconds`` (and
+        evaluations), the parts, and where each unit cost came from.
+
+        :param work: a cell's work (:func:`cell_work`).
+        """
+        step, step_source = self._step(work)
+        if work.profile == "paper":
+            step, step_source = step * PAPER_STEP_RATIO[work.family], f"{step_source}, x paper profile ratio"
+        pair, pair_source = self._pair(work) if work.sessions else (0.0, "none")
+        episode, episode_source = self._episode(work) if work.eval_episodes else (0.0, "none")
+        steps_s, feedback_s, eval_s = step * work.steps, pair * work.label_sessions, episode * work.eval_episodes
+        return {
+            "train_seconds": steps_s + feedback_s,
+            "wall_seconds": steps_s + feedback_s + eval_s,
+            "step_seconds": steps_s,
+            "feedback_seconds": feedback_s,
+            "evaluation_seconds": eval_s,
+            "sources": {"step": step_source, "feedback": pair_source, "evaluation": episode_source},
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "step_seconds": self.step_seconds,
+            "pair_seconds": self.pair_seconds,
+            "episode_seconds": self.episode_seconds,
+            "cells": self.cells,
+        }
+
+
+def fit_cost_model(cells: Iterable[MeasuredCell]) -> CostModel:
+    """Per-unit costs from measured cells: medians over the distinct cells without pauses.
+
+    Step: ``(train_seconds - feedback_seconds) / steps``, per env and per family. Feedback:
+    ``feedback_seconds / label_sessions``, per family and method (learner with its update).
+    Evaluation: ``(wall_seconds - train_seconds) / eval_episodes``, per env and per family.
+
+    :param cells: :func:`load_measured_cells`'s cells (a cell two specs share counts once).
+    """
+    unique = {c.cell_id: c for c in cells if not c.paused}.values()
+    steps: dict[str, list[float]] = {}
+    pairs: dict[str, list[float]] = {}
+    episodes: dict[str, list[float]] = {}
+    for c in unique:
+        w = c.work
+        for scope in (w.env_id, w.family):
+            steps.setdefault(f"{scope}|{w.learner}", []).append((c.train_seconds - c.feedback_seconds) / w.steps)
+            if w.eval_episodes:
+                episodes.setdefault(scope, []).append((c.wall_seconds - c.train_seconds) / w.eval_episodes)
+        if w.label_sessions:
+            pairs.setdefault(f"{w.family}|{w.learner}", []).append(c.feedback_seconds / w.label_sessions)
+    return CostModel(
+        step_seconds={k: statistics.median(v) for k, v in sorted(steps.items())},
+        pair_seconds={k: statistics.median(v) for k, v in sorted(pairs.items())},
+        episode_seconds={k: statistics.median(v) for k, v in sorted(episodes.items())},
+        cells={k: len(v) for k, v in sorted(steps.items())},
+    )
+
+
+def predict_spec(spec: ExperimentSpec, model: CostModel | None = None, cells: Sequence[Cell] | None = None) -> dict[str, Any]:
+    """A spec's predicted seconds and core-hours (one core per cell), whole cells.
+
+    :param spec: the spec.
+    :param model: the unit costs (default: :data:`SHIPPED_COSTS`).
+    :param cells: only these cells (default: all of the spec's).
+    """
+    model = model or SHIPPED_COSTS
+    rows = {cell.key: model.predict(cell_work(spec, cell)) for cell in (spec.cells() if cells is None else cells)}
+    wall = sum(r["wall_seconds"] for r in rows.values())
+    return {
+        "cells": len(rows),
+        "train_seconds": sum(r["train_seconds"] for r in rows.values()),
+        "wall_seconds": wall,
+        "core_hours": wall / 3600,
+        "per_cell": rows,
+    }
+
+
+def remaining_core_hours(spec: ExperimentSpec, statuses: Sequence[Any], model: CostModel | None = None) -> float:
+    """Predicted core-hours (wall, one core a cell) of the cells not done, each from the step
+    it resumes at.
+
+    :param spec: the spec.
+    :param statuses: :func:`~sb3_teampref.experiments.runner.experiment_status`'s rows
+        (``cell``, ``state``, ``timestep``).
+    :param model: the unit costs (default: :data:`SHIPPED_COSTS`).
+    """
+    model = model or SHIPPED_COSTS
+    seconds = 0.0
+    for st in statuses:
+        if st.state != "done":
+            seconds += model.predict(cell_work(spec, st.cell, start=int(st.timestep)))["wall_seconds"]
+    return seconds / 3600 if math.isfinite(seconds) else float("nan")
+
+
+#: The fit to the shipped cells (``benchmarks/results/experiments/*/cells``), as
+#: ``python benchmarks/grid_cost.py`` prints it; ``tests/test_grid_cost.py`` checks it is.
+SHIPPED_COSTS = CostModel(
+    step_seconds={
+        "MAHalfCheetah-v0|fastsac": 0.0147908,
+        "MAHalfCheetah-v0|pebble": 0.0122026,
+        "MAHalfCheetah-v0|pebble@sb3_update": 0.0285508,
+        "MAHalfCheetah-v0|rune": 0.0128301,
+        "MAHalfCheetah-v0|sac": 0.0258115,
+        "MAHalfCheetah-v0|surf": 0.0179079,
+        "MAHighwayRight-v0|pebble": 0.021312,
+        "highway|pebble": 0.021312,
+        "mujoco|fastsac": 0.0147908,
+        "mujoco|pebble": 0.0122026,
+        "mujoco|pebble@sb3_update": 0.0285508,
+        "mujoco|rune": 0.0128301,
+        "mujoco|sac": 0.0258115,
+        "mujoco|surf": 0.0179079,
+    },
+    pair_seconds={
+        "highway|pebble": 0.0734473,
+        "mujoco|pebble": 0.0132716,
+        "mujoco|pebble@sb3_update": 0.0373821,
+        "mujoco|rune": 0.0139639,
+        "mujoco|surf": 0.494621,
+    },
+    episode_seconds={
+        "MAHalfCheetah-v0": 0.668126,
+        "MAHighwayRight-v0": 0.551364,
+        "highway": 0.551364,
+        "mujoco": 0.668126,
+    },
+    cells={
+        "MAHalfCheetah-v0|fastsac": 2,
+        "MAHalfCheetah-v0|pebble": 7,
+        "MAHalfCheetah-v0|pebble@sb3_update": 9,
+        "MAHalfCheetah-v0|rune": 3,
+        "MAHalfCheetah-v0|sac": 2,
+        "MAHalfCheetah-v0|surf": 2,
+        "MAHighwayRight-v0|pebble": 9,
+        "highway|pebble": 9,
+        "mujoco|fastsac": 2,
+        "mujoco|pebble": 7,
+        "mujoco|pebble@sb3_update": 9,
+        "mujoco|rune": 3,
+        "mujoco|sac": 2,
+        "mujoco|surf": 2,
+    },
+)
