@@ -17,7 +17,7 @@ from conftest import TINY_GRID_PARAMS as TINY_PARAMS
 
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
 from sb3_teampref.experiments.cell import CELL_FILES, cell_hyperparams, cell_settings, run_cell
-from sb3_teampref.experiments.report import RESULT_COLUMNS, evaluate_claims, load_results, write_report
+from sb3_teampref.experiments.report import RESULT_COLUMNS, evaluate_claims, load_results, welch_interval, write_report
 from sb3_teampref.experiments.runner import experiment_status, filter_cells, run_experiment
 from sb3_teampref.experiments.spec import ExperimentSpecError, load_spec, shipped_specs
 
@@ -299,30 +299,36 @@ def test_report_writes_table_figures_and_claims_with_verdicts(tmp_path):
     )
     out = tmp_path / "out"
     band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
-    (tmp_path / "report").mkdir()
-    (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
     finals = {"specified": 950, "flexible": 500, "no_access": 100, "partial_access": 300}
+    steps = [10_000, 50_000, 75_000, 100_000]
     for seed in range(3):
         for condition, final in finals.items():
             mid = 600 if condition == "partial_access" else final / 2  # partial: high with access (10k), lower after
-            steps, returns = [10_000, 50_000, 100_000], [mid, final - 20 + 10 * seed, final + 10 * seed]
+            returns = [mid, final - 20 + 10 * seed, final - 10 + 10 * seed, final + 10 * seed]
             _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", returns, steps)
-        _fake_cell(out, f"MAHalfCheetah-v0/specified/sac/seed_{seed}", [400, 900, 990], [10_000, 50_000, 100_000])
+        _fake_cell(out, f"MAHalfCheetah-v0/specified/sac/seed_{seed}", [400, 900, 950, 990], steps)
     _fake_cell(out, "MAHalfCheetah-v0/flexible/pebble/seed_9", [1], [10_000], finished=False)  # not in the spec: ignored
-    written = write_report(spec, out, tmp_path / "report")
+    written = write_report(spec, out, tmp_path / "report", bands=band)  # a band of round numbers, not the package's
     names = {p.name for p in written}
     assert {"results.csv", "figure4.png", "figure4.pdf", "figure5.png", "aggregate.png", "aggregate.pdf", "claims.md"} <= names
     df = pd.read_csv(tmp_path / "report" / "results.csv")
-    assert list(df.columns[: len(RESULT_COLUMNS)]) == list(RESULT_COLUMNS) and len(df) == 15 * 3
+    assert list(df.columns[: len(RESULT_COLUMNS)]) == list(RESULT_COLUMNS) and len(df) == 15 * 4
     claims = {c.number: c for c in evaluate_claims(spec, load_results(tmp_path / "report" / "results.csv"), band)}
-    assert claims[1].verdict == "holds"  # 0.95 vs 0.50
+    assert claims[1].verdict == "holds"  # 0.95 vs 0.50 over the last 3 evaluations
     assert claims[2].verdict == "holds"
     assert claims[3].verdict == "holds"  # 0.6 -> 0.28 after access ends; 0.1 < 0.3 < 0.95
     assert claims[4].verdict == "not measured"  # no Walker/Hopper/Ant/Swimmer, no RUNE
-    assert claims[5].verdict.startswith("holds")  # PEBBLE 0.96 >= 0.9, the only method run
+    assert claims[5].verdict == "holds"  # PEBBLE 0.95 >= 0.9, the only method run
+    assert all(c.scope == "PEBBLE only" for c in claims.values() if c.number != 4)
+    assert {c.training_verdict for c in claims.values()} == {"not recorded", "not measured"}  # no training episodes
+    assert claims[3].ci_only["evaluation"]  # the drop: 3 seeds allow no exact p below 0.125
     text = (tmp_path / "report" / "claims.md").read_text()
-    assert "| 1 | Specified Orchestration beats Human Flexibility with 3 policies. | **holds** |" in text
-    assert "MAHalfCheetah-v0 | specified | pebble | 3 | 960 ± 8 |" in text
+    summary = (
+        "| 1 | Specified Orchestration beats Human Flexibility with 3 policies. | **holds** (PEBBLE only) | **not recorded** |"
+    )
+    assert summary in text
+    assert "MAHalfCheetah-v0 | specified | pebble | 3 | 960 ± 8 | 950 ± 8 |" in text
+    assert "**Verdict.** *holds* when the CI lies above 0" in text and "mean of the last 3" not in text
 
 
 def test_a_report_computes_its_sanity_band_once_and_says_on_which_machine(tmp_path):
@@ -406,14 +412,18 @@ def test_claim_3_also_reads_the_team_as_it_trains(tmp_path):
     df = collect_results(spec, out)
     assert df.training_return_mean.tolist() == [500, -100, 501, -95, 502, -90]
     (claim,) = [c for c in evaluate_claims(spec, df, band) if c.number == 3]
-    assert claim.verdict == "does not hold" and "drop -0.10" in claim.rows[0][1]
-    assert "the team as it trains" in claim.note and "drop 0.60 [" in claim.note and "]: holds." in claim.note
+    assert claim.verdict == "does not hold" and claim.training_verdict == "holds"
+    drops = {r.protocol: r for r in claim.rows if r.reading == "drop"}
+    assert drops["evaluation"].measured().startswith("drop -0.10") and drops["evaluation"].ci_only
+    assert drops["training"].measured().startswith("drop 0.60 [") and drops["training"].verdict == "holds"
+    assert drops["training"].effect.design == "one-sample" and drops["training"].effect.min_p == 0.125
+    assert claim.note.startswith("The two protocols disagree (with the real human: does not hold; as the team trained: holds)")
     # A results.csv from before the record reads with the column empty, and claim 3 has no note.
     df.drop(columns="training_return_mean").to_csv(tmp_path / "old.csv", index=False)
     old = load_results(tmp_path / "old.csv")
     assert list(old.columns[: len(RESULT_COLUMNS)]) == list(RESULT_COLUMNS) and old.training_return_mean.isna().all()
     (claim,) = [c for c in evaluate_claims(spec, old, band) if c.number == 3]
-    assert claim.verdict == "does not hold" and claim.note == ""
+    assert claim.verdict == "does not hold" and claim.training_verdict == "not recorded" and claim.note == ""
 
 
 def test_claims_are_inconclusive_when_the_cis_overlap(tmp_path):
@@ -469,14 +479,20 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     assert row["training_final_return"]["partial_access"]["mean"] == pytest.approx(20)
     gained, gap = row["return_differences"]["evaluation"].values()
     assert gained[0] == pytest.approx(720 - 310) and gap[0] == pytest.approx(910 - 310)
-    assert 380 <= gained[1] < gained[0] < gained[2] <= 440 and 580 <= gap[1] < gap[0] < gap[2] <= 620  # the seeds' extremes
+    # Welch t-intervals (no pairing: these cells have no evaluation up to the budget step), wider
+    # than the seeds' extremes that the percentile bootstrap gave (380 to 440, 580 to 620)
+    bc, random, full = (np.array(finals[c], dtype=float) for c in ("partial_access_bc", "partial_access", "specified"))
+    assert gained[1:] == pytest.approx([float(x) for x in welch_interval(bc, random)])
+    assert gap[1:] == pytest.approx([float(x) for x in welch_interval(full, random)])
+    assert gained[1] < 380 and gap[1] < 580 and row["paired"] == dict.fromkeys(row["paired"], False)
     assert row["return_differences"]["as_it_trains"]["bc_minus_random"][0] == pytest.approx(420)
     (tmp_path / "report_met").mkdir()
     (tmp_path / "report_met" / "sanity_band.json").write_text(json.dumps(band))
     write_report(spec, out, tmp_path / "report_met")
     text = (tmp_path / "report_met" / "claims.md").read_text()
-    assert "| evaluation |" in text and "68% [" in text and "| met |" in text
-    assert "| as it trains | 20 ± 8 (n=3) | 440 ± 33 (n=3) | 890 ± 8 (n=3) | 420 [" in text and "] | 870 [" in text
+    assert "| real human | last 3 (verdict) |" in text and "68% [" in text and "| **met** |" in text
+    assert "| as trained | last 3 (verdict) | 20 ± 8 (n=3) | 440 ± 33 (n=3) | 890 ± 8 (n=3) | 420 [" in text
+    assert ", p 0.050 | 870 [" in text
     # A cloned human no better than random actions closes none of it, and misses the target.
     for seed, final in enumerate(finals["partial_access"]):
         (out / f"MAHalfCheetah-v0/partial_access_bc/pebble/seed_{seed}/evaluations.json").write_text(
@@ -491,8 +507,8 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     assert {"human_model_gap.json", "figure4.png", "claims.md"} <= names
     assert "figure5.png" not in names  # one method and no reference: nothing to compare there
     text = (tmp_path / "report" / "claims.md").read_text()
-    assert "## Beyond the paper: a behaviour-cloned human after the budget" in text and "| not met |" in text
-    assert "| evaluation |" in text and "| as it trains |" not in text
+    assert "## Beyond the paper: a behaviour-cloned human after the budget" in text and "| **not met** |" in text
+    assert "| real human | last 3 (verdict) |" in text and "| as trained | last 3 (verdict) | | | | | | | not recorded |" in text
     # Full access within seed noise of random actions: no gap to share out. The share (8.6, CI
     # about -58 to 64, from a denominator near 0) means nothing, and the verdict says why.
     for seed, (full, bc) in enumerate(zip([330, 290, 345], [400, 410, 420], strict=True)):
@@ -503,6 +519,7 @@ def test_report_gives_the_share_of_the_gap_the_cloned_human_closes(tmp_path):
     (row,) = bc_gap_closed(spec, collect_results(spec, out))
     assert row["return_differences"]["evaluation"]["full_minus_random"][1] <= 0
     assert row["verdict"] == "inconclusive (no gap: full access is within seed noise of random actions)"
+    assert np.isinf(row["late_gap_closed_ci95"]).all()  # Fieller's interval: unbounded where the denominator is not apart from 0
 
 
 def test_a_gap_share_without_a_ci_is_written_as_strict_json(tmp_path):
@@ -561,7 +578,15 @@ def test_the_gap_share_over_the_last_evaluations_reads_each_cells_last_three(tmp
     (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
     write_report(spec, out, tmp_path / "report")
     text = (tmp_path / "report" / "claims.md").read_text()
-    assert "| last 3 evaluations | 105 ± 5 (n=2) | 555 ± 5 (n=2) | 805 ± 5 (n=2) | 450 [440, 460] | 700 [690, 710] | 64%" in text
+    # Welch 95% t-intervals over 2 against 2 seeds (the percentile bootstrap gave the extremes, [440, 460])
+    (low, high), (gap_low, gap_high) = (
+        [float(x) for x in welch_interval(np.array([a, a + 10.0]), np.array([100.0, 110.0]))] for a in (550.0, 800.0)
+    )
+    row_text = (
+        f"| real human | last 3 (verdict) | 105 ± 5 (n=2) | 555 ± 5 (n=2) | 805 ± 5 (n=2) | 450 [{low:.0f}, {high:.0f}], "
+        f"p 0.167 (min p 0.167) | 700 [{gap_low:.0f}, {gap_high:.0f}], p 0.167 (min p 0.167) | 64%"
+    )
+    assert row_text in text
 
 
 def test_the_final_evaluation_is_the_last_row_whole_not_the_last_value_per_column(tmp_path):
@@ -608,15 +633,20 @@ def test_report_sets_the_methods_side_by_side_against_the_first(tmp_path):
     assert rows["rune"]["difference"] == pytest.approx(10 / 3) and rows["rune"]["verdict"] == "agree within seed noise"
     low, high = rows["surf"]["difference_ci95"]
     assert rows["surf"]["difference"] == pytest.approx(-1400) and rows["surf"]["verdict"] == "surf lower"
-    assert -1500 <= low < -1400 < high < -1300  # the CI holds the difference, within the seeds' extremes
+    # the Welch interval of the last evaluations (here the final minus 500 in every cell), wider
+    # than the seeds' extremes (-1500 to -1300) that the percentile bootstrap gave
+    surf, pebble = (np.array(finals[m], dtype=float) - 500 for m in ("surf", "pebble"))
+    assert [low, high] == pytest.approx([float(x) for x in welch_interval(surf, pebble)]) and low < -1500
+    assert rows["surf"]["p_less"] == pytest.approx(0.05) and not rows["surf"]["ci_only"]  # 3 against 3: complete separation
+    assert rows["surf"]["readings"]["final"]["effect"] == pytest.approx(-1400) and rows["surf"]["late_mean"] == 3550
     band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 6000.0, "std": 1.0}}}
     (tmp_path / "report").mkdir()
     (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
     names = {p.name for p in write_report(spec, out, tmp_path / "report")}
     assert {"methods.json", "figure5.png"} <= names
     text = (tmp_path / "report" / "claims.md").read_text()
-    assert "| MAHalfCheetah-v0 | surf | 4000, 4100, 4050 | 4050 ± 41 | 3550 | 1 | -1400 [" in text
-    assert "| surf lower |" in text
+    assert "| MAHalfCheetah-v0 | surf | 4000, 4100, 4050 | 4050 ± 41 | 3550 | 3550 | 1 | -1400 [" in text
+    assert "| 0.050 |" in text and "| **surf lower** |" in text
     # One method: nothing to set side by side.
     one = load_spec(tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], seeds=[0, 1, 2], references=[]))
     assert method_comparison(one, collect_results(one, out)) == []
@@ -732,7 +762,8 @@ def test_report_says_whether_fastsac_and_sac_learn_alike(tmp_path):
         for seed, final in enumerate(returns):
             _fake_cell(out, f"MAHopper-v0/specified/{name}/seed_{seed}", [final / 2, final], [250, 500])
     (row,) = reference_agreement(spec, collect_results(spec, out))
-    assert row["difference"] == pytest.approx(4666.67 - 4600, abs=0.01)
+    assert row["readings"]["final"]["effect"] == pytest.approx(4666.67 - 4600, abs=0.01)
+    assert row["difference"] == pytest.approx(0.75 * (4666.67 - 4600), abs=0.01)  # the last evaluations: (final / 2 + final) / 2
     assert row["difference_ci95"][0] < 0 < row["difference_ci95"][1] and row["verdict"] == "agree within seed noise"
     assert row["final_return"]["fastsac"] == {0: 4300, 1: 4700, 2: 5000}
     for seed in range(3):  # FastSAC far below: the CI leaves 0
@@ -745,4 +776,215 @@ def test_report_says_whether_fastsac_and_sac_learn_alike(tmp_path):
     (tmp_path / "report" / "sanity_band.json").write_text(json.dumps(band))
     names = {p.name for p in write_report(spec, out, tmp_path / "report")}
     assert {"references.png", "claims.md"} <= names
-    assert "| fastsac lower |" in (tmp_path / "report" / "claims.md").read_text()
+    assert "| **fastsac lower** |" in (tmp_path / "report" / "claims.md").read_text()
+
+
+# ---------------------------------------------------------------------- statistics at small n
+def test_the_welch_interval_covers_its_label_at_3_against_3_where_the_old_percentile_bootstrap_did_not():
+    """Normal data, 3 runs against 3, 4 000 draws: the report's Welch 95% t-interval covers the
+    true difference at least 90% of the time (about 96%, and about 95% with unequal spreads). The
+    percentile bootstrap the report used before (each group resampled over its own seeds) covers
+    about 80%: with 3 runs its interval is little more than the runs' range."""
+    from scipy import stats
+
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(0.0, 1.0, (4000, 3)), rng.normal(0.0, 1.0, (4000, 3))
+    low, high = welch_interval(a, b)
+    assert ((low <= 0) & (0 <= high)).mean() >= 0.9
+    a, b = rng.normal(1.0, 3.0, (4000, 3)), rng.normal(0.0, 0.5, (4000, 3))  # unequal spreads: Welch's case
+    low, high = welch_interval(a, b)
+    assert ((low <= 1) & (1 <= high)).mean() >= 0.9
+
+    def difference(x, y, axis=-1):
+        return x.mean(axis) - y.mean(axis)
+
+    covered, draws = 0, 600
+    for i in range(draws):  # the call the report made, with fewer resamples (2 000, not 5 000)
+        ci = stats.bootstrap(
+            (a[i] - 1.0, b[i]), difference, n_resamples=2000, method="percentile", vectorized=True, rng=np.random.default_rng(i)
+        ).confidence_interval
+        covered += ci.low <= 0 <= ci.high
+    assert covered / draws < 0.85
+
+
+def test_the_permutation_p_is_exact_and_the_rule_says_where_the_seeds_cannot_reach_it():
+    from sb3_teampref.experiments.report import compare_runs, decide, permutation_p
+
+    # Complete separation of 3 against 3 is 1 of C(6, 3) = 20 relabellings; of 2 against 3, 1 of 10.
+    assert permutation_p([4.0, 5.0, 6.0], [1.0, 2.0, 3.0]) == pytest.approx(0.05)
+    assert permutation_p([4.0, 5.0], [1.0, 2.0, 3.0]) == pytest.approx(0.1)
+    assert permutation_p([1.0, 2.0, 3.0]) == pytest.approx(0.125)  # one sample: 1 of 2^3 sign flips
+    effect = compare_runs([4.0, 5.0, 6.0], [1.0, 2.0, 3.0])
+    assert effect.design == "Welch" and effect.min_p == pytest.approx(0.05) and decide(effect) == ("holds", False)
+    # The CI apart from 0 but the runs overlap: p = 2/35 > 0.05 (the seeds allow 1/35), inconclusive.
+    effect = compare_runs([2.1, 3.7, 3.4], [2.3, 0.5, -0.3, -0.1])
+    assert effect.low > 0 and effect.p_greater == pytest.approx(2 / 35) and decide(effect) == ("inconclusive", False)
+    # 2 against 3 cannot reach 0.05: the CI alone decides, and says so.
+    effect = compare_runs([4.0, 4.1], [1.0, 1.1, 1.2])
+    assert effect.min_p == pytest.approx(0.1) and decide(effect) == ("holds", True)
+    assert decide(compare_runs([1.0, 1.1, 1.2], offset=2.0)) == ("does not hold", True)  # 3 seeds one-sample: min 0.125
+    assert decide(compare_runs([1.0], [0.0]))[0] == "inconclusive (one seed: no CI)"
+
+
+def test_runs_paired_by_common_random_numbers_get_the_paired_statistic(tmp_path):
+    """Simulated: a seed effect shared by both conditions (one run up to the budget step). The
+    paired interval covers at least 90% and is far tighter than Welch's, which ignores the pairs.
+    In a report, pairing is read from the data: equal evaluations up to the budget step."""
+    from sb3_teampref.experiments.report import bc_gap_closed, collect_results, paired_interval, runs_are_paired
+
+    rng = np.random.default_rng(1)
+    seed_effect = rng.normal(0.0, 1.0, (4000, 3))
+    a, b = seed_effect + 0.2 + rng.normal(0.0, 0.1, (4000, 3)), seed_effect + rng.normal(0.0, 0.1, (4000, 3))
+    low, high = paired_interval(a, b)
+    assert ((low <= 0.2) & (0.2 <= high)).mean() >= 0.9
+    welch_low, welch_high = welch_interval(a, b)
+    assert np.median(high - low) < np.median(welch_high - welch_low) / 3
+
+    conditions = ["specified", "no_access", "partial_access", "partial_access_bc"]
+    spec = load_spec(tiny_spec(tmp_path, conditions=conditions, seeds=[0, 1, 2], n_timesteps=1000, references=[]))
+    out, steps = tmp_path / "out", [100, 400, 700, 1000]  # the budget (0.1) ends at step 100
+    for seed, base in enumerate([200.0, 500.0, 800.0]):  # a large seed effect
+        at_budget = base + 0.123456789  # the same run up to step 100: equal to the last digit
+        curves = {
+            "specified": [at_budget, base + 500, base + 510, base + 505 + seed],
+            "partial_access": [at_budget, base + 400, base + 405, base + 402 - seed],
+            "partial_access_bc": [base + 1.0, base + 450, base + 455, base + 452],  # its own run: not paired
+            "no_access": [base - 100, base - 50, base - 40, base - 45],
+        }
+        for condition, curve in curves.items():
+            _fake_cell(out, f"MAHopper-v0/{condition}/pebble/seed_{seed}", curve, steps)
+    df = collect_results(spec, out)
+    assert runs_are_paired(spec, df, "MAHopper-v0", "pebble", "specified", "partial_access")
+    assert not runs_are_paired(spec, df, "MAHopper-v0", "pebble", "partial_access", "partial_access_bc")
+    assert not runs_are_paired(spec, df, "MAHopper-v0", "pebble", "specified", "no_access")  # differ from the start
+    band = {"MAHopper-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    (claim,) = [c for c in evaluate_claims(spec, df, band) if c.number == 3]
+    late = {r.comparison.split(": ", 1)[1]: r.effect for r in claim.rows if r.reading == "late" and r.protocol == "evaluation"}
+    paired, independent = late["specified - partial_access"], late["partial_access - no_access"]
+    assert paired.design == "paired" and independent.design == "Welch"
+    assert paired.high - paired.low < 0.1 and paired.low > 0  # about 0.10 apart in every seed, despite 0.3 between seeds
+    assert paired.min_p == 0.125  # 3 pairs: 2^3 sign flips
+    (row,) = bc_gap_closed(spec, df)
+    assert row["paired"] == {
+        "partial_access-partial_access_bc": False,
+        "partial_access_bc-specified": False,
+        "partial_access-specified": True,
+    }
+    assert row["readings"]["evaluation"]["late"]["differences"]["full_minus_random"]["design"] == "paired"
+    # One digit off at the budget step, and the runs are independent again.
+    folder = out / "MAHopper-v0/partial_access/pebble/seed_1"
+    rows = json.loads((folder / CELL_FILES["evaluations"]).read_text())
+    rows[0]["return_mean"] += 1e-9
+    (folder / CELL_FILES["evaluations"]).write_text(json.dumps(rows))
+    assert not runs_are_paired(spec, collect_results(spec, out), "MAHopper-v0", "pebble", "specified", "partial_access")
+
+
+def test_the_verdict_reads_the_last_three_evaluations_with_the_final_and_the_curve_beside(tmp_path):
+    """Specified ahead of flexible only at the final evaluation (a lucky last one): the verdict,
+    on each cell's last 3 evaluations, is inconclusive; the final reading alone would hold."""
+    spec = load_spec(
+        tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], conditions=["specified", "flexible"], seeds=[0, 1, 2], references=[])
+    )
+    out, steps = tmp_path / "out", [100, 200, 300, 400, 500]
+    for seed in range(3):
+        spread = [0, 90, -90][seed]
+        _fake_cell(out, f"MAHalfCheetah-v0/specified/pebble/seed_{seed}", [300, 600, 800 + spread, 700, 950 + seed], steps)
+        _fake_cell(out, f"MAHalfCheetah-v0/flexible/pebble/seed_{seed}", [400, 700, 800 - spread, 760, 850 + seed], steps)
+    from sb3_teampref.experiments.report import collect_results
+
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    (claim,) = [c for c in evaluate_claims(spec, collect_results(spec, out), band) if c.number == 1]
+    rows = {r.reading: r for r in claim.rows if r.protocol == "evaluation"}
+    assert set(rows) == {"late", "final", "curve"} and [r.decides for r in rows.values()] == [True, False, False]
+    assert rows["final"].verdict == "holds" and rows["final"].effect.effect == pytest.approx(0.1)
+    assert rows["late"].effect.effect == pytest.approx((2450 - 2410) / 3 / 1000) and rows["late"].effect.low < 0
+    assert rows["curve"].effect.effect == pytest.approx((3350 - 3510) / 5 / 1000)
+    assert claim.verdict == "inconclusive" and claim.training_verdict == "not recorded"
+
+
+def test_every_report_normalises_an_env_with_the_one_band_the_package_ships(tmp_path):
+    """Two reports whose folders hold other bands for one env (as the shipped reports did:
+    1 651.8 and 1 706.7 for MAHalfCheetah's random floor) normalise it alike, with the package's
+    band; and every shipped report uses the package's band of each of its envs."""
+    from sb3_teampref.experiments.report import normalised_readings, shipped_sanity_bands
+
+    shipped = shipped_sanity_bands()
+    assert {"MAHalfCheetah-v0", "MAHighwayRight-v0"} <= set(shipped)
+    assert all("computed_on" in band and band["taken_from"] and band["why"] for band in shipped.values())
+    spec = load_spec(tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], seeds=[0, 1], references=[]))
+    out = tmp_path / "out"
+    for seed in range(2):
+        _fake_cell(out, f"MAHalfCheetah-v0/specified/pebble/seed_{seed}", [3000.0, 5000.0 + seed], [250, 500])
+    scores = []
+    for name, floor in (("a", 1651.8), ("b", 1706.7)):
+        report_dir = tmp_path / name
+        report_dir.mkdir()
+        stale = {"MAHalfCheetah-v0": {"random_ai": {"mean": floor, "std": 1.0}, "expert_ai": {"mean": 5600.0, "std": 1.0}}}
+        (report_dir / "sanity_band.json").write_text(json.dumps(stale))
+        write_report(spec, out, report_dir)
+        used = json.loads((report_dir / "sanity_band.json").read_text())
+        assert used["MAHalfCheetah-v0"]["source"] == "package"
+        assert used["MAHalfCheetah-v0"]["random_ai"] == shipped["MAHalfCheetah-v0"]["random_ai"]
+        scores.append(normalised_readings(load_results(report_dir / "results.csv"), used).late.tolist())
+        assert "the package's band" in (report_dir / "claims.md").read_text()
+    assert scores[0] == scores[1]
+    experiments = Path(__file__).parents[1] / "benchmarks" / "results" / "experiments"
+    reports = sorted(p.parent for p in experiments.glob("*/sanity_band.json"))  # every rendered report
+    assert {p.name for p in reports} >= set(SHIPPED_REPORTS)
+    seen: dict[str, tuple[str, dict]] = {}
+    for folder in reports:
+        for env_id, band in json.loads((folder / "sanity_band.json").read_text()).items():
+            values = {k: band.get(k) for k in ("random_ai", "expert_ai")}
+            if env_id in shipped:
+                assert values == {k: shipped[env_id].get(k) for k in values}, (folder.name, env_id)
+            else:  # an env the package has no band for (its report computed one): the same in every report
+                assert "computed_on" in band, (folder.name, env_id)
+            first = seen.setdefault(env_id, (folder.name, values))
+            assert values == first[1], f"{folder.name} and {first[0]} normalise {env_id} differently"
+
+
+SHIPPED_REPORTS = ["bc_cheetah_cpu", "bc_highway_cpu", "fastsac_cheetah_cpu", "figure4_cheetah_cpu", "methods_cheetah_cpu"]
+
+
+@pytest.mark.parametrize("name", SHIPPED_REPORTS)
+def test_a_shipped_report_is_what_the_report_renders_from_its_cells(name):
+    """Every shipped claims.md states its rule and both protocols, and is the one the report
+    code renders from the report's own cells/ (re-rendered, not left behind by a code change);
+    its results.csv has every column, training_return_mean included."""
+    from sb3_teampref.experiments.report import claims_markdown, collect_results, shipped_sanity_bands
+
+    folder = Path(__file__).parents[1] / "benchmarks" / "results" / "experiments" / name
+    spec = load_spec(name)
+    bands = {env_id: {**band, "source": "package"} for env_id, band in shipped_sanity_bands().items()}
+    text = (folder / "claims.md").read_text()
+    assert "**Verdict.**" in text and "**Two protocols, two verdicts.**" in text
+    assert "| # | claim | with the real human (evaluation) | as the team trained (the paper's curves) |" in text
+    assert text == claims_markdown(spec, collect_results(spec, folder / "cells"), bands)
+    columns = pd.read_csv(folder / "results.csv", nrows=1).columns.tolist()
+    assert columns[: len(RESULT_COLUMNS)] == list(RESULT_COLUMNS)
+
+
+def test_an_iqm_appears_only_where_a_group_pools_ten_runs_over_several_envs(tmp_path):
+    """Figure 5's four envs, 3 seeds each: 12 runs a method, so claim 4 gets a pooled IQM row
+    (rliable, stratified bootstrap; not the verdict) beside the per-env verdicts, and the
+    aggregate draws IQMs; one env of 3 runs gets means."""
+    from sb3_teampref.experiments.report import collect_results, plot_aggregate
+
+    envs = ["MAWalker-v0", "MAHopper-v0", "MAAnt-v0", "MASwimmer-v0"]
+    spec = load_spec(tiny_spec(tmp_path, envs=envs, methods=["pebble", "rune"], seeds=[0, 1, 2], references=[]))
+    out = tmp_path / "out"
+    for env_id in envs:
+        for seed in range(3):
+            for method, final in (("pebble", 700.0), ("rune", 800.0)):
+                returns = [final - 100 + seed, final - 50 + seed, final + seed, final + 5 * seed]
+                _fake_cell(out, f"{env_id}/specified/{method}/seed_{seed}", returns, [125, 250, 375, 500])
+    band = {e: {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}} for e in envs}
+    df = collect_results(spec, out)
+    (claim,) = [c for c in evaluate_claims(spec, df, band) if c.number == 4]
+    (pooled,) = [r for r in claim.rows if r.reading == "pooled"]
+    assert pooled.effect is None and "rune IQM" in pooled.text and "(12 runs)" in pooled.text
+    assert claim.verdict == "holds" and len([r for r in claim.rows if r.decides]) == 4 + 4  # 4 envs x 2 protocols
+    assert plot_aggregate(spec, df, band, tmp_path / "aggregate")
+    one = load_spec(tiny_spec(tmp_path, envs=envs[:1], methods=["pebble", "rune"], seeds=[0, 1, 2], references=[]))
+    (claim,) = [c for c in evaluate_claims(one, collect_results(one, out), band) if c.number == 4]
+    assert not [r for r in claim.rows if r.reading == "pooled"]
