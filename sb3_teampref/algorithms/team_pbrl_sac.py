@@ -442,15 +442,24 @@ class TeamPbrlSAC(FastSAC):
             self.query_rng = np.random.default_rng(self.seed)
         self.human_model = None
         if self.human_after_budget == "bc":
-            # Its initial weights come from a torch RNG of its own (seeded with the run's seed),
-            # so SAC's and the reward model's draws are those of the same seed with random actions
-            # after the budget: the two conditions are the same run until the budget step.
-            with th.random.fork_rng(devices=[]):
-                if self.seed is not None:
-                    th.manual_seed(self.seed)
-                self.human_model = HumanModel(
-                    obs_dim, self.human_action_space, device=self.device, seed=self.seed, **self.human_model_kwargs
-                )
+            self.build_human_model()
+
+    def build_human_model(self) -> HumanModel:
+        """Build :attr:`human_model` afresh, unfitted (``human_after_budget="bc"``).
+
+        Its initial weights come from a torch RNG of its own (seeded with the run's seed), so
+        SAC's and the reward model's draws are those of the same seed with random actions after
+        the budget: the two conditions are the same run until the budget step (which a grid's
+        fork at the budget step relies on: :mod:`sb3_teampref.experiments.fork`).
+        """
+        obs_dim = int(np.prod(self.observation_space.shape))
+        with th.random.fork_rng(devices=[]):
+            if self.seed is not None:
+                th.manual_seed(self.seed)
+            self.human_model = HumanModel(
+                obs_dim, self.human_action_space, device=self.device, seed=self.seed, **self.human_model_kwargs
+            )
+        return self.human_model
 
     def set_random_seed(self, seed: int | None = None) -> None:
         super().set_random_seed(seed)

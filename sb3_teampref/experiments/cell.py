@@ -19,7 +19,15 @@
   model, labels and schedule), the replay buffer (with human actions and true rewards) and the
   evaluations so far, written to a staging folder and swapped in, so a run killed at any
   moment keeps its last whole checkpoint; the labels are also written atomically to
-  ``labels.npz`` after every session.
+  ``labels.npz`` after every session;
+* forking (the spec's ``fork``, on by default; :mod:`sb3_teampref.experiments.fork`): a
+  ``specified`` cell that reaches the budget step ``B`` of a partial-access cell of its seed
+  writes an exact *fork snapshot* (model, buffer, the env pickled whole, every random stream)
+  to ``OUT/_forks/``; the partial cell, finding none of its own checkpoint, starts from that
+  snapshot with its own condition's human side instead of training the shared prefix, and
+  records it (``fork`` in ``config.json``, ``result.json`` and its checkpoints). Its
+  evaluations and labels equal an unforked cell's to the last digit; without a usable
+  snapshot it trains from step 0. After the fork its checkpoints are normal ones.
 
 The cell's folder holds ``config.json`` (the resolved hyperparameters, seed and :func:`provenance`:
 package versions, git commit, CPU), ``evaluations.json``, ``progress.json``, ``checkpoint/``, ``labels.npz``,
@@ -41,7 +49,7 @@ import socket
 import subprocess
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -310,6 +318,10 @@ def _make_callback(
     make_eval_env: Callable[[], Any],
     state: dict[str, Any] | None,
     verbose: int,
+    snapshot_steps: Sequence[int] = (),
+    write_fork_snapshot: Callable[[Any, int, int, dict[str, Any]], None] | None = None,
+    restore_rng: dict[str, Any] | None = None,
+    fork: dict[str, Any] | None = None,
 ):
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -329,6 +341,12 @@ def _make_callback(
             self.training_returns: list[float] = list(state.get("training_returns", [])) if state else []
             self.sessions = None
             self.eval_env = None
+            # Steps of the feedback sessions that trained the reward model (a fork replays the
+            # behaviour-cloned human's fits at them), and the fork this cell started from.
+            self.fit_steps: list[int] = list(state.get("fit_steps", [])) if state else []
+            self.fork = fork
+            # Fork snapshots are written only by a run that went uninterrupted from step 0.
+            self.snapshot_steps = sorted(snapshot_steps) if state is None else []
 
         def train_seconds(self) -> float:
             return self.train_before + time.perf_counter() - self.start - self.untimed
@@ -339,6 +357,10 @@ def _make_callback(
         def _on_training_start(self) -> None:
             self.eval_env = DummyVecEnv([make_eval_env])
             self.sessions = getattr(self.model, "feedback_sessions", None)
+            if restore_rng is not None:  # a fork: the random streams of its snapshot, right before the first step
+                from sb3_teampref.experiments.fork import set_rng_state
+
+                set_rng_state(self.model, restore_rng)
 
         def _on_training_end(self) -> None:
             if not self.evaluations or self.evaluations[-1]["timestep"] != self.num_timesteps:
@@ -386,9 +408,40 @@ def _make_callback(
                 "training_returns": self.training_returns,
                 "train_seconds": self.train_seconds(),
                 "wall_seconds": self.wall_seconds(),
+                "fit_steps": self.fit_steps,
+                "fork": self.fork,
             }
             save_checkpoint(self.model, folder / CELL_FILES["checkpoint"], state)
             self.untimed += time.perf_counter() - t0
+
+        def _on_rollout_start(self) -> None:
+            # A fork snapshot at the budget step B: the state after step t <= B, where the
+            # rollout that starts now would step past B.
+            if not self.snapshot_steps:
+                return
+            train_freq = self.model.train_freq
+            if train_freq.unit.value != "step":
+                self.snapshot_steps = []  # rollouts of whole episodes: no step to cut at
+                return
+            t = self.num_timesteps
+            steps_per_rollout = train_freq.frequency * self.model.n_envs
+            for step in [s for s in self.snapshot_steps if t <= s < t + steps_per_rollout]:
+                t0 = time.perf_counter()
+                state = {
+                    "timestep": int(t),
+                    "evaluations": self.evaluations,
+                    "training_returns": self.training_returns,
+                    "train_seconds": self.train_seconds(),
+                    "wall_seconds": self.wall_seconds(),
+                    "fit_steps": self.fit_steps,
+                }
+                try:
+                    write_fork_snapshot(self.model, step, t, state)
+                except Exception:  # a snapshot is a saving, never a reason to fail: the forks train from 0
+                    print(f"[{cell.key}] no fork snapshot at step {t}:\n{traceback.format_exc()}", flush=True)
+                self.snapshot_steps.remove(step)
+                self.untimed += time.perf_counter() - t0
+            self.snapshot_steps = [s for s in self.snapshot_steps if s >= t]
 
         def _on_step(self) -> bool:
             t = self.num_timesteps
@@ -405,6 +458,8 @@ def _make_callback(
             sessions = getattr(self.model, "feedback_sessions", None)
             if sessions != self.sessions:
                 self.sessions = sessions
+                if self.model.last_session_stats.get("timestep") == self.num_timesteps:
+                    self.fit_steps.append(int(self.num_timesteps))
                 self.checkpoint()
 
     return CellCallback()
@@ -449,6 +504,45 @@ def _load_model(cell: Cell, folder: Path) -> Any:
     return model
 
 
+def _fork_from_snapshot(
+    spec: ExperimentSpec,
+    cell: Cell,
+    out: Path,
+    folder: Path,
+    hyperparams: dict[str, Any],
+    settings: dict[str, Any],
+    where: dict[str, Any],
+    verbose: int,
+) -> tuple[Any, dict[str, Any], dict[str, Any], dict[str, Any]] | None:
+    """A partial cell's model forked from its seed's snapshot, or ``None`` (train from step 0).
+
+    :return: ``(model, cell state, random streams, fork record)``.
+    """
+    from sb3_teampref.experiments.fork import fork_step, load_fork, wait_for_snapshot
+
+    step = fork_step(spec, cell)
+    if step is None:
+        return None
+    found = wait_for_snapshot(spec, cell, out, step, settings, where["git_commit"])
+    if found is None:
+        return None
+    snapshot, meta = found
+    if spec.env_kwargs(cell).get("human_after_budget") == "bc" and meta.get("buffer_wrapped"):
+        return None  # the behaviour-cloning fits need every pair since step 0
+    model, state, rng = load_fork(spec, cell, folder, snapshot, meta, hyperparams)
+    fork = {
+        "snapshot": str(snapshot.relative_to(out)),
+        "source": meta["source"],
+        "step": int(meta["step"]),
+        "budget_step": int(meta["budget_step"]),
+        "prefix_train_seconds": state["train_seconds"],
+        "prefix_wall_seconds": state["wall_seconds"],
+    }
+    if verbose:
+        print(f"[{cell.key}] forked from {fork['snapshot']} at step {fork['step']}", flush=True)
+    return model, state, rng, fork
+
+
 def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0) -> str:
     """Train one cell to its end, resuming from its checkpoint; never raises for a failed run.
 
@@ -474,21 +568,30 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
         (folder / CELL_FILES["error"]).unlink(missing_ok=True)
         n_timesteps = spec.n_timesteps[cell.env_id]
         hyperparams = cell_hyperparams(spec, cell)
-        config = {
-            "spec": spec.name,
-            "cell": {"env_id": cell.env_id, "condition": cell.condition, "method": cell.method, "seed": cell.seed},
-            **cell_settings(spec, cell),
-            "torch_threads": 1,
-            **provenance(),
-        }
-        atomic_write_text(folder / CELL_FILES["config"], json.dumps(config, indent=1, default=repr))
+        settings = cell_settings(spec, cell)
+        where = provenance()
         state = restore_checkpoint(folder / CELL_FILES["checkpoint"])
+        restore_rng, fork = None, None
         if state is not None:
             model = _load_model(cell, folder)
+            fork = state.get("fork")
             if verbose:
                 print(f"[{cell.key}] resumed at step {model.num_timesteps}", flush=True)
         else:
-            model = _build_model(spec, cell, hyperparams, folder)
+            forked = _fork_from_snapshot(spec, cell, Path(out), folder, hyperparams, settings, where, verbose)
+            if forked is not None:
+                model, state, restore_rng, fork = forked
+            else:
+                model = _build_model(spec, cell, hyperparams, folder)
+        config = {
+            "spec": spec.name,
+            "cell": {"env_id": cell.env_id, "condition": cell.condition, "method": cell.method, "seed": cell.seed},
+            **settings,
+            "torch_threads": 1,
+            "fork": fork,
+            **where,
+        }
+        atomic_write_text(folder / CELL_FILES["config"], json.dumps(config, indent=1, default=repr))
         model.verbose = verbose
         if cell.is_reference:
             import gymnasium as gym
@@ -497,7 +600,44 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
                 return gym.make(cell.env_id)
         else:
             make_eval_env = model.make_eval_env
-        callback = _make_callback(cell, folder, n_timesteps, spec.eval_freq, spec.eval_episodes, make_eval_env, state, verbose)
+        from sb3_teampref.experiments.fork import fork_steps_of_source, no_snapshot, snapshot_folder, write_snapshot
+
+        snapshot_steps = fork_steps_of_source(spec, cell) if spec.fork else []
+        if state is not None:  # a resumed run is not the exact prefix: the forks must not wait for it
+            for step in snapshot_steps:
+                no_snapshot(snapshot_folder(out, cell, step))
+
+        def write_fork_snapshot(model: Any, step: int, timestep: int, cell_state: dict[str, Any]) -> None:
+            buffer = model.replay_buffer
+            meta = {
+                "source": cell.key,
+                "step": int(timestep),
+                "budget_step": int(step),
+                "settings": settings,
+                "fit_steps": cell_state["fit_steps"],
+                "buffer_wrapped": bool(buffer.full),
+                "git_commit": where["git_commit"],
+                "provenance": where,
+                "written": time.time(),
+            }
+            write_snapshot(model, snapshot_folder(out, cell, step), cell_state, meta)
+            if verbose:
+                print(f"[{cell.key}] fork snapshot at step {timestep} for budget step {step}", flush=True)
+
+        callback = _make_callback(
+            cell,
+            folder,
+            n_timesteps,
+            spec.eval_freq,
+            spec.eval_episodes,
+            make_eval_env,
+            state,
+            verbose,
+            snapshot_steps=snapshot_steps,
+            write_fork_snapshot=write_fork_snapshot,
+            restore_rng=restore_rng,
+            fork=fork,
+        )
         remaining = n_timesteps - model.num_timesteps
         if remaining > 0:
             model.learn(remaining, callback=callback, reset_num_timesteps=state is None, log_interval=None)
@@ -512,6 +652,8 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
             "wall_seconds": callback.wall_seconds(),
             "steps_per_second": n_timesteps / max(callback.train_seconds(), 1e-9),
         }
+        if fork is not None:
+            result["fork"] = fork
         if not cell.is_reference:
             result.update(
                 labels=model.preferences.n_labelled,

@@ -14,6 +14,12 @@ unfinished one resumes from its checkpoint; a failed one keeps its traceback whi
 go on. Specs may share an output folder, and so their common cells, only where those cells'
 settings agree (:func:`~sb3_teampref.experiments.cell.cell_settings`): otherwise nothing runs.
 A progress bar shows cells and steps, read from each cell's ``progress.json``.
+
+Forking (the spec's ``fork``, on by default): cells that fork from their seed's ``specified``
+cell at the access budget (:func:`~sb3_teampref.experiments.fork.fork_step`) are submitted
+after all other cells; one that starts while its ``specified`` cell runs toward the budget
+step waits for the snapshot, and trains from step 0 if none comes
+(:func:`~sb3_teampref.experiments.fork.wait_for_snapshot`), so nothing blocks for good.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from pathlib import Path
 
 from sb3_teampref.data.atomic import atomic_write_text
 from sb3_teampref.experiments.cell import CELL_FILES, cell_is_locked, read_json, run_cell, settings_mismatch
+from sb3_teampref.experiments.fork import fork_step
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec, ExperimentSpecError
 
 __all__ = ["BACKENDS", "CellStatus", "describe_status", "experiment_status", "filter_cells", "run_experiment"]
@@ -211,6 +218,10 @@ def run_experiment(
         shutil.copy(out / "spec.json", out / f"spec.{int(time.time())}.json")  # keep what the earlier cells ran with
     atomic_write_text(out / "spec.json", json.dumps(spec.to_dict(), indent=1))
     todo = [c for c in cells if not (out / c.key / CELL_FILES["result"]).exists()]
+    # Forking: the cells that fork from their seed's `specified` cell start after all others, so
+    # that its snapshot is there (or on its way: a forking cell waits while the `specified`
+    # cell runs toward its budget step, and trains from step 0 if none comes).
+    todo.sort(key=lambda c: fork_step(spec, c) is not None)
     progress = _Progress(spec, out, cells, progress_bar)
     try:
         if backend == "local":

@@ -13,6 +13,8 @@ A spec (``zoo_configs/experiments/*.yml``) names the grid's axes and its scale::
     params: {max_labels: 500}  # overrides the profile's entries, as -params does
     references: [sac]        # SB3 SAC on the true team reward, default human, full access
                              # (fastsac: the package's FastSAC, the same way)
+    fork: true               # partial-access cells fork from `specified` at the budget step
+                             # (the default; :mod:`sb3_teampref.experiments.fork`)
 
 A *cell* is one training: one env x condition x method x seed (:class:`Cell`). The paper's
 experimental conditions have names (:data:`CONDITIONS`); a condition may also be a mapping of
@@ -84,6 +86,7 @@ _SPEC_KEYS = {
     "profile": str,
     "params": dict,
     "references": list,
+    "fork": bool,
 }
 _REQUIRED = ("envs", "conditions", "methods", "seeds", "n_timesteps")
 _CONDITION_KWARGS = ("human_policies", "access_budget", "human_after_budget")
@@ -169,6 +172,9 @@ class ExperimentSpec:
     :param profile: ``"cpu"``, ``"paper"`` or a hyperparameter file's path.
     :param params: hyperparameters overriding the profile's entries.
     :param references: reference learners (:data:`REFERENCES`).
+    :param fork: partial-access cells start from the ``specified`` cell's exact state at their
+        budget step instead of training the shared prefix again
+        (:mod:`sb3_teampref.experiments.fork`); ``False``: every cell trains from step 0.
     """
 
     name: str
@@ -183,6 +189,7 @@ class ExperimentSpec:
     params: dict[str, Any] = field(default_factory=dict)
     references: list[str] = field(default_factory=list)
     description: str = ""
+    fork: bool = True
 
     def cells(self) -> list[Cell]:
         """Every cell, in the order they start: per env and seed, the methods then the references."""
@@ -217,12 +224,17 @@ class ExperimentSpec:
             "profile": self.profile,
             "params": self.params,
             "references": self.references,
+            "fork": self.fork,
         }
 
 
 def _check_type(key: str, value: Any, where: str) -> None:
     allowed = _SPEC_KEYS[key]
     allowed = allowed if isinstance(allowed, tuple) else (allowed,)
+    if allowed == (bool,):
+        if not isinstance(value, bool):
+            raise ExperimentSpecError(f"{where}: {key}={value!r} must be true or false")
+        return
     if not isinstance(value, allowed) or isinstance(value, bool):
         names = " or ".join(t.__name__ for t in allowed)
         raise ExperimentSpecError(f"{where}: {key}={value!r} must be {names}")
@@ -344,6 +356,7 @@ def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> 
         params=dict(data.get("params") or {}),
         references=list(data.get("references", [])),
         description=str(data.get("description", "")),
+        fork=bool(data.get("fork", True)),
     )
     try:
         entries = result.profile_entries()
