@@ -233,15 +233,15 @@ def test_highway_defaults_to_centralised_sac_experts():
 def test_flexible_set_and_highway_defaults_reach_the_model():
     model = TeamPbrlSAC("MAHighwayRight", human_policies="flexible", buffer_size=1000)
     assert [h.path.stem for h in model.env.get_attr("human_policies")[0]] == RIGHT_EXPERTS
-    # Table 6, MA Highway
-    assert (model.segment_length, model.feedback_freq, model.queries_per_session, model.max_labels) == (30, 500, 25, 800)
+    # Table 6, MA Highway, with its 800 labels spread over training (every 3 000 steps, issue 33)
+    assert (model.segment_length, model.feedback_freq, model.queries_per_session, model.max_labels) == (30, 3000, 25, 800)
     assert model.unsupervised_steps == 1000
 
 
 def test_a_vec_env_of_a_highway_domain_gets_the_highway_defaults_and_is_remembered():
     env = make_vec_env("MAHighwayRight-v0", n_envs=2, env_kwargs={"human_policies": "flexible", "access_budget": 0.5})
     model = TeamPbrlSAC(env, method="rune", buffer_size=1000)
-    assert (model.segment_length, model.feedback_freq, model.max_labels) == (20, 500, 800)  # Tables 6 and 8
+    assert (model.segment_length, model.feedback_freq, model.max_labels) == (20, 3000, 800)  # Tables 6 and 8, spread
     assert (model.team_env_id, model.human_policies, model.access_budget) == ("MAHighwayRight-v0", "flexible", 0.5)
     eval_env = model.make_eval_env()  # the same humans, full access
     assert eval_env.get_wrapper_attr("access_budget") == 1.0 and len(eval_env.get_wrapper_attr("human_policies")) == 3
@@ -335,3 +335,25 @@ def test_a_teacher_that_calls_exact_ties_equal_labels_the_crashed_pairs_half(tin
 def test_an_unknown_tie_rule_is_refused_with_its_name():
     with pytest.raises(ValueError, match="'halves'"):
         TeamPbrlSAC("MAHighwayRight", teacher_kwargs={"ties": "halves"}, buffer_size=100)
+
+
+@pytest.mark.parametrize("env_id", HIGHWAY_IDS)
+def test_ma_highway_defaults_spread_the_labels_and_call_ties_equal_and_the_paper_profile_is_table6(env_id):
+    from sb3_teampref.algorithms.pbrl_config import TABLE6_SCHEDULE
+    from sb3_teampref.experiments.cell import evaluate_zoo_strings
+    from sb3_teampref.zoo.config import validate_zoo_config
+
+    default = TeamPbrlSAC(env_id, buffer_size=100)
+    assert (default.feedback_freq, default.queries_per_session, default.max_labels) == (3000, 25, 800)
+    assert default.teacher.ties == "equal"
+    assert TeamPbrlSAC(env_id, buffer_size=100, teacher_kwargs={"ties": "random"}).teacher.ties == "random"
+    assert TeamPbrlSAC("MAHalfCheetah", buffer_size=100).teacher.ties == "random"  # MuJoCo keeps the paper's rule
+    for profile, (freq, ties) in {"cpu": (3000, "equal"), "paper": (500, "random")}.items():
+        entry = dict(validate_zoo_config(profile)[env_id])
+        for key in ("n_timesteps", "env_kwargs", "policy"):
+            entry.pop(key, None)
+        kwargs = evaluate_zoo_strings({**entry, "buffer_size": 100, "policy_kwargs": {"net_arch": [8]}})
+        model = TeamPbrlSAC(env_id, **kwargs)
+        assert (model.feedback_freq, model.teacher.ties) == (freq, ties), profile
+    paper = TeamPbrlSAC(env_id, buffer_size=100, **{**TABLE6_SCHEDULE["highway"], "teacher_kwargs": {"ties": "random"}})
+    assert {k: getattr(paper, k) for k in TABLE6_SCHEDULE["highway"]} == TABLE6_SCHEDULE["highway"]

@@ -5,7 +5,9 @@
 #   team_pbrl_sac_paper.yml (`-conf paper`).
 # * MA MuJoCo: 100k steps with 1 000 labels (first session after 1k seed + 5k pre-training
 #   steps, then 50 queries every 5 000 steps: 19 sessions, 950 labels), the schedule of
-#   benchmarks/pbrl_vs_sac.py. MA Highway: Table 6's schedule over 30k steps.
+#   benchmarks/pbrl_vs_sac.py. MA Highway: Table 6's 800 labels in sessions of 25, spread over
+#   100k steps (every 3 000 steps, not 500), and exact ties labelled 0.5 (issue 33; the paper's
+#   Table 6 schedule and coin-flip ties are `-conf paper`).
 # * Keys RL Zoo consumes itself: n_timesteps, env_kwargs. Everything else is a TeamPbrlSAC
 #   argument; the human side of the experimental condition is in env_kwargs:
 #     Specified Orchestration   (this file)
@@ -43,14 +45,15 @@ MAWalker-v0: *mujoco
 MAAnt-v0: *mujoco
 MASwimmer-v0: *mujoco
 
-# MA Highway: Table 6's MA Highway schedule.
+# MA Highway: Table 6's MA Highway schedule with its labels spread over training, and ties
+# labelled equal (docs/guide/deviations.md).
 MAHighwayRight-v0: &highway
-  n_timesteps: !!float 3e4
+  n_timesteps: !!float 1e5
   policy: "MlpPolicy"
   learning_starts: 1000
   method: "pebble"
   segment_length: 30
-  feedback_freq: 500
+  feedback_freq: 3000
   queries_per_session: 25
   max_labels: 800
   unsupervised_steps: 1000
@@ -59,7 +62,7 @@ MAHighwayRight-v0: &highway
   reward_batch_size: 128
   query_sampler: "disagreement"
   teacher: "oracle"
-  teacher_kwargs: {}
+  teacher_kwargs: {ties: "equal"}
   env_kwargs:
     access_budget: 1.0
 MAHighwayLeft-v0: *highway

@@ -58,7 +58,7 @@ MAHighwayRight-v0: &highway
   reward_batch_size: 128
   query_sampler: "disagreement"
   teacher: "oracle"
-  teacher_kwargs: {}
+  teacher_kwargs: {ties: "random"}  # the paper: exact ties broken uniformly (appendix C.4)
   env_kwargs:
     access_budget: 1.0
 MAHighwayLeft-v0: *highway

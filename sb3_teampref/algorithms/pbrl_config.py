@@ -17,7 +17,7 @@ import numpy as np
 
 from sb3_teampref.rewards.surf import SurfConfig
 
-__all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "PbrlConfig"]
+__all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "TABLE6_SCHEDULE", "TEACHER_DEFAULTS", "PbrlConfig"]
 
 #: PbRL methods as switches on PEBBLE's backbone (paper section 6.4): RUNE adds the ensemble's
 #: reward std as an exploration bonus, SURF semi-supervised learning with temporal cropping.
@@ -30,8 +30,8 @@ METHODS: dict[str, dict[str, bool]] = {
 #: Method-specific segment lengths (paper, Tables 7 and 8, MA Highway); else Table 6's.
 METHOD_SEGMENT_LENGTH: dict[tuple[str, str], int] = {("surf", "highway"): 15, ("rune", "highway"): 20}
 
-#: The paper's Table 6 PEBBLE schedule, per domain family.
-PBRL_DEFAULTS: dict[str, dict[str, int]] = {
+#: The paper's Table 6 PEBBLE schedule, per domain family, as its text gives it.
+TABLE6_SCHEDULE: dict[str, dict[str, int]] = {
     "mujoco": {
         "segment_length": 50,
         "feedback_freq": 10_000,
@@ -47,6 +47,17 @@ PBRL_DEFAULTS: dict[str, dict[str, int]] = {
         "unsupervised_steps": 1000,
     },
 }
+#: The default PEBBLE schedule per domain family: Table 6's, but on MA Highway its 800 labels
+#: are spread over training (25 queries every 3 000 steps: 32 sessions from step 2 000 to
+#: 95 000) instead of every 500 steps, which spends them by step 17 500 while the random AI car
+#: crashes in 93 % of steps (issue 33; docs/guide/deviations.md). Table 6's: ``feedback_freq=500``
+#: or the ``paper`` profile.
+PBRL_DEFAULTS: dict[str, dict[str, int]] = {**TABLE6_SCHEDULE, "highway": {**TABLE6_SCHEDULE["highway"], "feedback_freq": 3000}}
+#: The default settings of a scripted teacher per domain family: on MA Highway exact ties are
+#: labelled 0.5 ("equally good"), not by the paper's coin flip, since this package's absorbing
+#: crash state makes most early segment pairs tie (issue 33). ``teacher_kwargs={"ties": "random"}``
+#: or the ``paper`` profile gives the paper's rule.
+TEACHER_DEFAULTS: dict[str, dict[str, str]] = {"mujoco": {}, "highway": {"ties": "equal"}}
 
 
 def check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None:
@@ -156,7 +167,7 @@ class PbrlConfig:
         :param semi_supervised: ``None``: the method's preset.
         :param surf: SURF's settings (default: Table 7's).
         :param segment_length: ``None``: the method's segment length on that family
-            (:data:`METHOD_SEGMENT_LENGTH`), else Table 6's (:data:`PBRL_DEFAULTS`); likewise
+            (:data:`METHOD_SEGMENT_LENGTH`), else the family's (:data:`PBRL_DEFAULTS`); likewise
             ``feedback_freq``, ``queries_per_session``, ``max_labels`` and ``unsupervised_steps``.
         :param settings: the other fields, as given.
         """

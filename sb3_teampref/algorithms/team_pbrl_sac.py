@@ -34,6 +34,7 @@ from sb3_teampref.algorithms.pbrl_config import (
     METHOD_SEGMENT_LENGTH,
     METHODS,
     PBRL_DEFAULTS,
+    TEACHER_DEFAULTS,
     PbrlConfig,
     check_positive_int,
 )
@@ -43,7 +44,7 @@ from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
 from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, resolve_env_id
 from sb3_teampref.envs.team_env import ActionSplit, check_access_budget, check_human_after_budget
 from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sampler
-from sb3_teampref.feedback.teachers import Teacher, make_teacher
+from sb3_teampref.feedback.teachers import TEACHERS, Teacher, make_teacher
 from sb3_teampref.humans.human_model import HumanModel, HumanModelFit
 from sb3_teampref.humans.policies import HumanPolicySpec
 from sb3_teampref.rewards.reward_model import RewardEnsemble
@@ -128,7 +129,9 @@ class TeamPbrlSAC(FastSAC):
         arguments (``net_arch``, ``learning_rate``, ``batch_size``, ``gradient_steps``,
         ``holdout_share``).
     :param segment_length: steps per queried segment (Table 6: 50 MuJoCo, 30 Highway).
-    :param feedback_freq: env steps between feedback sessions, ``K`` (10 000 / 500).
+    :param feedback_freq: env steps between feedback sessions, ``K`` (10 000 / 500 in Table 6;
+        the MA Highway default is 3 000, which spreads the 800 labels over 100k steps:
+        :data:`~sb3_teampref.algorithms.pbrl_config.PBRL_DEFAULTS`).
     :param queries_per_session: queries per session, ``M`` (14 / 25).
     :param max_labels: total label budget (1 400 / 800).
     :param unsupervised_steps: PEBBLE pre-training steps after the seed phase (5 000 / 1 000).
@@ -146,7 +149,10 @@ class TeamPbrlSAC(FastSAC):
         :class:`~sb3_teampref.feedback.web.WebTeacher`), a
         :class:`~sb3_teampref.feedback.teachers.Teacher`, or a callable ``queries -> labels``.
     :param teacher_kwargs: parameters overriding the preset's, e.g. ``{"eps_mistake": 0.2}``;
-        for ``"web"`` the WebTeacher's, e.g. ``{"timeout": 600, "labels_dir": "labels"}``.
+        for ``"web"`` the WebTeacher's, e.g. ``{"timeout": 600, "labels_dir": "labels"}``. A
+        scripted preset takes the domain family's defaults first
+        (:data:`~sb3_teampref.algorithms.pbrl_config.TEACHER_DEFAULTS`: on MA Highway, exact
+        ties labelled 0.5; ``{"ties": "random"}`` is the paper's coin flip).
     :param query_window: queries come from the most recent ``query_window`` transitions, over
         all envs (default: 100 episodes of the env's time limit per env, as B-Pref keeps).
     :param state_entropy_k: the k of the k-NN state entropy (5).
@@ -258,6 +264,8 @@ class TeamPbrlSAC(FastSAC):
         if replay_buffer_class is not None and not issubclass(replay_buffer_class, TeamReplayBuffer):
             raise TypeError(f"replay_buffer_class must subclass TeamReplayBuffer, got {replay_buffer_class.__name__}")
         sampler = make_query_sampler(query_sampler)
+        if isinstance(teacher, str) and teacher in TEACHERS:  # a scripted preset: the family's defaults first
+            teacher_kwargs = {**TEACHER_DEFAULTS[family], **(teacher_kwargs or {})}
         teacher_obj = make_teacher(teacher, seed=kwargs.get("seed"), **(teacher_kwargs or {}))
 
         self.human_policies = human_policies

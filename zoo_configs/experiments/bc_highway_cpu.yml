@@ -5,6 +5,9 @@
 # budget, the paper) and specified (full access). Its specified and partial_access cells are
 # figure4_highway_cpu's: give both specs one --out and no cell runs twice. 9 cells of 45 to
 # 68 core-minutes each, two at a time (measured: 2 712 to 4 069 training s, 8.1 core-hours).
+# The shipped cells (benchmarks/results/experiments/bc_highway_cpu) ran before issue 33 changed
+# the MA Highway default: Table 6's schedule (every 500 steps) with coin-flip ties. To make them
+# again, add params: {feedback_freq: 500, teacher_kwargs: {ties: random}}.
 #   sb3-teampref experiment run bc_highway_cpu --workers 2 --out runs/highway_cpu
 #   sb3-teampref experiment report bc_highway_cpu --out runs/highway_cpu
 description: "Behaviour-cloned human after the budget (issue 15): MAHighwayRight, H_B = 0.5, PEBBLE, 100k steps, cpu profile"
