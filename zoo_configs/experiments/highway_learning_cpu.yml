@@ -1,6 +1,7 @@
 # Issue 33's learning check on MAHighwayRight: PEBBLE under Specified Orchestration, 3 seeds,
 # 100k steps, 20-episode evaluations every 5 000 steps, plus SB3 SAC on the true team reward,
-# with the two changes the offline probe (benchmarks/highway_reward_probe.py) chose:
+# with the cpu profile's MA Highway default, i.e. the two changes the offline probe
+# (benchmarks/highway_reward_probe.py) chose:
 #   * the same 800 labels spread over training: 25 queries every 3 000 steps from step 2 000
 #     (32 sessions, the last at 95 000), where Table 6's every 500 steps spends them by 17 500,
 #     while the random AI car crashes in 93 % of steps;
@@ -18,7 +19,4 @@ n_timesteps: 100000
 eval_freq: 5000
 eval_episodes: 20
 profile: cpu
-params:
-  feedback_freq: 3000
-  teacher_kwargs: {ties: equal}
 references: [sac]
