@@ -331,9 +331,16 @@ def test_report_writes_table_figures_and_claims_with_verdicts(tmp_path):
     assert "**Verdict.** *holds* when the CI lies above 0" in text and "mean of the last 3" not in text
 
 
-def test_a_report_computes_its_sanity_band_once_and_says_on_which_machine(tmp_path):
-    """No cached band: the report rolls out the random and expert AI halves itself (real
-    MAHopper, 5 episodes each), keeps the band with its provenance, and reads it back next time."""
+def test_a_report_computes_its_sanity_band_once_and_says_on_which_machine(tmp_path, monkeypatch):
+    """An env the package has no band for, no cached band: the report rolls out the random and
+    expert AI halves itself (real MAHopper, 5 episodes each), keeps the band with its
+    provenance, and reads it back next time."""
+    from sb3_teampref.experiments import report
+
+    package = json.loads(report.SANITY_BANDS.read_text())
+    del package["MAHopper-v0"]  # the package ships every domain's band: take Hopper's out
+    (tmp_path / "bands.json").write_text(json.dumps(package))
+    monkeypatch.setattr(report, "SANITY_BANDS", tmp_path / "bands.json")
     spec = load_spec(tiny_spec(tmp_path, n_timesteps=1000, eval_freq=500, seeds=[0, 1]))
     out = tmp_path / "out"
     for seed in range(2):

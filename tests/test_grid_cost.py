@@ -53,14 +53,15 @@ def test_shipped_costs_are_the_fit_to_the_shipped_cells():
 
 
 def test_prediction_on_the_shipped_cells_is_within_its_reported_error(measured, table):
-    assert {c.spec for c in measured} == set(table["checked_per_spec"])
+    assert set(FITTED_REPORTS) <= set(table["checked_per_spec"])
     for name, reported in table["checked_per_spec"].items():
+        if name not in FITTED_REPORTS:
+            continue  # a growing report's numbers move with each cell that lands: benchmarks/grid_cost.py
         cells = [c for c in measured if c.spec == name]
         predicted = sum(SHIPPED_COSTS.predict(c.work)["train_seconds"] for c in cells)
         error = predicted / sum(c.train_seconds for c in cells) - 1
         assert error == pytest.approx(reported["in_sample"]["error"], abs=1e-4), name
-        if name in FITTED_REPORTS:  # the finished reports the fit is made on are within the target
-            assert abs(error) <= 0.25, name
+        assert abs(error) <= 0.25, name  # the finished reports the fit is made on are within the target
         for c in cells:
             cell_error = SHIPPED_COSTS.predict(c.work)["train_seconds"] / c.train_seconds - 1
             assert abs(cell_error) <= reported["in_sample"]["max_abs_cell_error"] + 1e-4, c.key
