@@ -7,6 +7,9 @@
 # shipped (5 evaluation episodes there; 20 here, as the statistics issue asks).
 # 4 envs x (3 methods + SAC) x 3 seeds = 48 cells. Measured costs on MAHalfCheetah: PEBBLE and
 # RUNE 23 to 55 core-minutes a cell, SURF about 108 (its feedback sessions are most of it).
+# Measured here: PEBBLE on MAHopper 2 030 training s, on MAWalker 3 278 (beside one to three
+# other processes). The 20-episode evaluations with their checkpoints took 44 s (Hopper) and
+# 85 s (Walker) of wall time a cell, 2 to 3 %, against 29 to 31 s for 5 episodes on MAHalfCheetah.
 #   sb3-teampref experiment run figure5_cpu --workers 1 --out runs/figure5_cpu
 #   sb3-teampref experiment run figure5_cpu --only env=MAHopper-v0 method=pebble --out runs/figure5_cpu
 #   sb3-teampref experiment report figure5_cpu --out runs/figure5_cpu
