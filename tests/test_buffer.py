@@ -1,7 +1,10 @@
 import numpy as np
+import pytest
 from gymnasium import spaces
+from scipy import stats
 
 from sb3_teampref import ActionSplit, TeamReplayBuffer
+from sb3_teampref.data.buffers import NoSegmentError
 from sb3_teampref.rewards.reward_source import RewardSource
 
 SPLIT = ActionSplit.build([2], [0, 1], 3)
@@ -75,6 +78,45 @@ def test_segments_in_a_wrapped_buffer_do_not_straddle_the_write_head():
     fill(buf, 80)  # one long episode; positions 29 -> 30 jump from step 79 back to step 30
     pairs = buf.sample_segment_pairs(200, 10, np.random.default_rng(1))
     assert np.all(np.diff(pairs.observations[..., 0], axis=-1) == 1)
+
+
+def fill_absorbing(buf, n_steps, absorbing_from):
+    """One episode whose steps from ``absorbing_from`` on report ``info["absorbing"]``."""
+    for t in range(n_steps):
+        obs = np.full((1, 2), t, np.float32)
+        info = {"human_action": np.array([0.5]), "human_source": "oracle", "absorbing": t >= absorbing_from}
+        buf.add(obs, obs + 1, np.full((1, 2), 0.1, np.float32), np.full(1, -1.0 * (t >= absorbing_from)), np.zeros(1), [info])
+
+
+def test_skipping_absorbing_pairs_draws_uniformly_among_the_other_pairs():
+    buf = make_buffer(size=100)
+    fill_absorbing(buf, 40, absorbing_from=20)
+    np.testing.assert_array_equal(buf.absorbing[:40, 0], np.arange(40) >= 20)
+    # 36 starts of 5-step segments: 0..19 reach outside the absorbing state, 20..35 lie wholly in it.
+    pairs = buf.sample_segment_pairs(104_000, 5, np.random.default_rng(0), skip_absorbing_pairs=True)
+    starts = pairs.observations[:, :, 0, 0].astype(int)
+    assert not np.any((starts >= 20).all(axis=1))  # never two wholly absorbing segments
+    # every other ordered pair equally often: 36**2 - 16**2 = 1 040 of them, 100 draws each
+    counts = np.zeros((36, 36))
+    np.add.at(counts, (starts[:, 0], starts[:, 1]), 1)
+    allowed = ~((np.arange(36)[:, None] >= 20) & (np.arange(36)[None, :] >= 20))
+    assert stats.chisquare(counts[allowed]).pvalue > 1e-3
+    # without the option, such pairs come up (16**2 / 36**2 = 20 % of the draws)
+    plain = buf.sample_segment_pairs(1000, 5, np.random.default_rng(0)).observations[:, :, 0, 0]
+    assert 0.15 < np.mean((plain >= 20).all(axis=1)) < 0.25
+    # SURF's margin: the labelled centre decides. A 9-step cut from step 18 reaches outside the
+    # absorbing state, but its 5-step centre (steps 20..24) does not.
+    surf = buf.sample_segment_pairs(5000, 5, np.random.default_rng(1), margin=2, skip_absorbing_pairs=True)
+    cut_starts = surf.observations[:, :, 0, 0]
+    assert not np.any((cut_starts >= 18).all(axis=1)) and np.any((cut_starts >= 18).any(axis=1))
+
+
+def test_skipping_absorbing_pairs_with_only_absorbing_segments_is_no_segment_yet():
+    buf = make_buffer(size=100)
+    fill_absorbing(buf, 30, absorbing_from=0)
+    with pytest.raises(NoSegmentError, match=r"All 26 segments .* absorbing"):
+        buf.sample_segment_pairs(4, 5, np.random.default_rng(0), skip_absorbing_pairs=True)
+    assert buf.sample_segment_pairs(4, 5, np.random.default_rng(0)).observations.shape == (4, 2, 5, 2)
 
 
 def test_replay_buffer_pickles_without_reward_hooks(tmp_path):

@@ -332,6 +332,32 @@ def test_a_teacher_that_calls_exact_ties_equal_labels_the_crashed_pairs_half(tin
         assert set(np.unique(labels[tied])) <= {0.0, 1.0}
 
 
+def test_skip_absorbing_pairs_never_queries_two_wholly_crashed_segments(tiny_schedule):
+    model = TeamPbrlSAC(
+        "MAHighwayRight",
+        seed=0,
+        policy_kwargs={"net_arch": [32, 32]},
+        skip_absorbing_pairs=True,
+        **{**tiny_schedule, "segment_length": 10, "query_sampler": "uniform"},
+    )
+    model.learn(1000)
+    buffer, n = model.replay_buffer, model.replay_buffer.pos
+    # the buffer's absorbing flags are the env's crash state: most of the random AI's steps, at -1
+    absorbing = buffer.absorbing[:n, 0]
+    assert absorbing.mean() > 0.5 and np.all(buffer.true_rewards[:n, 0][absorbing] == -1.0)
+
+    def wholly_absorbing(pairs):  # (n_pairs, 2): whether each segment's steps are all absorbing
+        first = pairs.observations[: len(pairs), :, 0]  # a segment's first observation finds its start
+        starts = (first[:, :, None, :] == buffer.observations[None, None, :n, 0]).all(-1).argmax(-1)
+        return buffer.absorbing[starts[..., None] + np.arange(10), 0].all(axis=-1)
+
+    stored = model.preferences
+    assert len(stored) == 24 and not wholly_absorbing(stored).all(axis=1).any()
+    # the same buffer without the option: many pairs are two crashed segments
+    plain = buffer.sample_segment_pairs(200, 10, np.random.default_rng(0))
+    assert wholly_absorbing(plain).all(axis=1).mean() > 0.3
+
+
 def test_an_unknown_tie_rule_is_refused_with_its_name():
     with pytest.raises(ValueError, match="'halves'"):
         TeamPbrlSAC("MAHighwayRight", teacher_kwargs={"ties": "halves"}, buffer_size=100)

@@ -91,6 +91,8 @@ class PbrlConfig:
         (``None``: 100 episodes, resolved by the callback from the env's time limit).
     :param state_entropy_k: the k of the k-NN state entropy.
     :param reset_critic_updates: gradient steps right after the critic reset.
+    :param skip_absorbing_pairs: never query two segments that both lie wholly in an absorbing
+        state (MA Highway's crash; ``info["absorbing"]``): their true returns tie exactly.
     """
 
     method: str
@@ -111,6 +113,7 @@ class PbrlConfig:
     query_window: int | None = None
     state_entropy_k: int = 5
     reset_critic_updates: int = 100
+    skip_absorbing_pairs: bool = False
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -125,6 +128,8 @@ class PbrlConfig:
         for name in ("ensemble_size", "reward_batch_size", "reward_epochs", "state_entropy_k"):
             check_positive_int(name, getattr(self, name))
         check_positive_int("reset_critic_updates", self.reset_critic_updates, allow_zero=True)
+        if not isinstance(self.skip_absorbing_pairs, (bool, np.bool_)):
+            raise ValueError(f"skip_absorbing_pairs must be True or False, got {self.skip_absorbing_pairs!r}")
         if self.semi_supervised and self.segment_length <= self.surf.crop:
             raise ValueError(f"segment_length={self.segment_length} must exceed surf_crop={self.surf.crop} for SURF's crops")
         if self.queries_per_session > self.max_labels:

@@ -245,6 +245,7 @@ class RewardModelCallback(BaseCallback):
                 model.query_rng,
                 window=self.query_window,
                 margin=margin,
+                skip_absorbing_pairs=model.skip_absorbing_pairs,
             )
         except NoSegmentError:
             return False  # no episode is long enough yet: try again after the next step

@@ -157,6 +157,10 @@ class TeamPbrlSAC(FastSAC):
         all envs (default: 100 episodes of the env's time limit per env, as B-Pref keeps).
     :param state_entropy_k: the k of the k-NN state entropy (5).
     :param reset_critic_updates: gradient steps right after the critic reset (B-Pref: 100).
+    :param skip_absorbing_pairs: never query a pair of two segments that both lie wholly in an
+        absorbing state (MA Highway's crash, ``info["absorbing"]``; the pair ties exactly, and a
+        person shown two crashed cars would say "equal"); the candidates are drawn uniformly
+        among the other pairs. Off by default (the paper, B-Pref).
     :param preferences_path: if set, the labelled dataset is written to this ``.npz`` after
         every session, so no crash loses labels.
     :param learning_starts: random seed steps (B-Pref: 1 000).
@@ -204,6 +208,7 @@ class TeamPbrlSAC(FastSAC):
         query_window: int | None = None,
         state_entropy_k: int = 5,
         reset_critic_updates: int = 100,
+        skip_absorbing_pairs: bool = False,
         preferences_path: str | None = None,
         learning_starts: int = 1000,
         fast_update: bool = True,
@@ -259,6 +264,7 @@ class TeamPbrlSAC(FastSAC):
             query_window=query_window,
             state_entropy_k=state_entropy_k,
             reset_critic_updates=reset_critic_updates,
+            skip_absorbing_pairs=skip_absorbing_pairs,
         )
         check_positive_int("learning_starts", learning_starts, allow_zero=True)
         if replay_buffer_class is not None and not issubclass(replay_buffer_class, TeamReplayBuffer):

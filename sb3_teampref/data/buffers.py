@@ -17,7 +17,9 @@ and turns stored rewards into sampled ones: the k-NN state entropy during PEBBLE
 pre-training, ``r_hat`` after it, ``r_hat + beta_t * std`` with RUNE's bonus. Without a source
 the reward column stays 0.
 
-:meth:`sample_segment_pairs` cuts query segments that lie fully inside one episode.
+:meth:`sample_segment_pairs` cuts query segments that lie fully inside one episode. It can leave
+out the pairs whose two segments both lie wholly in an absorbing state (``absorbing``, stored per
+transition from ``info["absorbing"]``: MA Highway's crash), whose true returns tie exactly.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_teampref.data.preferences import SegmentPairs
-from sb3_teampref.envs.team_env import ActionSplit
+from sb3_teampref.envs.team_env import INFO_ABSORBING, ActionSplit
 from sb3_teampref.rewards.reward_source import RewardFn, RewardSource, split_mean_std
 
 __all__ = ["RewardFn", "TeamReplayBuffer"]
@@ -75,6 +77,8 @@ class TeamReplayBuffer(ReplayBuffer):
         self.true_rewards = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.human_from_oracle = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
         self.reward_stds = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+        #: Whether the env was in an absorbing state after the step (``info["absorbing"]``).
+        self.absorbing = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
         #: What SAC's reward is (set by the reward-model callback); ``None``: zeros.
         self.reward_source: RewardSource | None = None
         #: ``info["render_state"]`` of every step, once the env records it (a web teacher asks
@@ -97,6 +101,7 @@ class TeamReplayBuffer(ReplayBuffer):
         self.human_actions[pos] = human
         self.true_rewards[pos] = np.asarray(reward, dtype=np.float32)
         self.human_from_oracle[pos] = [info.get("human_source") == "oracle" for info in infos]
+        self.absorbing[pos] = [bool(info.get(INFO_ABSORBING, False)) for info in infos]
         if "render_state" in infos[0]:
             scenes = np.stack([np.asarray(info["render_state"], dtype=np.float64) for info in infos])
             if self.render_states is None:
@@ -206,7 +211,13 @@ class TeamReplayBuffer(ReplayBuffer):
         return start_k, env, chrono
 
     def sample_segment_pairs(
-        self, n_pairs: int, segment_length: int, rng: np.random.Generator, window: int | None = None, margin: int = 0
+        self,
+        n_pairs: int,
+        segment_length: int,
+        rng: np.random.Generator,
+        window: int | None = None,
+        margin: int = 0,
+        skip_absorbing_pairs: bool = False,
     ) -> SegmentPairs:
         """Draw ``n_pairs`` pairs of segments, each segment uniformly among the valid starts.
 
@@ -216,16 +227,24 @@ class TeamReplayBuffer(ReplayBuffer):
         :param rng: random generator.
         :param window: restrict to the most recent ``window`` transitions (B-Pref keeps the
             last 100 episodes).
-        :raises NoSegmentError: when no segment fits inside one stored episode.
+        :param skip_absorbing_pairs: draw uniformly among the pairs that are not two segments
+            whose centres lie wholly in an absorbing state (:attr:`absorbing`); ``False``: among
+            all pairs, with the same random draws as before the option existed.
+        :raises NoSegmentError: when no segment fits inside one stored episode (with
+            ``skip_absorbing_pairs``: none outside an absorbing state).
         """
-        segment_length = segment_length + 2 * margin
+        centre_length, segment_length = segment_length, segment_length + 2 * margin
         start_k, env, chrono = self.valid_segment_starts(segment_length, window)
         if len(start_k) == 0:
             raise NoSegmentError(
                 f"No segment of {segment_length} steps fits inside one episode among the "
                 f"{self.n_stored * self.n_envs} stored transitions"
             )
-        pick = rng.integers(len(start_k), size=(n_pairs, 2))
+        if skip_absorbing_pairs:
+            wholly = self._wholly_absorbing(start_k + margin, env, chrono, centre_length)
+            pick = _pairs_not_both_in(wholly, n_pairs, rng)
+        else:
+            pick = rng.integers(len(start_k), size=(n_pairs, 2))
         steps = chrono[start_k[pick][..., None] + np.arange(segment_length)]  # (n, 2, L) positions
         envs = np.broadcast_to(env[pick][..., None], steps.shape)
         render_states = None
@@ -240,6 +259,12 @@ class TeamReplayBuffer(ReplayBuffer):
             margin=margin,
             render_states=render_states,
         )
+
+    def _wholly_absorbing(self, start_k: np.ndarray, env: np.ndarray, chrono: np.ndarray, length: int) -> np.ndarray:
+        """Whether the ``length`` steps from chronological index ``start_k`` of ``env`` are all absorbing."""
+        absorbing = self.absorbing[chrono].astype(np.int64)  # (n, n_envs)
+        csum = np.concatenate([np.zeros((1, self.n_envs), dtype=np.int64), np.cumsum(absorbing, axis=0)])
+        return csum[start_k + length, env] - csum[start_k, env] == length
 
     # ------------------------------------------------------------------ sampling
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
@@ -282,8 +307,40 @@ class TeamReplayBuffer(ReplayBuffer):
             samples = samples._replace(rewards=source.entropy_rewards(raw))
         return samples
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # A buffer pickled before ``absorbing`` existed: nothing was marked absorbing.
+        self.__dict__.update(state)
+        if "absorbing" not in state:
+            self.absorbing = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+
     def __getstate__(self) -> dict[str, Any]:
         # The reward source belongs to the model, not to the pickled buffer.
         state = self.__dict__.copy()
         state["reward_source"] = None
         return state
+
+
+def _pairs_not_both_in(excluded: np.ndarray, n_pairs: int, rng: np.random.Generator) -> np.ndarray:
+    """``(n_pairs, 2)`` indices, uniform over the ordered pairs not both in ``excluded``.
+
+    Exact, without rejection: of the ``T**2 - a**2`` allowed pairs (``a`` excluded indices, ``m``
+    others, ``T = a + m``), ``m * T`` start with an allowed index and any second one, and
+    ``a * m`` start with an excluded index and an allowed second one.
+
+    :param excluded: boolean mask over the candidate indices.
+    :raises NoSegmentError: when every index is excluded.
+    """
+    inside, outside = np.flatnonzero(excluded), np.flatnonzero(~excluded)
+    a, m = len(inside), len(outside)
+    if m == 0:
+        raise NoSegmentError(f"All {a} segments that fit lie wholly in an absorbing state")
+    total = a + m
+    first_outside = rng.random(n_pairs) < m * total / (total**2 - a**2)
+    pairs = np.empty((n_pairs, 2), dtype=np.int64)
+    k = int(first_outside.sum())
+    pairs[first_outside, 0] = outside[rng.integers(m, size=k)]
+    pairs[first_outside, 1] = rng.integers(total, size=k)
+    if a:
+        pairs[~first_outside, 0] = inside[rng.integers(a, size=n_pairs - k)]
+        pairs[~first_outside, 1] = outside[rng.integers(m, size=n_pairs - k)]
+    return pairs

@@ -47,6 +47,8 @@ from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
+from sb3_teampref.envs.team_env import INFO_ABSORBING
+
 __all__ = [
     "AI_VIEW",
     "FEATURES",
@@ -277,7 +279,8 @@ class TeamHighwayEnv(HighwayEnv):
     to the AI car (x, y, vx, vy), since the reward depends on it and Kinematics does not say
     which neighbour is the partner (:data:`AI_VIEW`, :data:`HUMAN_VIEW`, :data:`PARTNER`).
 
-    ``info``: ``crashed`` (either car), ``offroad`` (the AI car off every lane),
+    ``info``: ``crashed`` (either car), ``absorbing`` (crashed, unless a crash ends the
+    episode: :data:`~sb3_teampref.envs.team_env.INFO_ABSORBING`), ``offroad`` (the AI car off every lane),
     ``overtaken_via`` (lanes where the AI car passed the human car so far), and
     ``is_success``: the AI car passed the human car only through the preferred lane, is
     ahead of it in the human's lane, and nobody crashed (SB3's evaluation reads it).
@@ -460,6 +463,8 @@ class TeamHighwayEnv(HighwayEnv):
     def _info(self, obs: Any, action: Any = None) -> dict:
         return {
             "crashed": self._crashed(),
+            # the crash state is absorbing unless a crash ends the episode (crash_terminal)
+            INFO_ABSORBING: self._crashed() and not self.config["crash_terminal"],
             "offroad": self._offroad(),
             "overtaken_via": list(self._overtaken_via),
             "is_success": self._success(),

@@ -42,6 +42,7 @@ __all__ = [
     "HUMAN_SOURCE_MODEL",
     "HUMAN_SOURCE_ORACLE",
     "HUMAN_SOURCE_RANDOM",
+    "INFO_ABSORBING",
     "ActionSplit",
     "HumanActionModel",
     "TeamEnv",
@@ -52,6 +53,10 @@ __all__ = [
 HUMAN_SOURCE_ORACLE = "oracle"
 HUMAN_SOURCE_RANDOM = "random"
 HUMAN_SOURCE_MODEL = "model"
+#: The info key of a base env's absorbing state: ``info[INFO_ABSORBING]`` is ``True`` on a step
+#: after which the episode is stuck at one reward until its time limit (MA Highway's crash). The
+#: replay buffer stores it per transition; ``skip_absorbing_pairs`` reads it.
+INFO_ABSORBING = "absorbing"
 #: What stands in for the human once the access budget is spent: uniform random actions (the
 #: paper) or a behaviour-cloned model of the human.
 HUMAN_AFTER_BUDGET = ("random", "bc")
