@@ -326,3 +326,11 @@ for _scenario in ("Right", "Left", "Middle"):
             description=_HIGHWAY_TASKS[_scenario],
         )
     )
+
+# The team cooperation study's kitchen (paper, section "Team Cooperation Human Subject Study"):
+# a two-agent grid game of its own, not one of the eight PbRL domains, so not in DOMAINS.
+gym.register(
+    id="TeamKitchen-v0",
+    entry_point="sb3_teampref.envs.kitchen.env:TeamKitchenEnv",
+    max_episode_steps=200,
+)
