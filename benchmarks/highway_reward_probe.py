@@ -26,12 +26,18 @@ segments wholly in the crash state are kept, the segment length, and the query s
 * preference accuracy on 2 000 held-out pairs of segments whose true returns differ;
 * whether the goal class (+1) ranks above every other class.
 
+**RL-trained reward models** (``--models``): the same scores for the reward ensembles of
+finished runs (a grid cell's ``model.zip``, ``TeamPbrlSAC.load``), on the same held-out steps,
+labelled by the cell's path (``<env>/<condition>/<method>/seed_<k>`` of a grid spec folder).
+
 Usage::
 
     python benchmarks/highway_reward_probe.py                       # every candidate
     python benchmarks/highway_reward_probe.py --candidates table6 spread_equal
+    python benchmarks/highway_reward_probe.py --models runs/highway_learning_cpu/*/*/*/seed_*/model.zip \
+        --out benchmarks/results/highway_reward_probe_rl
 
-Writes ``benchmarks/results/highway_reward_probe.json`` and ``.png``.
+Writes ``benchmarks/results/highway_reward_probe.json`` and ``.png`` (``--out`` sets the stem).
 """
 
 from __future__ import annotations
@@ -260,6 +266,30 @@ def score(model, data: dict, segment_length: int, seed: int) -> dict:
     }
 
 
+def score_models(paths: list[Path], data: dict) -> dict[str, dict]:
+    """:func:`score` for the reward ensembles of finished runs, keyed by the run's cell path.
+
+    :param paths: ``TeamPbrlSAC`` zips; a path that is no file is an error, before any load.
+    """
+    from sb3_teampref import TeamPbrlSAC
+
+    missing = [str(p) for p in paths if not p.is_file()]
+    if missing:
+        raise SystemExit(f"--models: no such file: {missing}")
+    scored = {}
+    for path in paths:
+        model = TeamPbrlSAC.load(path, device="cpu")
+        name = "/".join(path.parent.parts[-4:])
+        scored[name] = {"model": str(path), **score(model.reward_model, data, model.segment_length, 0)}
+        means = scored[name]["class_means"]
+        print(
+            f"{name}: Spearman {scored[name]['spearman']:.2f}, Pearson {scored[name]['pearson']:.2f}, "
+            f"pref acc {scored[name]['preference_accuracy']:.2f}; order low->high {sorted(means, key=means.get)}",
+            flush=True,
+        )
+    return scored
+
+
 def plot(results: dict, path: Path) -> None:
     import matplotlib
 
@@ -300,6 +330,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="fit seeds (labels, sampler, init)")
     parser.add_argument("--cache", type=Path, default=Path("runs") / "highway_reward_probe")
     parser.add_argument("--out", type=Path, default=RESULTS / "highway_reward_probe")
+    parser.add_argument(
+        "--models", type=Path, nargs="+", help="score these runs' reward models (TeamPbrlSAC zips) instead of fitting"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.held_out_episodes < 1:
         parser.error(f"--episodes and --held-out-episodes must be >= 1, got {args.episodes} and {args.held_out_episodes}")
@@ -311,6 +344,9 @@ def main(argv: list[str] | None = None) -> None:
     shares = {eps: float(np.mean(d["rewards"] == -1)) for eps, d in data["train"].items()}
     print(f"data in {time.perf_counter() - t0:.0f} s; share of steps at -1 per level (random AI share): {shares}", flush=True)
     results = {"env": ENV_ID, "levels": LEVELS, "share_at_minus_one": shares, "seeds": args.seeds, "candidates": {}}
+    if args.models:
+        results["candidates"] = score_models(args.models, data)
+        args.candidates = []
     for name in args.candidates:
         candidate = CANDIDATES[name]
         runs = []
