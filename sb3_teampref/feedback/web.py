@@ -20,33 +20,27 @@ unanswered query. The session's segments are written (atomically) beside it as
 ``session_<run>_<session>.npz`` when the session starts, so that the journal's labels can be
 matched to their segments even if training itself dies mid-session (:func:`read_journal`).
 
-Security: the server binds ``127.0.0.1`` unless another ``host`` is given; every request must
-carry the run's random token (``?token=`` or an ``X-Token`` header) or gets 403; a label must
-be 0, 0.5, 1 or ``"skip"`` and name a query of the open session; request bodies are limited
-to :data:`MAX_BODY_BYTES`; the page is served with a content security policy that lets it load
+Security (:class:`~sb3_teampref.localweb.server.LocalServer`, shared with the study pages):
+the server binds ``127.0.0.1`` unless another ``host`` is given; every request must carry the
+run's random token (``?token=`` or an ``X-Token`` header) or gets 403; a label must be 0, 0.5,
+1 or ``"skip"`` and name a query of the open session; request bodies are limited to
+:data:`MAX_BODY_BYTES`; the page is served with a content security policy that lets it load
 nothing but its own frames and API; nothing else is served.
 """
 
 from __future__ import annotations
 
 import difflib
-import hmac
 import inspect
 import io
-import json
 import math
 import os
 import re
 import secrets
-import socket
 import threading
 import time
-import urllib.parse
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -55,22 +49,25 @@ import numpy as np
 from sb3_teampref.data.atomic import atomic_write
 from sb3_teampref.data.preferences import SegmentPairs
 from sb3_teampref.feedback.teachers import Teacher
+from sb3_teampref.localweb import journal
+from sb3_teampref.localweb.server import (
+    MAX_BODY_BYTES,
+    HttpError,
+    LocalServer,
+    RawReply,
+    Route,
+    check_host_port,
+    check_token,
+    page_template,
+)
 
 __all__ = ["JOURNAL_NAME", "MAX_BODY_BYTES", "WebTeacher", "read_journal"]
 
 #: The journal of answers in ``labels_dir``: one JSON object a line, fsynced line by line.
 JOURNAL_NAME = "answers.jsonl"
-#: Largest request body the server reads (a label is about 50 bytes).
-MAX_BODY_BYTES = 1024
 #: Tallest JPEG strip of one segment's frames (the format's limit is 65 535 pixels).
 _MAX_STRIP_HEIGHT = 65_000
-_TOKEN = re.compile(r"[A-Za-z0-9_-]{16,}")
-_FRAMES = re.compile(r"/frames/(\d+)/(\d+)/([01])\.jpg")
-_PATHS = {"/", "/api/state", "/api/label"}
-
-
-def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+_FRAMES = r"/frames/(\d+)/(\d+)/([01])\.jpg"
 
 
 def _parse_label(value: Any) -> float:
@@ -82,7 +79,7 @@ def _parse_label(value: Any) -> float:
             return float("nan")
         if value in (0, 0.5, 1):
             return float(value)
-    raise _HttpError(HTTPStatus.BAD_REQUEST, f'label must be 0 (left), 1 (right), 0.5 (equal) or "skip", got {value!r}')
+    raise HttpError(HTTPStatus.BAD_REQUEST, f'label must be 0 (left), 1 (right), 0.5 (equal) or "skip", got {value!r}')
 
 
 def _label_json(label: float) -> float | str:
@@ -100,26 +97,7 @@ def read_journal(path: str | Path) -> list[dict[str, Any]]:
     :param path: the journal, or the ``labels_dir`` that holds it.
     """
     path = Path(path)
-    if path.is_dir():
-        path = path / JOURNAL_NAME
-    records = []
-    lines = path.read_bytes().split(b"\n")
-    for number, line in enumerate(lines, 1):
-        if not line.strip():
-            continue
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            if number == len(lines):  # the torn tail of an interrupted write
-                break
-            raise ValueError(f"{path}: line {number} is not JSON") from None
-    return records
-
-
-class _HttpError(Exception):
-    def __init__(self, status: HTTPStatus, message: str):
-        super().__init__(message)
-        self.status, self.message = status, message
+    return journal.read_journal(path / JOURNAL_NAME if path.is_dir() else path)
 
 
 @dataclass
@@ -141,107 +119,6 @@ class _Session:
     def next_query(self) -> int | None:
         missing = np.flatnonzero(~self.answered)
         return int(missing[0]) if missing.size else None
-
-
-class _Server(ThreadingHTTPServer):
-    daemon_threads = True
-
-    def __init__(self, address: tuple[str, int], teacher: WebTeacher):
-        self.address_family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
-        self.teacher = teacher
-        super().__init__(address, _Handler)
-
-
-class _Handler(BaseHTTPRequestHandler):
-    server: _Server
-    server_version = "sb3-teampref-web"
-    sys_version = ""
-    timeout = 30  # seconds a client may take to send its request
-
-    def log_message(self, format: str, *args: Any) -> None:
-        return None  # the page polls: no log line per request
-
-    def do_GET(self) -> None:
-        self._dispatch()
-
-    def do_POST(self) -> None:
-        self._dispatch()
-
-    do_HEAD = do_PUT = do_DELETE = do_PATCH = do_OPTIONS = do_GET
-
-    def _dispatch(self) -> None:
-        teacher = self.server.teacher
-        url = urllib.parse.urlsplit(self.path)
-        given = urllib.parse.parse_qs(url.query).get("token", [])
-        token = self.headers.get("X-Token") or (given[0] if len(given) == 1 else "")
-        if not hmac.compare_digest(token.encode(), teacher.token.encode()):
-            self._send(HTTPStatus.FORBIDDEN, b"403 Forbidden: this page needs the token of its URL\n", "text/plain")
-            return
-        try:
-            frames = _FRAMES.fullmatch(url.path)
-            if self.command == "GET" and url.path == "/":
-                nonce = secrets.token_urlsafe(16)
-                csp = (
-                    f"default-src 'none'; script-src 'nonce-{nonce}'; style-src 'nonce-{nonce}'; img-src 'self'; "
-                    "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'"
-                )
-                self._send(HTTPStatus.OK, teacher._page(nonce), "text/html; charset=utf-8", {"Content-Security-Policy": csp})
-            elif self.command == "GET" and url.path == "/api/state":
-                self._send_json(HTTPStatus.OK, teacher._state())
-            elif self.command == "GET" and frames:
-                session, query, side = (int(g) for g in frames.groups())
-                self._send(
-                    HTTPStatus.OK, teacher._strip(session, query, side), "image/jpeg", {"Cache-Control": "private, max-age=86400"}
-                )
-            elif self.command == "POST" and url.path == "/api/label":
-                self._send_json(HTTPStatus.OK, teacher._answer(self._read_json()))
-            elif url.path in _PATHS or frames:
-                raise _HttpError(HTTPStatus.METHOD_NOT_ALLOWED, f"{self.command} is not allowed on {url.path}")
-            else:
-                raise _HttpError(HTTPStatus.NOT_FOUND, f"nothing is served at {url.path}")
-        except _HttpError as error:
-            self._send_json(error.status, {"error": error.message})
-
-    def _read_json(self) -> dict[str, Any]:
-        length = self.headers.get("Content-Length")
-        if length is None:
-            raise _HttpError(HTTPStatus.LENGTH_REQUIRED, "a label request needs a Content-Length")
-        if not length.isdigit():
-            raise _HttpError(HTTPStatus.BAD_REQUEST, f"bad Content-Length {length!r}")
-        if int(length) > MAX_BODY_BYTES:
-            self.close_connection = True  # the body is not read
-            raise _HttpError(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, f"a request body may hold at most {MAX_BODY_BYTES} bytes")
-        if not (self.headers.get("Content-Type") or "").startswith("application/json"):
-            self.close_connection = True
-            raise _HttpError(HTTPStatus.UNSUPPORTED_MEDIA_TYPE, "a label request is JSON (Content-Type: application/json)")
-        try:
-            body = json.loads(self.rfile.read(int(length)))
-        except (UnicodeDecodeError, json.JSONDecodeError):
-            raise _HttpError(HTTPStatus.BAD_REQUEST, "the request body is not JSON") from None
-        if not isinstance(body, dict) or set(body) != {"session", "query", "label"}:
-            raise _HttpError(
-                HTTPStatus.BAD_REQUEST, 'a label request is {"session": s, "query": i, "label": 0 | 0.5 | 1 | "skip"}'
-            )
-        return body
-
-    def _send_json(self, status: HTTPStatus, payload: dict[str, Any]) -> None:
-        self._send(status, json.dumps(payload, allow_nan=False).encode(), "application/json")
-
-    def _send(self, status: HTTPStatus, body: bytes, content_type: str, headers: dict[str, str] | None = None) -> None:
-        self.send_response(status)
-        extra = {"Cache-Control": "no-store", **(headers or {})}
-        for key, value in {
-            "Content-Type": content_type,
-            "Content-Length": str(len(body)),
-            "X-Content-Type-Options": "nosniff",
-            "Referrer-Policy": "no-referrer",
-            "X-Frame-Options": "DENY",
-            **extra,
-        }.items():
-            self.send_header(key, value)
-        self.end_headers()
-        if self.command != "HEAD":
-            self.wfile.write(body)
 
 
 class WebTeacher(Teacher):
@@ -279,13 +156,9 @@ class WebTeacher(Teacher):
         seed: int | None = None,
     ):
         super().__init__(seed)
-        if not isinstance(host, str) or not host:
-            raise ValueError(f"host must be a non-empty address such as '127.0.0.1', got {host!r}")
-        if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
-            raise ValueError(f"port must be an integer in [0, 65535] (0: a free port), got {port!r}")
-        if token is not None and not (isinstance(token, str) and _TOKEN.fullmatch(token)):
-            what = f"a {len(token)}-character string" if isinstance(token, str) else repr(token)
-            raise ValueError(f"token must be at least 16 URL-safe characters (letters, digits, '-', '_'), got {what}")
+        check_host_port(host, port)
+        if token is not None:
+            check_token(token)
         if timeout is not None and not (
             isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and math.isfinite(timeout) and timeout > 0
         ):
@@ -334,25 +207,24 @@ class WebTeacher(Teacher):
         self.run_id = secrets.token_hex(4)
         self.port: int | None = None
         self._cond = threading.Condition()
-        self._server: _Server | None = None
-        self._thread: threading.Thread | None = None
+        self._server: LocalServer | None = None
         self._session: _Session | None = None
         self._replay: Any = None
-        self._journal: Any = None
-        self._page_template: str | None = None
+        self._journal: journal.Journal | None = None
 
     # ------------------------------------------------------------------ server
     def start(self) -> str:
         """Start the server (once) and print where to label; return :attr:`url`."""
         if self._server is not None:
             return self.url
-        try:
-            server = _Server((self.host, self.requested_port), self)
-        except OSError as error:
-            raise OSError(f"WebTeacher cannot listen on {self.host}:{self.requested_port}: {error}") from error
-        self._server, self.port = server, int(server.server_address[1])
-        self._thread = threading.Thread(target=server.serve_forever, name=f"WebTeacher:{self.port}", daemon=True)
-        self._thread.start()
+        routes = [
+            Route("GET", "/api/state", lambda match, body: self._state()),
+            Route("GET", _FRAMES, self._frames),
+            Route("POST", "/api/label", lambda match, body: self._answer(body)),
+        ]
+        server = LocalServer("WebTeacher", self.host, self.requested_port, self.token, self._page, routes)
+        server.start()
+        self._server, self.port = server, server.port
         print(f"Label at {self.url}", flush=True)
         return self.url
 
@@ -361,8 +233,7 @@ class WebTeacher(Teacher):
         """The labelling page, token included: ``http://127.0.0.1:PORT/?token=...``."""
         if self._server is None:
             self.start()
-        host = f"[{self.host}]" if ":" in self.host else self.host
-        return f"http://{host}:{self.port}/?token={self.token}"
+        return self._server.url
 
     def close(self) -> None:
         """Stop the server, close the journal and the render env; a later session starts them again."""
@@ -371,14 +242,12 @@ class WebTeacher(Teacher):
                 self._session.closed = True
             self._cond.notify_all()
         if self._server is not None:
-            self._server.shutdown()
-            self._server.server_close()
-            self._thread.join(timeout=5)
+            self._server.close()
         if self._journal is not None:
             self._journal.close()
         if self._replay is not None:
             self._replay.env.close()
-        self._server = self._thread = self._journal = self._replay = None
+        self._server = self._journal = self._replay = None
 
     def __enter__(self) -> WebTeacher:
         return self
@@ -388,7 +257,7 @@ class WebTeacher(Teacher):
 
     def __getstate__(self) -> dict[str, Any]:
         # Saved with the model: the settings and the count, not the server, the journal or the env.
-        runtime = ("token", "run_id", "port", "_cond", "_server", "_thread", "_session", "_replay", "_journal", "_page_template")
+        runtime = ("token", "run_id", "port", "_cond", "_server", "_session", "_replay", "_journal")
         return {key: value for key, value in self.__dict__.items() if key not in runtime}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -502,26 +371,11 @@ class WebTeacher(Teacher):
     def _log(self, record: dict[str, Any]) -> None:
         """Append one record to the journal and fsync it (called with the lock held)."""
         if self._journal is None:
-            self.labels_dir.mkdir(parents=True, exist_ok=True)
-            path = self.labels_dir / JOURNAL_NAME
-            new = not path.exists()
-            self._journal = open(path, "ab")  # kept open for the run; close() closes it
-            if new:  # the new file's name is durable too
-                folder = os.open(self.labels_dir, os.O_RDONLY)
-                try:
-                    os.fsync(folder)
-                finally:
-                    os.close(folder)
-        line = json.dumps({**record, "time": _now()}, allow_nan=False) + "\n"
-        self._journal.write(line.encode())
-        self._journal.flush()
-        os.fsync(self._journal.fileno())
+            self._journal = journal.Journal(self.labels_dir / JOURNAL_NAME)  # kept open for the run
+        self._journal.append(record)
 
     # ------------------------------------------------------------------ what the server asks
-    def _page(self, nonce: str) -> bytes:
-        if self._page_template is None:
-            self._page_template = resources.files("sb3_teampref.feedback").joinpath("static/label.html").read_text("utf-8")
-        return self._page_template.replace("__NONCE__", nonce).encode()
+    _page = staticmethod(page_template("sb3_teampref.feedback", "static/label.html"))
 
     def _state(self) -> dict[str, Any]:
         from sb3_teampref.envs.registry import DOMAINS
@@ -554,28 +408,36 @@ class WebTeacher(Teacher):
                 "seconds_left": left,
             }
 
+    def _frames(self, match: re.Match[str], body: None) -> RawReply:
+        session, query, side = (int(g) for g in match.groups())
+        return RawReply(self._strip(session, query, side), "image/jpeg", {"Cache-Control": "private, max-age=86400"})
+
     def _strip(self, session_index: int, query: int, side: int) -> bytes:
         with self._cond:
             session = self._session
             if session is None or session.index != session_index or query >= len(session.strips):
-                raise _HttpError(HTTPStatus.NOT_FOUND, f"no frames for query {query} of session {session_index}")
+                raise HttpError(HTTPStatus.NOT_FOUND, f"no frames for query {query} of session {session_index}")
             return session.strips[query][side]
 
     def _answer(self, body: dict[str, Any]) -> dict[str, Any]:
+        if set(body) != {"session", "query", "label"}:
+            raise HttpError(
+                HTTPStatus.BAD_REQUEST, 'a label request is {"session": s, "query": i, "label": 0 | 0.5 | 1 | "skip"}'
+            )
         session_index, query = body["session"], body["query"]
         label = _parse_label(body["label"])
         for name, value in (("session", session_index), ("query", query)):
             if not isinstance(value, int) or isinstance(value, bool):
-                raise _HttpError(HTTPStatus.BAD_REQUEST, f"{name} must be an integer, got {value!r}")
+                raise HttpError(HTTPStatus.BAD_REQUEST, f"{name} must be an integer, got {value!r}")
         with self._cond:
             session = self._session
             if session is None or session.index != session_index:
                 current = None if session is None else session.index
-                raise _HttpError(HTTPStatus.CONFLICT, f"session {session_index} is not the current session ({current})")
+                raise HttpError(HTTPStatus.CONFLICT, f"session {session_index} is not the current session ({current})")
             if session.closed:
-                raise _HttpError(HTTPStatus.CONFLICT, f"session {session_index} is closed")
+                raise HttpError(HTTPStatus.CONFLICT, f"session {session_index} is closed")
             if not 0 <= query < len(session.strips):
-                raise _HttpError(
+                raise HttpError(
                     HTTPStatus.BAD_REQUEST,
                     f"query {query} is not a shown query of session {session_index} (0 to {len(session.strips) - 1})",
                 )
@@ -583,7 +445,7 @@ class WebTeacher(Teacher):
                 given = float(session.labels[query])
                 if given == label or (math.isnan(given) and math.isnan(label)):
                     return self._state()  # the same answer again (e.g. a retry): nothing to do
-                raise _HttpError(HTTPStatus.CONFLICT, f"query {query} of session {session_index} is already answered")
+                raise HttpError(HTTPStatus.CONFLICT, f"query {query} of session {session_index} is already answered")
             self._log(
                 {"event": "label", "run": self.run_id, "session": session_index, "query": query, "label": _label_json(label)}
             )
