@@ -52,12 +52,13 @@ PLOT_SCRIPTS = ("plot_train", "plot_from_file", "all_plots")  # need the [plots]
 DEFAULT_ALGO = "team_pbrl_sac"
 USAGE = "\n".join(
     [
-        f"usage: sb3-teampref {{{','.join(['experiment', 'plot_runs', *SCRIPTS])}}} ...",
+        f"usage: sb3-teampref {{{','.join(['experiment', 'study', 'plot_runs', *SCRIPTS])}}} ...",
         "",
         *(
             f"  {usage:38s}{text}"
             for usage, text in [
                 ("experiment {run,status,report} SPEC", "the paper's experiment grids (sb3-teampref experiment --help)"),
+                ("study {run,report} STUDY", "the team cooperation study in the browser (sb3-teampref study --help)"),
                 ("plot_runs -f logs --env ENV -o PNG", "zoo runs' curves, a line per condition and method"),
                 *((name, f"rl_zoo3's {module}, with TeamPbrlSAC registered") for name, (module, _) in SCRIPTS.items()),
             ]
@@ -205,6 +206,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         from sb3_teampref.experiments.cli import main as experiment_main
 
         experiment_main(argv[1:])
+        return
+    if argv and argv[0] == "study":
+        from sb3_teampref.study.cli import main as study_main
+
+        study_main(argv[1:])
         return
     if argv and argv[0] in ("-h", "--help"):
         print(USAGE)

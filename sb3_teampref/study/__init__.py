@@ -1,0 +1,42 @@
+"""The paper's team cooperation human-subject study, runnable in the browser.
+
+A study is a protocol (:mod:`~sb3_teampref.study.protocol`, ``zoo_configs/studies/*.yml``),
+enrolled participants with their own token and folder (:mod:`~sb3_teampref.study.participants`),
+each one's session through the six pages of the appendix (:mod:`~sb3_teampref.study.session`,
+its games in :mod:`~sb3_teampref.study.game`, its demo replays in :mod:`~sb3_teampref.study.demos`,
+its questionnaire in :mod:`~sb3_teampref.study.questionnaire`) served on a local page
+(:mod:`~sb3_teampref.study.server`), and the analysis of the journals
+(:mod:`~sb3_teampref.study.metrics`, :mod:`~sb3_teampref.study.report`). The command line is
+``sb3-teampref study run STUDY --participant P01`` and ``sb3-teampref study report STUDY``
+(:mod:`~sb3_teampref.study.cli`).
+"""
+
+from sb3_teampref.study.metrics import TIME_METRICS, GameMetrics, participant_metrics, questionnaire_answers
+from sb3_teampref.study.participants import Participant, ParticipantError, enroll, enrolled
+from sb3_teampref.study.protocol import ProtocolError, StudyProtocol, load_protocol, shipped_protocols
+from sb3_teampref.study.questionnaire import Question, paper_questionnaire
+from sb3_teampref.study.report import paired_tests, study_report
+from sb3_teampref.study.server import StudyServer
+from sb3_teampref.study.session import PAGES, StudySession
+
+__all__ = [
+    "PAGES",
+    "TIME_METRICS",
+    "GameMetrics",
+    "Participant",
+    "ParticipantError",
+    "ProtocolError",
+    "Question",
+    "StudyProtocol",
+    "StudyServer",
+    "StudySession",
+    "enroll",
+    "enrolled",
+    "load_protocol",
+    "paired_tests",
+    "paper_questionnaire",
+    "participant_metrics",
+    "questionnaire_answers",
+    "shipped_protocols",
+    "study_report",
+]

@@ -1,0 +1,125 @@
+"""``sb3-teampref study {run,report} STUDY``: a participant's session, and the study's report.
+
+::
+
+    sb3-teampref study run team_cooperation --participant P01       # prints the page's URL, waits
+    sb3-teampref study run my_study.yml --participant P02 --root /data/studies
+    sb3-teampref study report team_cooperation                       # <root>/team_cooperation/report/
+
+``STUDY`` is a protocol file or the name of a shipped one (``zoo_configs/studies/``).
+``--root`` (default ``runs/studies``) holds one folder per study, one per participant in it.
+``run`` checks the protocol, enrols the participant (a new folder: an id already used is
+refused and its folder kept as it is), serves their page on ``127.0.0.1`` and returns when
+they reach the end page, or at Ctrl-C (what they did so far is in the journal). Bad values are
+refused with a message naming them, before any server starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import sys
+import webbrowser
+from collections.abc import Sequence
+from pathlib import Path
+
+from sb3_teampref.study.participants import ParticipantError, enroll
+from sb3_teampref.study.protocol import ProtocolError, load_protocol
+
+__all__ = ["DEFAULT_ROOT", "main"]
+
+#: Where studies' folders go unless ``--root`` says otherwise.
+DEFAULT_ROOT = Path("runs") / "studies"
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port in [0, 65535] (0: a free one), got {text!r}")
+    return value
+
+
+def _check_free(host: str, port: int) -> None:
+    """Bind and release ``host:port`` once, so that a taken port fails before enrolment."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        probe.bind((host, port))
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sb3-teampref study", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="one participant's session in the browser", description="one participant's session")
+    report = sub.add_parser("report", help="the study's metrics, tests, questionnaire table and figures")
+    for p in (run, report):
+        p.add_argument("study", help="a protocol file or a shipped protocol's name (team_cooperation)")
+        p.add_argument("--root", type=Path, default=DEFAULT_ROOT, help=f"folder of the studies' folders (default {DEFAULT_ROOT})")
+    run.add_argument("--participant", required=True, help="a new participant id, e.g. P01")
+    run.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    run.add_argument("--port", type=_port, default=0, help="TCP port (default 0: a free one)")
+    run.add_argument("--open", action="store_true", help="open the page in this machine's browser")
+    report.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Run ``study run`` or ``study report``.
+
+    :param argv: the arguments after ``study``; default ``sys.argv[2:]``.
+    """
+    args = _parser().parse_args(sys.argv[2:] if argv is None else argv)
+    try:
+        protocol = load_protocol(args.study)
+    except ProtocolError as error:
+        raise SystemExit(f"sb3-teampref study: {error}") from None
+    if args.command == "report":
+        from sb3_teampref.study.report import study_report
+
+        try:
+            report = study_report(protocol, args.root / protocol.name, figures=not args.no_figures)
+        except FileNotFoundError as error:
+            raise SystemExit(f"sb3-teampref study report: {error}") from None
+        print(f"Report of {len(report['participants'])} participants: {args.root / protocol.name / 'report' / 'report.md'}")
+        return
+
+    from sb3_teampref.localweb.server import check_host_port
+    from sb3_teampref.study.server import StudyServer
+
+    try:
+        check_host_port(args.host, args.port)
+    except ValueError as error:
+        raise SystemExit(f"sb3-teampref study run: {error}") from None
+    try:
+        _check_free(args.host, args.port)  # before a folder is made for the participant
+    except OSError as error:
+        raise SystemExit(f"sb3-teampref study run: cannot listen on {args.host}:{args.port}: {error}") from None
+    try:
+        participant = enroll(protocol, args.participant, args.root)
+    except ParticipantError as error:
+        raise SystemExit(f"sb3-teampref study run: {error}") from None
+    server = StudyServer(protocol, participant, args.host, args.port)
+    try:
+        url = server.start()
+    except OSError as error:
+        server.close()
+        if not participant.journal.stat().st_size if participant.journal.exists() else True:
+            pass
+        raise SystemExit(f"sb3-teampref study run: {error}") from None
+    try:
+        print(f"Participant {participant.id} ({' then '.join(participant.order)}): open {url}", flush=True)
+        print(f"Their journal: {participant.journal}", flush=True)
+        if args.open:
+            webbrowser.open(url)
+        while not server.wait(1.0):
+            pass
+        print(f"Participant {participant.id} finished the study.", flush=True)
+    except KeyboardInterrupt:
+        print(f"\nStopped; participant {participant.id}'s journal keeps what they did.", flush=True)
+    finally:
+        server.close()
