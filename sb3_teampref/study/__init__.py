@@ -6,7 +6,8 @@ each one's session through the six pages of the appendix (:mod:`~sb3_teampref.st
 its games in :mod:`~sb3_teampref.study.game`, its demo replays in :mod:`~sb3_teampref.study.demos`,
 its questionnaire in :mod:`~sb3_teampref.study.questionnaire`) served on a local page
 (:mod:`~sb3_teampref.study.server`), and the analysis of the journals
-(:mod:`~sb3_teampref.study.metrics`, :mod:`~sb3_teampref.study.report`). The command line is
+(:mod:`~sb3_teampref.study.metrics`, :mod:`~sb3_teampref.study.report`); scripted participants
+for a dry run (:mod:`~sb3_teampref.study.simulate`). The command line is
 ``sb3-teampref study run STUDY --participant P01`` and ``sb3-teampref study report STUDY``
 (:mod:`~sb3_teampref.study.cli`).
 """
@@ -18,6 +19,7 @@ from sb3_teampref.study.questionnaire import Question, paper_questionnaire
 from sb3_teampref.study.report import paired_tests, study_report
 from sb3_teampref.study.server import StudyServer
 from sb3_teampref.study.session import PAGES, StudySession
+from sb3_teampref.study.simulate import SimulatedParticipant, simulate_study
 
 __all__ = [
     "PAGES",
@@ -27,6 +29,7 @@ __all__ = [
     "ParticipantError",
     "ProtocolError",
     "Question",
+    "SimulatedParticipant",
     "StudyProtocol",
     "StudyServer",
     "StudySession",
@@ -38,5 +41,6 @@ __all__ = [
     "participant_metrics",
     "questionnaire_answers",
     "shipped_protocols",
+    "simulate_study",
     "study_report",
 ]

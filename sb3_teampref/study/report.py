@@ -103,7 +103,7 @@ def _fmt(value: Any) -> str:
     if value is None:
         return "-"
     if isinstance(value, float):
-        return f"{value:.3g}" if abs(value) < 1e-3 and value else f"{value:.2f}"
+        return f"{value:.2g}" if abs(value) < 0.01 and value else f"{value:.2f}"
     return str(value)
 
 
