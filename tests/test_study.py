@@ -477,3 +477,16 @@ def test_the_notebook_draws_the_report_from_the_shipped_example(monkeypatch):
         "Frustration - Adaptive case",
     ):
         assert text in html, text
+
+
+def test_the_guide_page_shows_each_of_the_six_pages_and_is_in_the_toctree():
+    docs = Path(__file__).parents[1] / "docs"
+    page = (docs / "guide" / "team_study.md").read_text()
+    shots = sorted((docs / "_static" / "study").glob("*.png"))
+    assert {int(p.name[0]) for p in shots} == {1, 2, 3, 4, 5, 6}, shots
+    for shot in shots:
+        assert f"../_static/study/{shot.name}" in page, shot.name
+        assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size < 200_000
+    assert "Consent and ethics approval are the study owner's" in page
+    assert "guide/team_study" in (docs / "index.md").read_text()
+    assert "study" in (docs / "api" / "index.md").read_text().split("```{toctree}")[1]
