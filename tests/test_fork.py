@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import TINY_GRID_PARAMS
 from test_experiments import tiny_spec
 
 from sb3_teampref.experiments import fork as fork_module
@@ -16,6 +17,13 @@ from sb3_teampref.experiments.spec import Cell, ExperimentSpecError, load_spec
 _TIMINGS = ("train_seconds", "wall_seconds")
 HALF = {"name": "partial_access", "access_budget": 0.5}
 HALF_BC = {"name": "partial_access_bc", "access_budget": 0.5, "human_after_budget": "bc"}
+#: The equality tests' cells: 500 steps, evaluations at 200, 400 and 500, sessions at 200, 300
+#: and 400; small networks and few reward-model epochs, as the fork's exactness does not depend
+#: on their size.
+EQUALITY = dict(
+    n_timesteps=500,
+    params={**TINY_GRID_PARAMS, "reward_epochs": 5, "policy_kwargs": "dict(net_arch=[32, 32])"},
+)
 
 
 def _grid(tmp_path, env_id, conditions, fork, **overrides):
@@ -46,7 +54,7 @@ def _assert_same_cell(a, b):
 def _run_both(tmp_path, env_id, conditions):
     outs = {}
     for fork in (False, True):
-        spec, out = _grid(tmp_path, env_id, conditions, fork)
+        spec, out = _grid(tmp_path, env_id, conditions, fork, **EQUALITY)
         if fork:  # the runner: the partial cells start after the specified one, and fork from it
             outcomes = run_experiment(spec, out, workers=1, progress_bar=False)
         else:  # in this process, to save the workers' start-up
@@ -70,20 +78,23 @@ def _run_both(tmp_path, env_id, conditions):
 
 
 def test_forked_cells_equal_unforked_ones_on_mujoco(tmp_path):
-    """MAHalfCheetah-v0, 600 steps: forks mid-episode at step 300 (after the first session, with
-    a behaviour-cloned human fitted at step 200 and at the budget) and at step 150 (PEBBLE's
-    pre-training: the state-entropy reward's running statistics travel with the snapshot)."""
+    """MAHalfCheetah-v0, 500 steps: forks mid-episode at step 250 (between the sessions at 200 and
+    300, with a behaviour-cloned human fitted at step 200 and at the budget) and at step 125
+    (PEBBLE's pre-training: the state-entropy reward's running statistics travel with the
+    snapshot). Two conditions sharing one snapshot: the Highway test."""
     early = {"name": "early_access", "access_budget": 0.25}
-    _, forked = _run_both(tmp_path, "MAHalfCheetah-v0", ["specified", HALF, HALF_BC, early])
+    _, forked = _run_both(tmp_path, "MAHalfCheetah-v0", ["specified", HALF_BC, early])
     snapshots = sorted(p.name for p in (forked / FORK_DIR / "MAHalfCheetah-v0" / "pebble" / "seed_0").iterdir())
-    assert snapshots == ["step_150", "step_300"]  # one per budget step, shared by both conditions at 0.5
+    assert snapshots == ["step_125", "step_250"]  # one per budget step
 
 
 def test_forked_cells_equal_unforked_ones_on_highway(tmp_path):
-    """MAHighwayRight-v0: short episodes, so the fork carries finished training episodes too."""
+    """MAHighwayRight-v0: short episodes, so the fork carries finished training episodes too; both
+    conditions at 0.5 fork from one snapshot."""
     spec, forked = _run_both(tmp_path, "MAHighwayRight-v0", ["specified", HALF, HALF_BC])
     evaluations = json.loads((forked / spec.cells()[1].key / CELL_FILES["evaluations"]).read_text())
     assert any(row["training_episodes"] for row in evaluations)
+    assert [p.name for p in (forked / FORK_DIR / "MAHighwayRight-v0" / "pebble" / "seed_0").iterdir()] == ["step_250"]
 
 
 def test_fork_spec_option_and_which_cells_fork(tmp_path):

@@ -114,7 +114,7 @@ def test_plain_import_keeps_rl_zoo3_and_its_patches_out():
 
 # ---------------------------------------------------------------------- CLI over rl_zoo3
 def test_cli_train_enjoy_and_load_on_mujoco(tmp_path):
-    flags = "--env MAHalfCheetah-v0 -n 300 -f logs --seed 3 --eval-freq 150 --eval-episodes 2"
+    flags = "--env MAHalfCheetah-v0 -n 300 -f logs --seed 3 --eval-freq 150 --eval-episodes 1"
     team = "--env-kwargs human_policies:'flexible' access_budget:0.5"
     out = cli("train", *flags.split(), *team.split(), "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
     run = tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_1"
@@ -163,7 +163,7 @@ def test_cli_enjoy_without_any_model_says_so_in_one_line(tmp_path):
 
 def test_plot_runs_draws_a_line_per_condition(tmp_path, monkeypatch):
     """Two real zoo runs of different conditions: two curves (all_plots would average them into one)."""
-    flags = "--env MAHalfCheetah-v0 -n 600 -f logs --seed 1 --eval-freq 300 --eval-episodes 1"
+    flags = "--env MAHalfCheetah-v0 -n 200 -f logs --seed 1 --eval-freq 100 --eval-episodes 1"
     cli("train", *flags.split(), "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
     cli("train", *flags.split(), "--env-kwargs", "access_budget:0.0", "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
     (tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_3").mkdir()  # no evaluations: left out
@@ -177,8 +177,8 @@ def test_plot_runs_draws_a_line_per_condition(tmp_path, monkeypatch):
         ("no_access", "pebble"): [str(root / "MAHalfCheetah-v0_2")],
         ("specified", "pebble"): [str(root / "MAHalfCheetah-v0_1")],
     }
-    assert runs.timestep.tolist() == [300, 600, 300, 600] and runs.seed.tolist() == [1, 1, 1, 1]
-    assert "pebble, no_access: 1 run(s), step 600" in out.stdout and "pebble, specified: 1 run(s), step 600" in out.stdout
+    assert runs.timestep.tolist() == [100, 200, 100, 200] and runs.seed.tolist() == [1, 1, 1, 1]
+    assert "pebble, no_access: 1 run(s), step 200" in out.stdout and "pebble, specified: 1 run(s), step 200" in out.stdout
 
     monkeypatch.chdir(tmp_path)  # in this process: the CLI's dispatch is tested above
     with pytest.raises(SystemExit, match=r"no MAHopper-v0 run under logs has an evaluations\.npz"):
