@@ -156,6 +156,7 @@ def main() -> None:
 
     import torch as th
 
+    commit = _git_commit()  # before training: the code that trains
     runs = {}
     for env_id in args.envs:
         runs[env_id] = fingerprint(env_id, args.steps)
@@ -165,7 +166,7 @@ def main() -> None:
         "schedule": SCHEDULE,
         "seed": 0,
         "torch_threads": 1,
-        "git_commit": _git_commit(),
+        "git_commit": commit,
         "torch": th.__version__,
         "numpy": np.__version__,
         "python": platform.python_version(),
