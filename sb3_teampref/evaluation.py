@@ -9,17 +9,13 @@ Two reference AI agents, both teamed with the domain's default human under full 
   ``human_policies``) has no such expert.
 
 Where the env reports ``info["is_success"]`` (MA Highway), the band also gives each team's
-success rate.
-
-Usage::
-
-    python -m sb3_teampref.evaluation --env MAHalfCheetah-v0 --episodes 5
+success rate: ``python -m sb3_teampref.evaluation --env MAHalfCheetah-v0 --episodes 5`` prints it
+(:mod:`sb3_teampref.cli.evaluation`).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
+import runpy
 from collections.abc import Callable
 
 import gymnasium as gym
@@ -83,14 +79,7 @@ def team_sanity_band(env_id: str, n_episodes: int = 5, seed: int = 100) -> dict[
     return band
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="MAHalfCheetah-v0")
-    parser.add_argument("--episodes", type=int, default=5)
-    parser.add_argument("--seed", type=int, default=100)
-    args = parser.parse_args(argv)
-    print(json.dumps(team_sanity_band(args.env, args.episodes, args.seed), indent=2))
-
-
 if __name__ == "__main__":
-    main()
+    # ``python -m sb3_teampref.evaluation``: the command line lives in the CLI layer, run by name
+    # so that this library module never imports it (setup.cfg's import contract).
+    runpy.run_module("sb3_teampref.cli.evaluation", run_name="__main__", alter_sys=True)

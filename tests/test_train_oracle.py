@@ -8,8 +8,9 @@ import pytest
 
 import sb3_teampref  # noqa: F401  (registers the base envs)
 from sb3_teampref import FastSAC
+from sb3_teampref.cli.train_oracle import main
 from sb3_teampref.humans.drivers import ScriptedTeamDriver
-from sb3_teampref.humans.train_oracle import add_demonstrations, main
+from sb3_teampref.humans.train_oracle import add_demonstrations
 
 RIGHT = "sb3_teampref/HighwayOvertakeRight-v0"
 

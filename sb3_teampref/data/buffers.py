@@ -10,8 +10,9 @@ reward column ``rewards`` only ever holds the learned reward ``r_hat(s, a_joint)
 * :meth:`relabel` rewrites every valid transition, including the wrapped part of a full ring
   buffer (B-Pref's relabeling only covers ``[0, pos)``).
 
-What SAC's reward is comes from one object, the buffer's
-:class:`~sb3_teampref.rewards.reward_source.RewardSource` (``reward_source``): it gives the
+What SAC's reward is comes from one object, the buffer's ``reward_source``, a
+:class:`~sb3_teampref.rewards.reward_source.RewardSource` (any object of
+:class:`~sb3_teampref.common.reward_protocol.RewardSourceProtocol`): it gives the
 learned reward (and the ensemble's std, kept in ``reward_stds`` for RUNE) of new transitions,
 and turns stored rewards into sampled ones: the k-NN state entropy during PEBBLE's
 pre-training, ``r_hat`` after it, ``r_hat + beta_t * std`` with RUNE's bonus. Without a source
@@ -32,9 +33,9 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_teampref.common.reward_protocol import RewardFn, RewardSourceProtocol, split_mean_std
+from sb3_teampref.common.team import HUMAN_SOURCE_ORACLE, INFO_ABSORBING, ActionSplit
 from sb3_teampref.data.preferences import SegmentPairs
-from sb3_teampref.envs.team_env import INFO_ABSORBING, ActionSplit
-from sb3_teampref.rewards.reward_source import RewardFn, RewardSource, split_mean_std
 
 __all__ = ["RewardFn", "TeamReplayBuffer"]
 
@@ -80,7 +81,7 @@ class TeamReplayBuffer(ReplayBuffer):
         #: Whether the env was in an absorbing state after the step (``info["absorbing"]``).
         self.absorbing = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
         #: What SAC's reward is (set by the reward-model callback); ``None``: zeros.
-        self.reward_source: RewardSource | None = None
+        self.reward_source: RewardSourceProtocol | None = None
         #: ``info["render_state"]`` of every step, once the env records it (a web teacher asks
         #: for it; :mod:`sb3_teampref.envs.replay`): float64 ``(buffer_size, n_envs, k)``, NaN
         #: where nothing was recorded; ``None`` until the first recorded step.
@@ -100,7 +101,7 @@ class TeamReplayBuffer(ReplayBuffer):
         human = np.stack([np.asarray(info["human_action"], dtype=np.float32) for info in infos])
         self.human_actions[pos] = human
         self.true_rewards[pos] = np.asarray(reward, dtype=np.float32)
-        self.human_from_oracle[pos] = [info.get("human_source") == "oracle" for info in infos]
+        self.human_from_oracle[pos] = [info.get("human_source") == HUMAN_SOURCE_ORACLE for info in infos]
         self.absorbing[pos] = [bool(info.get(INFO_ABSORBING, False)) for info in infos]
         if "render_state" in infos[0]:
             scenes = np.stack([np.asarray(info["render_state"], dtype=np.float64) for info in infos])

@@ -29,6 +29,9 @@ Speed: the vehicles, roads and dynamics are highway-env's own (``Vehicle`` for t
 computed with numpy instead of highway-env's pandas ``KinematicObservation`` (same features,
 same normalisation, checked by the tests), traffic collision checks are limited to the two
 cars (as ``highway-fast-v0``), and traffic that falls far behind both cars is removed.
+
+The road and observation layout (``LANE_WIDTH``, ``FEATURES``, ``HUMAN_VIEW``, ...) is defined in
+:mod:`sb3_teampref.common.highway_layout`, which the scripted drivers read too, and exported here.
 """
 
 from __future__ import annotations
@@ -42,12 +45,25 @@ from highway_env import utils
 from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import ObservationType
 from highway_env.envs.highway_env import HighwayEnv
-from highway_env.road.lane import AbstractLane, StraightLane
+from highway_env.road.lane import StraightLane
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from sb3_teampref.envs.team_env import INFO_ABSORBING
+from sb3_teampref.common.highway_layout import (
+    AI_VIEW,
+    FEATURE_RANGES,
+    FEATURES,
+    HUMAN_VIEW,
+    LANE_WIDTH,
+    LANES,
+    OBS_SIZE,
+    PARTNER,
+    STEERING_RANGE,
+    VEHICLES_OBSERVED,
+    VIEW_SIZE,
+)
+from sb3_teampref.common.team import INFO_ABSORBING
 
 __all__ = [
     "AI_VIEW",
@@ -59,6 +75,7 @@ __all__ = [
     "SCENARIOS",
     "STEERING_RANGE",
     "VEHICLES_OBSERVED",
+    "VIEW_SIZE",
     "OvertakeScenario",
     "StraightRoad",
     "TeamHighwayEnv",
@@ -66,29 +83,6 @@ __all__ = [
     "overtake_reward",
 ]
 
-LANE_WIDTH = AbstractLane.DEFAULT_WIDTH  # 4 m; lane i is centred at y = 4 i
-LANES = 3
-#: Kinematics features per observed vehicle (highway-env names).
-FEATURES = ("presence", "x", "y", "vx", "vy", "cos_h", "sin_h")
-#: Vehicles in each car's view: the car itself and its 4 nearest neighbours.
-VEHICLES_OBSERVED = 5
-#: highway-env's default Kinematics normalisation on a straight 3-lane road, to [-1, 1].
-FEATURE_RANGES = {
-    "x": (-5.0 * Vehicle.MAX_SPEED, 5.0 * Vehicle.MAX_SPEED),
-    "y": (-LANE_WIDTH * LANES, LANE_WIDTH * LANES),
-    "vx": (-2.0 * Vehicle.MAX_SPEED, 2.0 * Vehicle.MAX_SPEED),
-    "vy": (-2.0 * Vehicle.MAX_SPEED, 2.0 * Vehicle.MAX_SPEED),
-}
-VIEW_SIZE = VEHICLES_OBSERVED * len(FEATURES)
-#: Observation layout: the AI car's Kinematics view, the human car's, then the human car
-#: relative to the AI car (x, y, vx, vy, normalised like the views).
-AI_VIEW, HUMAN_VIEW, PARTNER = slice(0, VIEW_SIZE), slice(VIEW_SIZE, 2 * VIEW_SIZE), slice(2 * VIEW_SIZE, 2 * VIEW_SIZE + 4)
-OBS_SIZE = 2 * VIEW_SIZE + 4
-#: Steering range of both cars [rad]: ±10°, where highway-env's ``ContinuousAction`` default is
-#: ±45°. At 22 m/s a 45° wheel angle turns the car by about 45° in one 0.2 s step, so any
-#: exploration noise on the steering sends the cars off the road within a step or two; ±10°
-#: still lets a car change lanes in about a second (see TeamHighwayEnv's docstring).
-STEERING_RANGE = (-np.pi / 18, np.pi / 18)
 #: highway-env's perception distance (``AbstractEnv.PERCEPTION_DISTANCE``).
 PERCEPTION_DISTANCE = 5.0 * Vehicle.MAX_SPEED
 

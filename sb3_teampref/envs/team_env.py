@@ -21,19 +21,23 @@ Two dimensions of the paper are settings of this wrapper:
   says which acted: ``"oracle"``, ``"random"`` or ``"model"``. The budget is turned into a step
   count by :meth:`TeamEnv.set_access_schedule`, which ``TeamPbrlSAC.learn()`` calls with the
   global timestep of each sub-env, so the switch is exact to the step for any ``n_envs``.
+
+:class:`ActionSplit` and the info keys (``HUMAN_SOURCE_*``, ``INFO_ABSORBING``) are defined in
+:mod:`sb3_teampref.common.team`, below every other folder, so that the replay buffer reads them
+without importing the env; this module exports them as before.
 """
 
 from __future__ import annotations
 
 import difflib
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, Protocol, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sb3_teampref.common.team import HUMAN_SOURCE_MODEL, HUMAN_SOURCE_ORACLE, HUMAN_SOURCE_RANDOM, INFO_ABSORBING, ActionSplit
 from sb3_teampref.envs.replay import SceneReplay, make_scene_replay
 from sb3_teampref.humans.policies import HumanPolicy, HumanPolicySpec, make_human_policy
 
@@ -50,13 +54,6 @@ __all__ = [
     "check_human_after_budget",
 ]
 
-HUMAN_SOURCE_ORACLE = "oracle"
-HUMAN_SOURCE_RANDOM = "random"
-HUMAN_SOURCE_MODEL = "model"
-#: The info key of a base env's absorbing state: ``info[INFO_ABSORBING]`` is ``True`` on a step
-#: after which the episode is stuck at one reward until its time limit (MA Highway's crash). The
-#: replay buffer stores it per transition; ``skip_absorbing_pairs`` reads it.
-INFO_ABSORBING = "absorbing"
 #: What stands in for the human once the access budget is spent: uniform random actions (the
 #: paper) or a behaviour-cloned model of the human.
 HUMAN_AFTER_BUDGET = ("random", "bc")
@@ -68,53 +65,6 @@ class HumanActionModel(Protocol):
     def predict(self, obs: np.ndarray) -> np.ndarray:
         """The human's action for one observation."""
         ...
-
-
-@dataclass(frozen=True)
-class ActionSplit:
-    """Which joint-action dimensions belong to the human and which to the AI agent.
-
-    :param human_dims: indices of the human's action dimensions in the joint action.
-    :param agent_dims: indices of the AI agent's action dimensions in the joint action.
-    :param joint_dim: size of the joint action.
-    """
-
-    human_dims: tuple[int, ...]
-    agent_dims: tuple[int, ...]
-    joint_dim: int
-
-    @classmethod
-    def build(cls, human_dims: Sequence[int], agent_dims: Sequence[int], joint_dim: int) -> ActionSplit:
-        """Validate the index lists and return the split; errors name the bad indices."""
-        human, agent = [int(i) for i in human_dims], [int(i) for i in agent_dims]
-        if not human or not agent:
-            raise ValueError(f"Both agents need at least one action dimension, got human_dims={human}, agent_dims={agent}")
-        for name, dims in (("human_dims", human), ("agent_dims", agent)):
-            bad = [i for i in dims if not 0 <= i < joint_dim]
-            if bad:
-                raise ValueError(f"{name} {dims} has indices {bad} outside the joint action range [0, {joint_dim})")
-            if len(set(dims)) != len(dims):
-                raise ValueError(f"{name} {dims} repeats an index")
-        overlap = sorted(set(human) & set(agent))
-        if overlap:
-            raise ValueError(f"human_dims {human} and agent_dims {agent} overlap at {overlap}")
-        missing = sorted(set(range(joint_dim)) - set(human) - set(agent))
-        if missing:
-            raise ValueError(f"Joint action dimensions {missing} belong to neither human_dims {human} nor agent_dims {agent}")
-        return cls(tuple(human), tuple(agent), joint_dim)
-
-    def merge(self, agent_action: np.ndarray, human_action: np.ndarray) -> np.ndarray:
-        """Joint action(s) in the base env's order; works on single actions and batches."""
-        agent_action, human_action = np.asarray(agent_action), np.asarray(human_action)
-        joint = np.empty((*agent_action.shape[:-1], self.joint_dim), dtype=np.result_type(agent_action, human_action))
-        joint[..., list(self.agent_dims)] = agent_action
-        joint[..., list(self.human_dims)] = human_action
-        return joint
-
-    def split(self, joint_action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Inverse of :meth:`merge`: ``(agent_action, human_action)``."""
-        joint_action = np.asarray(joint_action)
-        return joint_action[..., list(self.agent_dims)], joint_action[..., list(self.human_dims)]
 
 
 def check_access_budget(access_budget: Any) -> None:

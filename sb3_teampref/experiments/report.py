@@ -55,6 +55,7 @@ import numpy as np
 
 from sb3_teampref.experiments.cell import CELL_FILES, provenance, read_json
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec
+from sb3_teampref.zoo.plots import plot_curves
 
 __all__ = [
     "ALPHA",
@@ -1469,28 +1470,6 @@ def claims_markdown(spec: ExperimentSpec, df, bands: dict[str, dict[str, Any]]) 
 
 
 # ---------------------------------------------------------------------- figures
-def plot_curves(ax, df, env_id: str, condition: str, method: str, column: str = "return_mean", **style: Any) -> bool:
-    """Draw one group's evaluations on ``ax``: mean over seeds per timestep, +/- std shaded.
-
-    :param ax: a matplotlib axis.
-    :param df: a results table (:func:`collect_results`).
-    :param env_id: the group's env, ``condition`` and ``method``.
-    :param column: what to draw: ``return_mean`` (the evaluations, with the real human) or
-        ``training_return_mean`` (the training episodes, with the human who acted).
-    :param style: matplotlib line style; ``label`` gets the seed count appended.
-    :return: whether the group has any value to draw.
-    """
-    sub = df[(df.env_id == env_id) & (df.condition == condition) & (df.method == method) & df[column].notna()]
-    if sub.empty:
-        return False
-    grouped = sub.groupby("timestep")[column]
-    mean, std, n = grouped.mean(), grouped.std(ddof=0).fillna(0), grouped.count()
-    label = style.pop("label")
-    ax.plot(mean.index, mean.to_numpy(), label=f"{label} (n={n.max()})", **style)
-    ax.fill_between(mean.index, (mean - std).to_numpy(), (mean + std).to_numpy(), alpha=0.15, color=style.get("color"))
-    return True
-
-
 def _save(fig, path: Path) -> list[Path]:
     """Write ``fig`` as PNG and PDF, then close it (pyplot keeps every open figure alive)."""
     import matplotlib.pyplot as plt

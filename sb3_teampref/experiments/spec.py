@@ -34,7 +34,8 @@ from typing import Any
 import yaml
 
 from sb3_teampref.algorithms.team_pbrl_sac import METHODS
-from sb3_teampref.envs.registry import DOMAINS, FLEXIBLE, domain_human_policies
+from sb3_teampref.envs.conditions import CONDITIONS
+from sb3_teampref.envs.registry import DOMAINS, domain_human_policies
 from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
 from sb3_teampref.zoo.config import PROFILES, ZooConfigError, check_entry, validate_zoo_config, zoo_config_path
 
@@ -50,23 +51,6 @@ __all__ = [
     "spec_path",
 ]
 
-#: The paper's experimental conditions (section 6), by name: the env kwargs of the human side,
-#: per domain family. ``partial_access`` is H_B = 0.5 on MA Highway and 0.1 on MA MuJoCo (6.4);
-#: ``partial_access_bc`` is the same budget with a behaviour-cloned human after it instead of
-#: random actions (beyond the paper; ``human_after_budget``).
-CONDITIONS: dict[str, dict[str, dict[str, Any]]] = {
-    "specified": {"mujoco": {"access_budget": 1.0}, "highway": {"access_budget": 1.0}},
-    "flexible": {
-        "mujoco": {"human_policies": FLEXIBLE, "access_budget": 1.0},
-        "highway": {"human_policies": FLEXIBLE, "access_budget": 1.0},
-    },
-    "no_access": {"mujoco": {"access_budget": 0.0}, "highway": {"access_budget": 0.0}},
-    "partial_access": {"mujoco": {"access_budget": 0.1}, "highway": {"access_budget": 0.5}},
-    "partial_access_bc": {
-        "mujoco": {"access_budget": 0.1, "human_after_budget": "bc"},
-        "highway": {"access_budget": 0.5, "human_after_budget": "bc"},
-    },
-}
 #: Reference learners a spec may add (``references: [sac]``), on the true team reward with the
 #: default human and full access; one cell per env and seed: ``sac`` is SB3's SAC, ``fastsac``
 #: the package's :class:`~sb3_teampref.algorithms.fast_sac.FastSAC` (the same update, faster;

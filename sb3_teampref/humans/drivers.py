@@ -22,7 +22,15 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from sb3_teampref.envs.highway import FEATURE_RANGES, FEATURES, HUMAN_VIEW, LANE_WIDTH, LANES, STEERING_RANGE, VEHICLES_OBSERVED
+from sb3_teampref.common.highway_layout import (
+    FEATURE_RANGES,
+    FEATURES,
+    HUMAN_VIEW,
+    LANE_WIDTH,
+    LANES,
+    STEERING_RANGE,
+    VEHICLES_OBSERVED,
+)
 
 __all__ = ["DRIVERS", "IDMDriver", "ScriptedTeamDriver"]
 

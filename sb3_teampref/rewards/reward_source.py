@@ -15,7 +15,10 @@
 
 The replay buffer asks it twice: :meth:`transition_rewards` when a transition is added and
 :meth:`sample_rewards` / :meth:`entropy_rewards` when SAC samples a batch. Nothing here sees
-the env reward.
+the env reward. It is the buffer's
+:class:`~sb3_teampref.common.reward_protocol.RewardSourceProtocol`, which is defined below the
+``data`` and ``rewards`` folders with :data:`RewardFn` and :func:`split_mean_std` (exported here
+too), so that the buffer imports nothing from ``rewards``.
 """
 
 from __future__ import annotations
@@ -25,18 +28,12 @@ from typing import Any
 
 import numpy as np
 
+from sb3_teampref.common.reward_protocol import RewardFn, split_mean_std
+
 __all__ = ["REWARD_PHASES", "RewardFn", "RewardSource", "split_mean_std"]
 
 #: The phases of :class:`RewardSource`: one of the first two until the first label, then one of the last two.
 REWARD_PHASES = ("before_labels", "state_entropy", "learned", "learned_with_bonus")
-
-#: ``reward_fn(obs, joint_actions) -> rewards`` or ``-> (rewards, stds)``, batch in, batch out
-#: (e.g. ``reward_model.predict`` or ``reward_model.predict_mean_std``).
-RewardFn = Callable[[np.ndarray, np.ndarray], np.ndarray | tuple[np.ndarray, np.ndarray]]
-
-
-def split_mean_std(out: np.ndarray | tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray | None]:
-    return (out[0], out[1]) if isinstance(out, tuple) else (out, None)
 
 
 class RewardSource:

@@ -1,5 +1,9 @@
-"""``python -m sb3_teampref.zoo <script> ...``: the same as ``sb3-teampref <script> ...``."""
+"""``python -m sb3_teampref.zoo <script> ...``: the same as ``sb3-teampref <script> ...``.
 
-from sb3_teampref.zoo.cli import main
+The command lives in the CLI layer (:mod:`sb3_teampref.cli`), run by name so that the ``zoo``
+folder never imports it (``setup.cfg``'s import contract).
+"""
 
-main()
+import runpy
+
+runpy.run_module("sb3_teampref.cli", run_name="__main__", alter_sys=True)

@@ -1,4 +1,4 @@
-"""``sb3-teampref``: RL Baselines3 Zoo's scripts with TeamPbrlSAC registered.
+"""``sb3-teampref``'s rl_zoo3 commands: RL Baselines3 Zoo's scripts with TeamPbrlSAC registered.
 
 ::
 
@@ -10,11 +10,12 @@
     sb3-teampref enjoy --env MAHalfCheetah-v0 -f logs --no-render
     sb3-teampref record_video --env MAHalfCheetah-v0 -f logs -n 1000
     sb3-teampref plot_train --algo team_pbrl_sac --env MAHalfCheetah-v0 -f logs   # needs the [plots] extra
-    sb3-teampref plot_runs -f logs --env MAHalfCheetah-v0 -o curves.png          # a line per condition and method
 
-Every rl_zoo3 flag works as documented by rl_zoo3. :func:`register_team_algos` adds the
-algorithm keys (:data:`~sb3_teampref.zoo.exp_manager.ALGO_METHODS`) to rl_zoo3's ``ALGOS`` and
-to its sampler and converter dicts in place, and lets ``train`` build a
+The ``sb3-teampref`` command itself, with its other verbs (``experiment``, ``plot_runs``), is
+:func:`sb3_teampref.cli.main`; it hands these to :func:`main`. Every rl_zoo3 flag works as
+documented by rl_zoo3. :func:`register_team_algos` adds the algorithm keys
+(:data:`~sb3_teampref.zoo.exp_manager.ALGO_METHODS`) to rl_zoo3's ``ALGOS`` and to its sampler
+and converter dicts in place, and lets ``train`` build a
 :class:`~sb3_teampref.zoo.exp_manager.TeamExperimentManager`. Importing rl_zoo3 patches
 Gymnasium's ``TimeLimit`` and NumPy globally, so only this module imports it: a plain
 ``import sb3_teampref`` does not.
@@ -37,7 +38,7 @@ from typing import Any
 
 from sb3_teampref.zoo.config import ZooConfigError
 
-__all__ = ["SCRIPTS", "latest_run_with_model", "main", "register_team_algos"]
+__all__ = ["SCRIPTS", "latest_run_with_model", "main", "register_team_algos", "require_plots_extra"]
 
 #: ``sb3-teampref <script>`` -> (rl_zoo3 module, function; ``None``: the module is a script).
 SCRIPTS: dict[str, tuple[str, str | None]] = {
@@ -50,22 +51,6 @@ SCRIPTS: dict[str, tuple[str, str | None]] = {
 }
 PLOT_SCRIPTS = ("plot_train", "plot_from_file", "all_plots")  # need the [plots] extra, take no --algo default
 DEFAULT_ALGO = "team_pbrl_sac"
-USAGE = "\n".join(
-    [
-        f"usage: sb3-teampref {{{','.join(['experiment', 'plot_runs', *SCRIPTS])}}} ...",
-        "",
-        *(
-            f"  {usage:38s}{text}"
-            for usage, text in [
-                ("experiment {run,status,report} SPEC", "the paper's experiment grids (sb3-teampref experiment --help)"),
-                ("plot_runs -f logs --env ENV -o PNG", "zoo runs' curves, a line per condition and method"),
-                *((name, f"rl_zoo3's {module}, with TeamPbrlSAC registered") for name, (module, _) in SCRIPTS.items()),
-            ]
-        ),
-        "",
-        "Each rl_zoo3 command takes rl_zoo3's own flags: sb3-teampref train --help.",
-    ]
-)
 
 
 def register_team_algos() -> None:
@@ -188,7 +173,11 @@ def _with_latest_model(script: str, flags: list[str]) -> list[str]:
     return ["--exp-id", str(run_id), *flags]  # first, so that a later --exp-id wins
 
 
-def _require_plots_extra(script: str) -> None:
+def require_plots_extra(script: str) -> None:
+    """Exit with the install command when the ``[plots]`` extra is missing.
+
+    :param script: the command that needs it, for the message.
+    """
     try:
         importlib.import_module("seaborn")  # with pandas and matplotlib
     except ImportError:
@@ -198,30 +187,23 @@ def _require_plots_extra(script: str) -> None:
 def main(argv: Sequence[str] | None = None) -> None:
     """Run one rl_zoo3 script with TeamPbrlSAC registered.
 
+    ``sb3-teampref`` (:func:`sb3_teampref.cli.main`) hands its rl_zoo3 commands (:data:`SCRIPTS`)
+    to this function; any other verb goes the other way, to :func:`sb3_teampref.cli.main`, so
+    that an ``sb3-teampref`` script installed when this was the entry point runs every verb.
+
     :param argv: ``[script, *rl_zoo3 flags]``; default ``sys.argv[1:]``.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "experiment":
-        from sb3_teampref.experiments.cli import main as experiment_main
-
-        experiment_main(argv[1:])
-        return
-    if argv and argv[0] in ("-h", "--help"):
-        print(USAGE)
-        return
-    if argv and argv[0] == "plot_runs":
-        _require_plots_extra("plot_runs")
-        from sb3_teampref.zoo.plots import main as plot_runs_main
-
-        plot_runs_main(argv[1:])
-        return
     if not argv or argv[0] not in SCRIPTS:
-        got = f" (got {argv[0]!r})" if argv else ""
-        raise SystemExit(f"{USAGE}\nsb3-teampref: choose a command{got}")
+        # An install made before the command moved to the CLI layer has its ``sb3-teampref``
+        # script pointing here: hand every other verb (``experiment``, ``plot_runs``, ``-h``, or
+        # none) to the command, looked up by name so that ``zoo`` imports nothing above it.
+        importlib.import_module("sb3_teampref.cli").main(argv)
+        return
     script, flags = argv[0], argv[1:]
     module_name, function = SCRIPTS[script]
     if script in PLOT_SCRIPTS:
-        _require_plots_extra(script)
+        require_plots_extra(script)
     register_team_algos()
     if script not in PLOT_SCRIPTS and not any(flag == "--algo" or flag.startswith("--algo=") for flag in flags):
         flags = ["--algo", DEFAULT_ALGO, *flags]

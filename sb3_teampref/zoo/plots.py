@@ -24,9 +24,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from sb3_teampref.envs.conditions import CONDITIONS
 from sb3_teampref.envs.registry import DOMAINS
 
-__all__ = ["RUN_COLUMNS", "main", "plot_zoo_runs", "run_condition", "run_groups", "zoo_runs"]
+__all__ = ["RUN_COLUMNS", "main", "plot_curves", "plot_zoo_runs", "run_condition", "run_groups", "zoo_runs"]
 
 #: The columns of :func:`zoo_runs`: one row per run and evaluation.
 RUN_COLUMNS = ("env_id", "condition", "method", "seed", "timestep", "return_mean", "run")
@@ -62,8 +63,6 @@ def run_condition(env_id: str, env_kwargs: Mapping[str, Any] | None) -> str:
     :return: e.g. ``"specified"``, ``"no_access"``, ``"flexible"``, or the env kwargs written
         out (``"access_budget=0.3"``) for any other setting.
     """
-    from sb3_teampref.experiments.spec import CONDITIONS
-
     kwargs = dict(env_kwargs or {})
     if env_id in DOMAINS:
         team = {"human_policies": kwargs.get("human_policies"), "access_budget": float(kwargs.get("access_budget", 1.0))}
@@ -123,6 +122,29 @@ def run_groups(df) -> dict[tuple[str, str], list[str]]:
     return {key: sorted(sub.run.unique()) for key, sub in df.groupby(["condition", "method"], sort=True)}
 
 
+def plot_curves(ax, df, env_id: str, condition: str, method: str, column: str = "return_mean", **style: Any) -> bool:
+    """Draw one group's evaluations on ``ax``: mean over seeds per timestep, +/- std shaded.
+
+    :param ax: a matplotlib axis.
+    :param df: a results table: a grid's (:func:`~sb3_teampref.experiments.report.collect_results`)
+        or the zoo runs' (:func:`zoo_runs`).
+    :param env_id: the group's env, ``condition`` and ``method``.
+    :param column: what to draw: ``return_mean`` (the evaluations, with the real human) or
+        ``training_return_mean`` (the training episodes, with the human who acted).
+    :param style: matplotlib line style; ``label`` gets the seed count appended.
+    :return: whether the group has any value to draw.
+    """
+    sub = df[(df.env_id == env_id) & (df.condition == condition) & (df.method == method) & df[column].notna()]
+    if sub.empty:
+        return False
+    grouped = sub.groupby("timestep")[column]
+    mean, std, n = grouped.mean(), grouped.std(ddof=0).fillna(0), grouped.count()
+    label = style.pop("label")
+    ax.plot(mean.index, mean.to_numpy(), label=f"{label} (n={n.max()})", **style)
+    ax.fill_between(mean.index, (mean - std).to_numpy(), (mean + std).to_numpy(), alpha=0.15, color=style.get("color"))
+    return True
+
+
 def plot_zoo_runs(df, env_id: str, path: str | Path) -> dict[tuple[str, str], list[str]]:
     """Draw a line per condition and method, mean +/- std over runs, into one image.
 
@@ -136,8 +158,6 @@ def plot_zoo_runs(df, env_id: str, path: str | Path) -> dict[tuple[str, str], li
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from sb3_teampref.experiments.report import plot_curves
 
     groups = run_groups(df)
     if not groups:
