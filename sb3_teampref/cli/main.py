@@ -3,6 +3,7 @@
 ::
 
     sb3-teampref experiment run figure4_cheetah_cpu --workers 2     # the paper's grids (sb3_teampref.experiments.cli)
+    sb3-teampref study run team_cooperation                         # the team cooperation study (sb3_teampref.study.cli)
     sb3-teampref plot_runs -f logs --env MAHalfCheetah-v0 -o curves.png  # zoo runs' curves (sb3_teampref.zoo.plots)
     sb3-teampref train --env MAHalfCheetah-v0 -n 100000             # rl_zoo3's scripts (sb3_teampref.zoo.cli)
 
@@ -16,6 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from sb3_teampref.experiments.cli import main as experiment_main
+from sb3_teampref.study.cli import main as study_main
 from sb3_teampref.zoo.cli import SCRIPTS, require_plots_extra
 from sb3_teampref.zoo.cli import main as zoo_main
 from sb3_teampref.zoo.plots import main as plot_runs_main
@@ -24,12 +26,13 @@ __all__ = ["USAGE", "main"]
 
 USAGE = "\n".join(
     [
-        f"usage: sb3-teampref {{{','.join(['experiment', 'plot_runs', *SCRIPTS])}}} ...",
+        f"usage: sb3-teampref {{{','.join(['experiment', 'study', 'plot_runs', *SCRIPTS])}}} ...",
         "",
         *(
             f"  {usage:38s}{text}"
             for usage, text in [
                 ("experiment {run,status,report} SPEC", "the paper's experiment grids (sb3-teampref experiment --help)"),
+                ("study {run,report} STUDY", "the team cooperation study in the browser (sb3-teampref study --help)"),
                 ("plot_runs -f logs --env ENV -o PNG", "zoo runs' curves, a line per condition and method"),
                 *((name, f"rl_zoo3's {module}, with TeamPbrlSAC registered") for name, (module, _) in SCRIPTS.items()),
             ]
@@ -48,6 +51,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "experiment":
         experiment_main(argv[1:])
+        return
+    if argv and argv[0] == "study":
+        study_main(argv[1:])
         return
     if argv and argv[0] in ("-h", "--help"):
         print(USAGE)

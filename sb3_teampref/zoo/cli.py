@@ -196,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] not in SCRIPTS:
         # An install made before the command moved to the CLI layer has its ``sb3-teampref``
-        # script pointing here: hand every other verb (``experiment``, ``plot_runs``, ``-h``, or
+        # script pointing here: hand every other verb (``experiment``, ``study``, ``plot_runs``, ``-h``, or
         # none) to the command, looked up by name so that ``zoo`` imports nothing above it.
         importlib.import_module("sb3_teampref.cli").main(argv)
         return
