@@ -16,10 +16,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
+from conftest import TINY_GRID_PARAMS
 from stable_baselines3.common.save_util import load_from_zip_file
 
+import sb3_teampref.experiments.cell as cell_module
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
 from sb3_teampref.algorithms.checkpoint import TeamCheckpointCallback, checkpoint_files, latest_checkpoint, load_checkpoint
+from sb3_teampref.data.buffers import TeamReplayBuffer
+from sb3_teampref.experiments.cell import CELL_FILES, run_cell
+from sb3_teampref.experiments.spec import load_spec
 
 CLI = str(Path(sys.executable).parent / "sb3-teampref")
 SCHEDULE = dict(
@@ -179,6 +185,63 @@ def test_a_checkpoint_holds_the_whole_run_and_resumes_the_schedule(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"replay buffer file .*rl_model_replay_buffer_150_steps\.pkl does not exist"):
         checkpoint_files(tmp_path / "rl_model_150_steps.zip")["replay_buffer"].unlink()
         load_checkpoint(tmp_path / "rl_model_150_steps.zip")
+
+
+# ---------------------------------------------------------------------- a grid cell
+def test_a_grid_cell_resumed_mid_episode_queries_no_segment_across_the_cut(tmp_path, monkeypatch):
+    # MAHopper's teams fall within tens of steps; the cell dies right after the checkpoint of its
+    # first session that lies inside an episode, then resumes through load_checkpoint.
+    spec_file = tmp_path / "tiny.yml"
+    spec_file.write_text(
+        yaml.safe_dump(
+            dict(
+                envs=["MAHopper-v0"],
+                conditions=["specified"],
+                methods=["pebble"],
+                seeds=[0],
+                n_timesteps=500,
+                eval_freq=500,
+                eval_episodes=1,
+                profile="cpu",
+                params=TINY_GRID_PARAMS,
+                references=[],
+            )
+        )
+    )
+    spec = load_spec(spec_file)
+    (cell,) = spec.cells()
+    out, save = tmp_path / "out", cell_module.save_checkpoint
+    cuts = []
+
+    def save_then_die(model, folder, state):
+        save(model, folder, state)
+        buffer = model.replay_buffer
+        last = (buffer.pos - 1) % buffer.buffer_size
+        if model.feedback_sessions >= 1 and not buffer.dones[last].any():  # inside an episode
+            cuts.append((last, model.num_timesteps))
+            raise RuntimeError("killed after a checkpoint")
+
+    monkeypatch.setattr(cell_module, "save_checkpoint", save_then_die)
+    assert run_cell(spec, cell, out) == "failed"
+    assert "killed after a checkpoint" in (out / cell.key / CELL_FILES["error"]).read_text()
+    monkeypatch.setattr(cell_module, "save_checkpoint", save)
+    ((cut, step),) = cuts
+    drawn = []
+    sample = TeamReplayBuffer.sample_segment_pairs
+
+    def recording(self, n_pairs, segment_length, rng, window=None, margin=0, **kwargs):
+        pairs = sample(self, n_pairs, segment_length, rng, window=window, margin=margin, **kwargs)
+        drawn.append((pairs.buffer_indices[..., 0].ravel(), segment_length + 2 * margin, self.buffer_size))
+        return pairs
+
+    monkeypatch.setattr(TeamReplayBuffer, "sample_segment_pairs", recording)
+    assert run_cell(spec, cell, out) == "done"
+    result = yaml.safe_load((out / cell.key / CELL_FILES["result"]).read_text())
+    assert result["timestep"] == 500 and result["feedback_sessions"] == 3 and result["labels"] == 12
+    assert len(drawn) >= 2  # the sessions after the resume, at steps 300 and 400
+    for starts, length, size in drawn:
+        offset = (cut - starts) % size  # where the cut lies in each segment drawn
+        assert not np.any(offset < length - 1), f"a segment spans the cut at step {step} (buffer position {cut})"
 
 
 # ---------------------------------------------------------------------- the zoo CLI

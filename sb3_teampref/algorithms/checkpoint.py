@@ -186,15 +186,21 @@ def load_checkpoint(
     path: str | Path,
     env: Any = None,
     preferences_path: str | Path | None = None,
+    recover_from: str | Path | None = None,
     **kwargs: Any,
 ) -> TeamPbrlSAC:
     """Load a checkpoint to resume its training: model, buffer, random streams, late labels.
+
+    The one resume path of the package: ``sb3-teampref train -i`` and the grid cells
+    (:mod:`sb3_teampref.experiments.cell`) both resume through it.
 
     :param path: the checkpoint's model zip (:func:`checkpoint_files`); its replay buffer must
         be beside it.
     :param env: the env to train on (default: the model's own, rebuilt from its id).
     :param preferences_path: where the resumed run writes its labels (default: the run's own
         label file). The labels are written there at once.
+    :param recover_from: the label file to take the labels given after the checkpoint from
+        (default: the run's own label file, as saved in the checkpoint).
     :param kwargs: passed on to :meth:`TeamPbrlSAC.load` (``device``, ``seed``, ...).
     :return: the model, ready for ``learn(..., reset_num_timesteps=False)``.
     :raises FileNotFoundError: when the zip or its replay buffer is missing.
@@ -211,7 +217,7 @@ def load_checkpoint(
     state = model.__dict__.pop(_RNG_ATTR, None)
     if state is not None:
         _set_rng_state(model, state)
-    labels_file = model.preferences_path
+    labels_file = model.preferences_path if recover_from is None else str(recover_from)
     if labels_file is not None and os.path.exists(labels_file):
         recovered = model.recover_labels(labels_file)
         if recovered and model.verbose >= 1:

@@ -17,7 +17,15 @@ import numpy as np
 
 from sb3_teampref.rewards.surf import SurfConfig
 
-__all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "TABLE6_SCHEDULE", "TEACHER_DEFAULTS", "PbrlConfig"]
+__all__ = [
+    "METHODS",
+    "METHOD_SEGMENT_LENGTH",
+    "PBRL_DEFAULTS",
+    "TABLE6_SCHEDULE",
+    "TEACHER_DEFAULTS",
+    "PbrlConfig",
+    "method_preset",
+]
 
 #: PbRL methods as switches on PEBBLE's backbone (paper section 6.4): RUNE adds the ensemble's
 #: reward std as an exploration bonus, SURF semi-supervised learning with temporal cropping.
@@ -58,6 +66,23 @@ PBRL_DEFAULTS: dict[str, dict[str, int]] = {**TABLE6_SCHEDULE, "highway": {**TAB
 #: crash state makes most early segment pairs tie (issue 33). ``teacher_kwargs={"ties": "random"}``
 #: or the ``paper`` profile gives the paper's rule.
 TEACHER_DEFAULTS: dict[str, dict[str, str]] = {"mujoco": {}, "highway": {"ties": "equal"}}
+
+
+def method_preset(method: str, family: str) -> dict[str, Any]:
+    """What choosing ``method`` sets on a domain ``family``: the method, and its segment length
+    where Tables 7-8 give one (:data:`METHOD_SEGMENT_LENGTH`).
+
+    The one place a method's presets are resolved: :meth:`PbrlConfig.resolve` puts them over the
+    family's schedule, the zoo's method keys (``team_surf``, ...) and the grid cells over a
+    profile's entry (where a setting given explicitly still wins).
+
+    :param method: a key of :data:`METHODS`.
+    :param family: ``"mujoco"`` or ``"highway"``.
+    """
+    preset: dict[str, Any] = {"method": method}
+    if (method, family) in METHOD_SEGMENT_LENGTH:
+        preset["segment_length"] = METHOD_SEGMENT_LENGTH[(method, family)]
+    return preset
 
 
 def check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None:
@@ -179,8 +204,7 @@ class PbrlConfig:
         if method not in METHODS:
             raise ValueError(f"Unknown method {method!r}; choose one of {sorted(METHODS)}")
         schedule = dict(PBRL_DEFAULTS[family])
-        if (method, family) in METHOD_SEGMENT_LENGTH:
-            schedule["segment_length"] = METHOD_SEGMENT_LENGTH[(method, family)]
+        schedule.update({k: v for k, v in method_preset(method, family).items() if k != "method"})
         given = dict(
             segment_length=segment_length,
             feedback_freq=feedback_freq,

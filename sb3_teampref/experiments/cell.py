@@ -55,7 +55,9 @@ from typing import Any
 
 import numpy as np
 
-from sb3_teampref.algorithms.team_pbrl_sac import METHOD_SEGMENT_LENGTH, TeamPbrlSAC
+from sb3_teampref.algorithms.checkpoint import load_checkpoint
+from sb3_teampref.algorithms.pbrl_config import method_preset
+from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 from sb3_teampref.data.atomic import atomic_write_text
 from sb3_teampref.envs.registry import DOMAINS
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec, ExperimentSpecError
@@ -139,10 +141,8 @@ def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
         keep = _sac_arg_names()
         hyperparams = {k: v for k, v in hyperparams.items() if k in keep}
     else:
-        hyperparams["method"] = cell.method
-        segment = METHOD_SEGMENT_LENGTH.get((cell.method, DOMAINS[cell.env_id].family))
-        if segment is not None and "segment_length" not in spec.params:
-            hyperparams["segment_length"] = segment
+        preset = method_preset(cell.method, DOMAINS[cell.env_id].family)
+        hyperparams.update({k: v for k, v in preset.items() if k == "method" or k not in spec.params})
     return hyperparams
 
 
@@ -486,22 +486,23 @@ def _build_model(spec: ExperimentSpec, cell: Cell, hyperparams: dict[str, Any], 
 
 
 def _load_model(cell: Cell, folder: Path) -> Any:
+    """The cell's model from its checkpoint, ready to resume.
+
+    A PbRL cell resumes through :func:`~sb3_teampref.algorithms.checkpoint.load_checkpoint`, as
+    ``sb3-teampref train -i`` does: the buffer's unfinished episodes end at the cut (the resumed
+    env resets, so no queried segment spans it) and the labels given after the checkpoint (a kill
+    between a session and its checkpoint) come back from the cell's label file.
+    """
     import gymnasium as gym
 
     checkpoint = folder / CELL_FILES["checkpoint"]
     if cell.is_reference:
         model = _reference_class(cell).load(checkpoint / "model.zip", env=gym.make(cell.env_id))
-    else:
-        model = TeamPbrlSAC.load(checkpoint / "model.zip")
-        model.preferences_path = str(folder / CELL_FILES["labels"])
-    model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        return model
     labels = folder / CELL_FILES["labels"]
-    if not cell.is_reference and labels.exists():
-        # Labels given after the checkpoint (a kill between a session and its checkpoint).
-        recovered = model.recover_labels(labels)
-        if recovered:
-            print(f"[{cell.key}] recovered {recovered} labels given after the checkpoint", flush=True)
-    return model
+    # ``model.zip`` with ``replay_buffer.pkl`` beside it (checkpoint_files' non-step naming)
+    return load_checkpoint(checkpoint / "model.zip", preferences_path=labels, recover_from=labels)
 
 
 def _fork_from_snapshot(

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sb3_teampref.algorithms.pbrl_config import METHOD_SEGMENT_LENGTH, PBRL_DEFAULTS
+from sb3_teampref.algorithms.pbrl_config import PBRL_DEFAULTS, method_preset
 from sb3_teampref.envs.registry import DOMAINS
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec
 
@@ -132,8 +132,7 @@ def _schedule(spec: ExperimentSpec, cell: Cell) -> dict[str, int]:
     family = DOMAINS[cell.env_id].family
     params = cell_hyperparams(spec, cell)
     schedule = {**PBRL_DEFAULTS[family], **{k: params[k] for k in PBRL_DEFAULTS[family] if k in params}}
-    if (cell.method, family) in METHOD_SEGMENT_LENGTH and "segment_length" not in params:
-        schedule["segment_length"] = METHOD_SEGMENT_LENGTH[(cell.method, family)]
+    schedule.update({k: v for k, v in method_preset(cell.method, family).items() if k != "method" and k not in params})
     schedule["learning_starts"] = int(params.get("learning_starts", 100))  # SB3's default
     return {k: int(v) for k, v in schedule.items()}
 

@@ -41,7 +41,8 @@ from rl_zoo3.utils import StoreDict
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_teampref.algorithms.team_pbrl_sac import METHOD_SEGMENT_LENGTH, METHODS
+from sb3_teampref.algorithms.pbrl_config import method_preset
+from sb3_teampref.algorithms.team_pbrl_sac import METHODS
 from sb3_teampref.envs.registry import DOMAINS
 from sb3_teampref.zoo.checkpoints import CheckpointedRuns
 from sb3_teampref.zoo.config import (
@@ -96,10 +97,7 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
         overrides: dict[str, Any] = {}
         method = ALGO_METHODS[self.algo]
         if method is not None:
-            overrides["method"] = method
-            segment = METHOD_SEGMENT_LENGTH.get((method, DOMAINS[env_id].family))
-            if segment is not None:
-                overrides["segment_length"] = segment
+            overrides.update(method_preset(method, DOMAINS[env_id].family))
         trial_id, self.trial_id = self.trial_id, None
         if self.storage and self.study_name and trial_id is not None:
             print(f"Loading trial {trial_id} from Optuna study {self.study_name}...")
