@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 from conftest import TINY_GRID_PARAMS
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
@@ -91,6 +92,7 @@ def test_one_model_of_a_flexible_human_is_the_mean_of_the_policies_actions():
     rng = np.random.default_rng(0)
     obs = rng.normal(size=(2000, OBS_DIM)).astype(np.float32)
     actions = np.where(rng.random((2000, 1)) < 0.5, 0.5, -0.5).repeat(3, axis=1)
+    torch.manual_seed(0)  # the weights follow torch's global seed: not whatever ran before in this worker
     model = HumanModel(OBS_DIM, spaces.Box(-1.0, 1.0, (3,), np.float32), gradient_steps=500, seed=0)
     model.fit(obs, actions)
     assert np.abs(model.predict(obs).mean(axis=0)).max() < 0.05

@@ -114,7 +114,7 @@ def test_plain_import_keeps_rl_zoo3_and_its_patches_out():
 
 # ---------------------------------------------------------------------- CLI over rl_zoo3
 def test_cli_train_enjoy_and_load_on_mujoco(tmp_path):
-    flags = "--env MAHalfCheetah-v0 -n 300 -f logs --seed 3 --eval-freq 150 --eval-episodes 1"
+    flags = "--env MAHalfCheetah-v0 -n 300 -f logs --seed 3 --eval-freq 150 --eval-episodes 2"  # all_plots needs 2
     team = "--env-kwargs human_policies:'flexible' access_budget:0.5"
     out = cli("train", *flags.split(), *team.split(), "-params", *TINY_TRAIN, "segment_length:20", cwd=tmp_path)
     run = tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_1"
