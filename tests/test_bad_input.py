@@ -130,7 +130,7 @@ CASES = [
         nothing,
         model(method="pebbel"),
         ValueError,
-        r"Unknown method 'pebbel'; choose one of \['pebble', 'rune', 'surf'\]",
+        r"unknown method 'pebbel'; did you mean 'pebble'\? \(choose one of \['pebble', 'rune', 'surf'\]\)",
     ),
     (
         "access_budget range",
@@ -291,14 +291,14 @@ CASES = [
         nothing,
         lambda tmp: validate_zoo_config({"MAHalfCheetah-v0": {"max_labels": -5}}),
         ZooConfigError,
-        "max_labels=-5 must be an integer >= 1",
+        "MAHalfCheetah-v0: max_labels must be a positive integer, got -5",
     ),
     (
         "yaml session budget",
         nothing,
         lambda tmp: validate_zoo_config({"MAHalfCheetah-v0": {"queries_per_session": 50, "max_labels": 10}}),
         ZooConfigError,
-        "queries_per_session=50 must be at most max_labels=10",
+        "queries_per_session=50 is more than the max_labels=10 labels left",
     ),
     (
         "yaml teacher",

@@ -100,7 +100,10 @@ def test_shipped_specs_said_to_share_cells_resolve_them_alike(names):
         ({"profile": "gpu"}, "profile 'gpu' is neither ['cpu', 'paper'] nor a file"),
         ({"conditions": ["flexible"]}, "MAHopper-v0 ships a single human oracle"),
         ({"conditions": [{"access_budget": 1.5}]}, "access_budget"),
-        ({"conditions": [{"acess_budget": 0.5}]}, "unknown key 'acess_budget' in condition"),
+        (
+            {"conditions": [{"acess_budget": 0.5}]},
+            "condition {'acess_budget': 0.5}: unknown key 'acess_budget'; did you mean 'access_budget'?",
+        ),
     ],
 )
 def test_a_bad_spec_stops_before_anything_runs_naming_the_value(tmp_path, change, message):

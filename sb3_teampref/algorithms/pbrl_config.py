@@ -10,20 +10,27 @@ a built model, replace the config: ``model.config = dataclasses.replace(model.co
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from sb3_teampref.common.validation import check_choice
 from sb3_teampref.rewards.surf import SurfConfig
 
 __all__ = [
+    "ARGUMENTS",
+    "INTEGER_FIELDS",
     "METHODS",
     "METHOD_SEGMENT_LENGTH",
     "PBRL_DEFAULTS",
+    "SURF_ARGUMENTS",
     "TABLE6_SCHEDULE",
     "TEACHER_DEFAULTS",
     "PbrlConfig",
+    "check_method",
+    "check_positive_int",
     "method_preset",
 ]
 
@@ -93,6 +100,38 @@ def check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None:
         raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} integer, got {value!r}")
 
 
+def check_method(method: Any) -> str:
+    """Return ``method`` if it is one of :data:`METHODS`; else raise a ``ValueError`` naming it
+    and the closest method (the message every entry point gives)."""
+    return check_choice("method", method, METHODS)
+
+
+#: The config's integer fields and the lowest value each may take (1: a positive integer, 0: a
+#: non-negative one), in the order :class:`PbrlConfig` checks them. ``query_window`` may also be
+#: ``None``.
+INTEGER_FIELDS: dict[str, int] = {
+    "segment_length": 1,
+    "feedback_freq": 1,
+    "queries_per_session": 1,
+    "max_labels": 1,
+    "unsupervised_steps": 0,
+    "ensemble_size": 1,
+    "reward_batch_size": 1,
+    "reward_epochs": 1,
+    "state_entropy_k": 1,
+    "reset_critic_updates": 0,
+    "query_window": 1,
+}
+#: TeamPbrlSAC's keyword arguments for SURF's settings, and the :class:`SurfConfig` field each sets.
+SURF_ARGUMENTS: dict[str, str] = {
+    "surf_mu": "mu",
+    "surf_tau": "tau",
+    "surf_lambda": "lam",
+    "surf_crop": "crop",
+    "surf_unlabeled_per_query": "unlabeled_per_query",
+}
+
+
 @dataclass(frozen=True)
 class PbrlConfig:
     """TeamPbrlSAC's preference-learning settings (the arguments of the same names).
@@ -141,18 +180,14 @@ class PbrlConfig:
     skip_absorbing_pairs: bool = False
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ValueError(f"Unknown method {self.method!r}; choose one of {sorted(METHODS)}")
+        check_method(self.method)
         if not (isinstance(self.rune_beta0, (int, float)) and self.rune_beta0 >= 0):
             raise ValueError(f"rune_beta0 must be a number >= 0, got {self.rune_beta0!r}")
         if not (isinstance(self.rune_decay, (int, float)) and 0 <= self.rune_decay < 1):
             raise ValueError(f"rune_decay must be in [0, 1), got {self.rune_decay!r}")
-        for name in ("segment_length", "feedback_freq", "queries_per_session", "max_labels"):
-            check_positive_int(name, getattr(self, name))
-        check_positive_int("unsupervised_steps", self.unsupervised_steps, allow_zero=True)
-        for name in ("ensemble_size", "reward_batch_size", "reward_epochs", "state_entropy_k"):
-            check_positive_int(name, getattr(self, name))
-        check_positive_int("reset_critic_updates", self.reset_critic_updates, allow_zero=True)
+        for name, low in INTEGER_FIELDS.items():
+            if name != "query_window" or self.query_window is not None:
+                check_positive_int(name, getattr(self, name), allow_zero=low == 0)
         if not isinstance(self.skip_absorbing_pairs, (bool, np.bool_)):
             raise ValueError(f"skip_absorbing_pairs must be True or False, got {self.skip_absorbing_pairs!r}")
         if self.semi_supervised and self.segment_length <= self.surf.crop:
@@ -161,8 +196,6 @@ class PbrlConfig:
             raise ValueError(
                 f"queries_per_session={self.queries_per_session} is more than the max_labels={self.max_labels} labels left"
             )
-        if self.query_window is not None:
-            check_positive_int("query_window", self.query_window)
         if not (isinstance(self.reward_learning_rate, (int, float)) and self.reward_learning_rate > 0):
             raise ValueError(f"reward_learning_rate must be a number > 0, got {self.reward_learning_rate!r}")
         # Checked: store plain Python numbers (Optuna and numpy hand over numpy scalars).
@@ -201,8 +234,7 @@ class PbrlConfig:
             ``feedback_freq``, ``queries_per_session``, ``max_labels`` and ``unsupervised_steps``.
         :param settings: the other fields, as given.
         """
-        if method not in METHODS:
-            raise ValueError(f"Unknown method {method!r}; choose one of {sorted(METHODS)}")
+        check_method(method)
         schedule = dict(PBRL_DEFAULTS[family])
         schedule.update({k: v for k, v in method_preset(method, family).items() if k != "method"})
         given = dict(
@@ -223,6 +255,23 @@ class PbrlConfig:
             **settings,
         )
 
+    @classmethod
+    def from_arguments(cls, arguments: Mapping[str, Any], family: str) -> PbrlConfig:
+        """The config that ``TeamPbrlSAC(env, **arguments)`` resolves on a domain ``family``.
+
+        The one check of a hyperparameter entry's preference-learning settings: the zoo's files
+        (:func:`~sb3_teampref.zoo.config.check_entry`) and the grid specs' ``params`` call it, so
+        they refuse what this config refuses, with its message, before anything is built.
+
+        :param arguments: TeamPbrlSAC keyword arguments; those not in :data:`ARGUMENTS` (SAC's,
+            the teacher's, the env's) are ignored, the missing ones take TeamPbrlSAC's defaults.
+        :param family: ``"mujoco"`` or ``"highway"``.
+        :raises ValueError: naming the first bad setting and its value.
+        """
+        given = {k: v for k, v in arguments.items() if k in ARGUMENTS}
+        surf = SurfConfig(**{field: given.pop(arg) for arg, field in SURF_ARGUMENTS.items() if arg in given})
+        return cls.resolve(given.pop("method", "pebble"), family, surf=surf, **given)
+
     @property
     def margin(self) -> int:
         """Steps stored at each end of a segment beyond the labelled centre: SURF's ``w``, else 0."""
@@ -236,3 +285,6 @@ class PbrlConfig:
 
 #: The config's field names: the model attributes that read ``model.config``.
 CONFIG_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(PbrlConfig))
+#: The TeamPbrlSAC keyword arguments that make its config (:meth:`PbrlConfig.from_arguments`):
+#: the fields but ``surf``, and SURF's settings (:data:`SURF_ARGUMENTS`).
+ARGUMENTS: tuple[str, ...] = (*(name for name in CONFIG_FIELDS if name != "surf"), *SURF_ARGUMENTS)

@@ -20,12 +20,15 @@ A *cell* is one training: one env x condition x method x seed (:class:`Cell`). T
 experimental conditions have names (:data:`CONDITIONS`); a condition may also be a mapping of
 env kwargs, with an optional ``name``. :func:`load_spec` checks everything before anything
 starts: an unknown key, env id, condition or method stops it with a message naming the value
-and the closest valid one.
+and the closest valid one. The rules are their owners': a method is checked by
+:func:`~sb3_teampref.algorithms.pbrl_config.check_method`, a condition's env kwargs by
+:func:`~sb3_teampref.envs.conditions.check_condition_kwargs` (TeamEnv's checks), the
+hyperparameters (the profile's entry with ``params`` on top) by the zoo's
+:func:`~sb3_teampref.zoo.config.check_entry`, which reads PbrlConfig's.
 """
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,10 +36,10 @@ from typing import Any
 
 import yaml
 
-from sb3_teampref.algorithms.team_pbrl_sac import METHODS
-from sb3_teampref.envs.conditions import CONDITIONS
+from sb3_teampref.algorithms.pbrl_config import check_method
+from sb3_teampref.common.validation import choices_hint, shipped_names, shipped_yaml
+from sb3_teampref.envs.conditions import CONDITIONS, check_condition_kwargs
 from sb3_teampref.envs.registry import DOMAINS, domain_human_policies
-from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
 from sb3_teampref.zoo.config import PROFILES, ZooConfigError, check_entry, validate_zoo_config, zoo_config_path
 
 __all__ = [
@@ -73,29 +76,15 @@ _SPEC_KEYS = {
     "fork": bool,
 }
 _REQUIRED = ("envs", "conditions", "methods", "seeds", "n_timesteps")
-_CONDITION_KWARGS = ("human_policies", "access_budget", "human_after_budget")
 
 
 class ExperimentSpecError(ValueError):
     """A spec that cannot run; the message names the bad value."""
 
 
-def _closest(value: Any, valid: Sequence[str]) -> str:
-    close = difflib.get_close_matches(str(value), list(valid), n=1)
-    return f"; did you mean {close[0]!r}?" if close else f"; valid: {sorted(valid)}"
-
-
 def spec_path(spec: str | Path) -> Path:
     """The path of a spec: a ``.yml`` path, or the name of a shipped one (``"figure4"``)."""
-    path = Path(spec)
-    if path.suffix in (".yml", ".yaml"):
-        if not path.is_file():
-            raise ExperimentSpecError(f"no experiment spec at {str(path)!r}")
-        return path
-    candidate = _shipped_dir() / f"{spec}.yml"
-    if not candidate.is_file():
-        raise ExperimentSpecError(f"no shipped experiment spec {str(spec)!r}{_closest(spec, shipped_specs())}")
-    return candidate
+    return shipped_yaml(spec, _shipped_dir(), "experiment spec", ExperimentSpecError)
 
 
 def _shipped_dir() -> Path:
@@ -104,7 +93,7 @@ def _shipped_dir() -> Path:
 
 def shipped_specs() -> list[str]:
     """Names of the specs shipped in ``zoo_configs/experiments/``."""
-    return sorted(p.stem for p in _shipped_dir().glob("*.yml"))
+    return shipped_names(_shipped_dir())
 
 
 @dataclass(frozen=True)
@@ -226,26 +215,19 @@ def _check_type(key: str, value: Any, where: str) -> None:
 
 def _check_env_id(env_id: Any, where: str) -> str:
     if env_id not in DOMAINS:
-        raise ExperimentSpecError(f"{where}: unknown env id {env_id!r}{_closest(env_id, list(DOMAINS))}")
+        raise ExperimentSpecError(f"{where}: unknown env id {env_id!r}{choices_hint(env_id, DOMAINS)}")
     return env_id
 
 
 def _check_condition(condition: Any, env_ids: Sequence[str], where: str) -> None:
     if isinstance(condition, str):
         if condition not in CONDITIONS:
-            raise ExperimentSpecError(f"{where}: unknown condition {condition!r}{_closest(condition, list(CONDITIONS))}")
+            raise ExperimentSpecError(f"{where}: unknown condition {condition!r}{choices_hint(condition, CONDITIONS)}")
     elif isinstance(condition, Mapping):
-        for key in condition:
-            if key not in (*_CONDITION_KWARGS, "name"):
-                raise ExperimentSpecError(
-                    f"{where}: unknown key {key!r} in condition {dict(condition)}{_closest(key, [*_CONDITION_KWARGS, 'name'])}"
-                )
-        if "access_budget" in condition or "human_after_budget" in condition:
-            try:
-                check_access_budget(condition.get("access_budget", 1.0))
-                check_human_after_budget(condition.get("human_after_budget", "random"), condition.get("access_budget", 1.0))
-            except ValueError as error:
-                raise ExperimentSpecError(f"{where}: condition {dict(condition)}: {error}") from None
+        try:
+            check_condition_kwargs(condition, extra=("name",))
+        except ValueError as error:
+            raise ExperimentSpecError(f"{where}: condition {dict(condition)}: {error}") from None
     else:
         raise ExperimentSpecError(
             f"{where}: a condition is a name {sorted(CONDITIONS)} or a mapping of env kwargs, got {condition!r}"
@@ -278,7 +260,7 @@ def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> 
         raise ExperimentSpecError(f"{where}: a spec is a mapping with the keys {sorted(_SPEC_KEYS)}")
     for key, value in data.items():
         if key not in _SPEC_KEYS:
-            raise ExperimentSpecError(f"{where}: unknown key {key!r}{_closest(key, list(_SPEC_KEYS))}")
+            raise ExperimentSpecError(f"{where}: unknown key {key!r}{choices_hint(key, _SPEC_KEYS)}")
         _check_type(key, value, where)
     for key in _REQUIRED:
         if key not in data:
@@ -297,11 +279,13 @@ def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> 
             raise ExperimentSpecError(f"{where}: condition {label!r} is listed twice")
         conditions[label] = condition
     for method in data["methods"]:
-        if method not in METHODS:
-            raise ExperimentSpecError(f"{where}: unknown method {method!r}{_closest(method, list(METHODS))}")
+        try:
+            check_method(method)
+        except ValueError as error:
+            raise ExperimentSpecError(f"{where}: {error}") from None
     for ref in data.get("references", []):
         if ref not in REFERENCES:
-            raise ExperimentSpecError(f"{where}: unknown reference {ref!r}{_closest(ref, list(REFERENCES))}")
+            raise ExperimentSpecError(f"{where}: unknown reference {ref!r}{choices_hint(ref, REFERENCES)}")
     seeds = data["seeds"]
     if not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise ExperimentSpecError(f"{where}: seeds must be distinct non-negative integers, got {seeds!r}")

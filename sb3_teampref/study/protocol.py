@@ -24,16 +24,16 @@
     questionnaire: paper          # the appendix's 16 items
 
 :func:`load_protocol` reads a shipped protocol by name or a file by path and refuses any bad
-value with a :class:`ProtocolError` that names it, before a server starts.
+value with a :class:`ProtocolError` that names it, before a server starts (the close-match
+hints and the shipped-file lookup are :mod:`sb3_teampref.common.validation`'s, as the grid
+specs').
 """
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import math
 import re
-import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +41,7 @@ from typing import Any
 
 import yaml
 
+from sb3_teampref.common.validation import choices_hint, did_you_mean, shipped_data, shipped_names, shipped_yaml
 from sb3_teampref.envs.kitchen import HELPERS, PERSON_PLANS, KitchenLayout, get_layout
 from sb3_teampref.study.questionnaire import Question, paper_questionnaire
 
@@ -171,16 +172,12 @@ class StudyProtocol:
 
 
 def _studies_dir() -> Path:
-    # A source checkout keeps zoo_configs/ beside the package; a wheel installs it as data.
-    for root in (Path(__file__).resolve().parents[2], Path(sys.prefix) / "share" / "sb3_teampref"):
-        if (root / "zoo_configs" / "studies").is_dir():
-            return root / "zoo_configs" / "studies"
-    return Path(__file__).resolve().parents[2] / "zoo_configs" / "studies"
+    return shipped_data("studies") or Path(__file__).resolve().parents[2] / "zoo_configs" / "studies"
 
 
 def shipped_protocols() -> list[str]:
     """Names of the protocols shipped in ``zoo_configs/studies/``."""
-    return sorted(p.stem for p in _studies_dir().glob("*.yml"))
+    return shipped_names(_studies_dir())
 
 
 def protocol_path(study: str | Path) -> Path:
@@ -188,20 +185,7 @@ def protocol_path(study: str | Path) -> Path:
 
     :raises ProtocolError: when there is no such file, naming it.
     """
-    path = Path(study)
-    if path.suffix in (".yml", ".yaml"):
-        if not path.is_file():
-            raise ProtocolError(f"no study protocol at {str(path)!r}")
-        return path
-    candidate = _studies_dir() / f"{study}.yml"
-    if not candidate.is_file():
-        raise ProtocolError(f"no shipped study protocol {str(study)!r}{_closest(str(study), shipped_protocols())}")
-    return candidate
-
-
-def _closest(value: str, valid: list[str]) -> str:
-    close = difflib.get_close_matches(value, valid, n=1)
-    return f"; did you mean {close[0]!r}?" if close else f"; valid: {valid}"
+    return shipped_yaml(study, _studies_dir(), "study protocol", ProtocolError)
 
 
 class _Checker:
@@ -218,7 +202,7 @@ class _Checker:
             raise self.fail(key, f"must be a mapping with the keys {sorted(allowed)}, got {value!r}")
         for k in value:
             if k not in allowed:
-                raise self.fail(key, f"has an unknown key {k!r}{_closest(str(k), sorted(allowed))}")
+                raise self.fail(key, f"has an unknown key {k!r}{choices_hint(k, allowed)}")
         for k in sorted(required - set(value)):
             raise self.fail(key, f"is missing the key {k!r}")
         return value
@@ -240,7 +224,7 @@ class _Checker:
 
     def choice(self, value: Any, key: str, valid: list[str]) -> str:
         if value not in valid:
-            raise self.fail(key, f"must be one of {valid}, got {value!r}{_closest(str(value), valid)}")
+            raise self.fail(key, f"must be one of {valid}, got {value!r}{did_you_mean(value, valid)}")
         return value
 
 

@@ -14,12 +14,15 @@ after it (``human_after_budget``: ``random`` or ``bc``) sit in the nested
 
 :func:`validate_zoo_config` checks a whole file (unknown env ids, unknown keys, wrong types)
 before anything is built, so a typo fails with a message naming it, not mid-training. It needs
-only PyYAML: nothing here imports rl_zoo3.
+only PyYAML: nothing here imports rl_zoo3. The rules on values are not listed here but read
+from their owners: the preference-learning settings are checked by
+:meth:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig.from_arguments` (what TeamPbrlSAC
+refuses, with its message), the human side of ``env_kwargs`` by
+:func:`~sb3_teampref.envs.conditions.check_human_side` (TeamEnv's checks).
 """
 
 from __future__ import annotations
 
-import difflib
 import functools
 import inspect
 import sys
@@ -33,14 +36,25 @@ import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_teampref.algorithms.team_pbrl_sac import METHODS, TeamPbrlSAC
+from sb3_teampref.algorithms.pbrl_config import PBRL_DEFAULTS, PbrlConfig, check_positive_int
+from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
+from sb3_teampref.common.validation import did_you_mean, shipped_data, unknown
+from sb3_teampref.envs.conditions import check_human_side
 from sb3_teampref.envs.registry import DOMAINS, check_team_env_kwargs, domain_human_policies
-from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
 from sb3_teampref.feedback.query_samplers import QUERY_SAMPLERS
 from sb3_teampref.feedback.teachers import TEACHER_NAMES
 from sb3_teampref.humans.policies import check_human_policy_spec
 
-__all__ = ["PROFILES", "ZOO_KEYS", "ZooConfigError", "check_entry", "check_env_kwargs", "validate_zoo_config", "zoo_config_path"]
+__all__ = [
+    "PROFILES",
+    "ZOO_KEYS",
+    "ZooConfigError",
+    "check_entry",
+    "check_env_kwargs",
+    "check_settings",
+    "validate_zoo_config",
+    "zoo_config_path",
+]
 
 #: Profiles shipped in ``zoo_configs/``: ``-conf cpu`` / ``-conf paper`` picks one.
 PROFILES: dict[str, str] = {"cpu": "team_pbrl_sac.yml", "paper": "team_pbrl_sac_paper.yml"}
@@ -79,9 +93,9 @@ _FLAG_KEYS = {
     "tensorboard_log": "--tensorboard-log",
 }
 _PRIVATE = {"_init_setup_model", "kwargs", "self"}
-#: Arguments whose string value must be one of a fixed set of names.
+#: Arguments whose string value must be one of a fixed set of names (``method``: checked with
+#: the rest of the config, by :meth:`PbrlConfig.from_arguments`).
 _CHOICES: dict[str, Sequence[str]] = {
-    "method": list(METHODS),
     "query_sampler": list(QUERY_SAMPLERS),
     "teacher": list(TEACHER_NAMES),
 }
@@ -98,10 +112,9 @@ def zoo_config_path(name: str) -> Path:
     :raises ZooConfigError: when the file is not shipped with this install.
     """
     file = PROFILES.get(name, name)
-    # A source checkout keeps zoo_configs/ beside the package; a wheel installs it as data.
-    for root in (Path(__file__).resolve().parents[2], Path(sys.prefix) / "share" / "sb3_teampref"):
-        if (root / "zoo_configs" / file).is_file():
-            return root / "zoo_configs" / file
+    path = shipped_data(file)
+    if path is not None and path.is_file():
+        return path
     raise ZooConfigError(f"no shipped hyperparameter file {file!r} (profiles: {sorted(PROFILES)}); pass a path with -conf")
 
 
@@ -176,34 +189,36 @@ def check_entry(env_id: str, entry: Any, where: str = "") -> None:
                 raise ZooConfigError(f"{at}: {key}={value!r} must be {expected}")
             continue
         if key not in hints:
-            close = difflib.get_close_matches(key, [*hints, *ZOO_KEYS], n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ZooConfigError(f"{at}: unknown hyperparameter {key!r}{hint}")
+            raise ZooConfigError(f"{at}: unknown hyperparameter {key!r}{did_you_mean(key, [*hints, *ZOO_KEYS])}")
         if not (_accepts(value, hints[key]) or isinstance(value, _ZOO_STRING_FORMS.get(key, ()))):
             raise ZooConfigError(f"{at}: {key}={value!r} ({type(value).__name__}) must be {_type_name(hints[key])}")
         if key in _CHOICES and isinstance(value, str) and value not in _CHOICES[key]:
-            close = difflib.get_close_matches(value, _CHOICES[key], n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ZooConfigError(f"{at}: unknown {key} {value!r}{hint} (choose one of {sorted(_CHOICES[key])})")
-    _check_ranges(at, entry)
+            raise ZooConfigError(f"{at}: {unknown(key, value, _CHOICES[key])}")
+    check_settings(env_id, entry, at)
     check_env_kwargs(env_id, entry.get("env_kwargs") or {}, f"{at}: env_kwargs")
 
 
-#: Entry keys that must be positive (else non-negative) integers.
-_POSITIVE_INTS = ("segment_length", "feedback_freq", "queries_per_session", "max_labels", "ensemble_size", "reward_batch_size")
-_NON_NEGATIVE_INTS = ("unsupervised_steps", "learning_starts", "reset_critic_updates")
+def check_settings(env_id: str, entry: dict[str, Any], where: str = "") -> None:
+    """Check an entry's values as TeamPbrlSAC would: its config (:meth:`PbrlConfig.from_arguments`,
+    the schedule's ranges, the label budget, the method) and ``learning_starts``.
 
+    The rules are PbrlConfig's, not listed again here: an entry is refused exactly when the
+    model would refuse it, with the same message after ``where``.
 
-def _check_ranges(at: str, entry: dict[str, Any]) -> None:
-    """The schedule's integers in range, and no session asking more than the label budget."""
-    for key in (*_POSITIVE_INTS, *_NON_NEGATIVE_INTS):
-        value = entry.get(key)
-        low = 1 if key in _POSITIVE_INTS else 0
-        if isinstance(value, int) and not isinstance(value, bool) and value < low:
-            raise ZooConfigError(f"{at}: {key}={value!r} must be an integer >= {low}")
-    queries, budget = entry.get("queries_per_session"), entry.get("max_labels")
-    if isinstance(queries, int) and isinstance(budget, int) and queries > budget:
-        raise ZooConfigError(f"{at}: queries_per_session={queries} must be at most max_labels={budget}")
+    :param env_id: a team env id, whose domain family gives the defaults; ``"default"`` (an
+        entry for any env): checked on every family.
+    :param entry: the entry, with the YAML types already checked.
+    :param where: the file and env id, for messages.
+    :raises ZooConfigError: naming the first bad setting and its value.
+    """
+    families = [DOMAINS[env_id].family] if env_id in DOMAINS else list(PBRL_DEFAULTS)
+    try:
+        for family in families:
+            PbrlConfig.from_arguments(entry, family)
+        if "learning_starts" in entry:
+            check_positive_int("learning_starts", entry["learning_starts"], allow_zero=True)
+    except (TypeError, ValueError) as error:
+        raise ZooConfigError(f"{where}: {error}" if where else str(error)) from None
 
 
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], where: str = "--env-kwargs") -> None:
@@ -218,10 +233,7 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], where: str = "--en
     try:
         if env_id in DOMAINS:
             check_team_env_kwargs(env_id, env_kwargs)
-        if "access_budget" in env_kwargs:
-            check_access_budget(env_kwargs["access_budget"])
-        if "human_after_budget" in env_kwargs:
-            check_human_after_budget(env_kwargs["human_after_budget"], env_kwargs.get("access_budget", 1.0))
+        check_human_side(env_kwargs)
         if env_id in DOMAINS and "human_policies" in env_kwargs:
             humans = domain_human_policies(env_id, env_kwargs["human_policies"])
             for spec in [humans] if isinstance(humans, (str, Path)) else humans:
@@ -249,8 +261,7 @@ def validate_zoo_config(config: str | Path | dict[str, Any]) -> dict[str, Any]:
         raise ZooConfigError(f"{where or 'config'}: must map env ids to hyperparameter entries")
     for env_id, entry in config.items():
         if env_id != "default" and env_id not in DOMAINS:
-            close = difflib.get_close_matches(str(env_id), list(DOMAINS), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else f"; registered team envs: {sorted(DOMAINS)}"
+            hint = did_you_mean(env_id, DOMAINS) or f"; registered team envs: {sorted(DOMAINS)}"
             raise ZooConfigError(f"{where}: unknown env id {env_id!r}{hint}")
         check_entry(env_id, entry, where)
     return config
