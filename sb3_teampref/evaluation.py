@@ -21,10 +21,15 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
+from sb3_teampref.common.moved import moved_names
 from sb3_teampref.envs.registry import DOMAINS, resolve_env_id
 from sb3_teampref.humans.policies import MLPActorHuman, oracle_path, scripted_humans
 
 __all__ = ["rollout_team_return", "team_sanity_band"]
+
+# ``main`` moved to the CLI layer; ``sb3_teampref.evaluation.main`` gives the same function,
+# imported by name on first use (a library module may not import the CLI layer).
+__getattr__, __dir__ = moved_names(__name__, {"main": "sb3_teampref.cli.evaluation"})
 
 
 def rollout_team_return(

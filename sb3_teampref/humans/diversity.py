@@ -16,9 +16,16 @@ from itertools import combinations
 import gymnasium as gym
 import numpy as np
 
+from sb3_teampref.common.moved import moved_names
 from sb3_teampref.humans.policies import MLPActorHuman
 
 __all__ = ["pairwise_action_distance", "shared_states"]
+
+# ``flexibility_report`` and ``main`` moved to the CLI layer; the old import paths give the same
+# objects, imported by name on first use (a library module may not import the CLI layer).
+__getattr__, __dir__ = moved_names(
+    __name__, {"flexibility_report": "sb3_teampref.cli.diversity", "main": "sb3_teampref.cli.diversity"}
+)
 
 
 def shared_states(base_env_id: str, actors: Sequence[MLPActorHuman], steps_per_actor: int = 1000, seed: int = 0) -> np.ndarray:

@@ -22,7 +22,13 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from sb3_teampref.common.moved import moved_names
+
 __all__ = ["ZOO_SAC", "add_demonstrations", "grow_replay_buffer"]
+
+# ``main`` moved to the CLI layer; ``sb3_teampref.humans.train_oracle.main`` gives the same
+# function, imported by name on first use (a library module may not import the CLI layer).
+__getattr__, __dir__ = moved_names(__name__, {"main": "sb3_teampref.cli.train_oracle"})
 
 #: RL Zoo 2.9 hyperparams/sac.yml: MuJoCo envs use SB3 defaults with learning_starts=10000.
 #: Swimmer additionally uses gamma=0.9999.
