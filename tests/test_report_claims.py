@@ -1,0 +1,122 @@
+"""The paper's claims as data: ``claims.yml`` read and checked whole, and deciding what the report measures."""
+
+import pytest
+import yaml
+from test_experiments import _fake_cell, tiny_spec
+
+from sb3_teampref.experiments.claims import (
+    CLAIMS_FILE,
+    NEAR_OPTIMAL,
+    ClaimsFileError,
+    Comparison,
+    evaluate_claims,
+    load_claims,
+)
+from sb3_teampref.experiments.report import claims_markdown, collect_results
+from sb3_teampref.experiments.spec import load_spec
+
+
+def test_the_papers_claims_are_read_from_the_package_data():
+    claims = load_claims()
+    assert claims.source == CLAIMS_FILE and CLAIMS_FILE.name == "claims.yml" and CLAIMS_FILE.exists()
+    assert [c.number for c in claims.claims] == [1, 2, 3, 4, 5]
+    assert claims.paper_methods == ("pebble", "rune", "surf")
+    one, _, three, four, five = claims.claims
+    assert one.text == "Specified Orchestration beats Human Flexibility with 3 policies."
+    assert one.comparisons == (Comparison("conditions", ("specified", "flexible"), pooled=True),)
+    assert [c.kind for c in three.comparisons] == ["drop", "conditions", "conditions"]
+    assert three.comparisons[1].requires == {"conditions": ("no_access", "specified")}
+    assert four.envs == ("MAWalker-v0", "MAHopper-v0", "MAAnt-v0", "MASwimmer-v0") and not four.scoped
+    assert [(c.groups, c.condition) for c in four.comparisons] == [
+        (("rune", "surf"), "specified"),
+        (("rune", "pebble"), "specified"),
+    ]
+    assert five.comparisons[0].threshold == NEAR_OPTIMAL == 0.9
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ("\npaper_methods:", "\npaper_method:", "unknown key 'paper_method'; did you mean 'paper_methods'?"),
+        ("    scoped: false", "    scopd: false", "claim 4: unknown key 'scopd'; did you mean 'scoped'?"),
+        (
+            "      - conditions: [specified, flexible]\n        pooled: true",
+            "      - conditions: [specified, flexible]\n        poolled: true",
+            "claim 1, comparison 1: unknown key 'poolled'; did you mean 'pooled'?",
+        ),
+        (
+            "requires: {conditions: [partial_access]}",
+            "requires: {condition: [partial_access]}",
+            "claim 3, requires: unknown key 'condition'; did you mean 'conditions'?",
+        ),
+        ("      - at_least: 0.9", "      - at_lest: 0.9", "claim 5, comparison 1: a comparison has exactly one of the keys"),
+        ("      - at_least: 0.9", "      - at_lest: 0.9", "unknown key 'at_lest'; did you mean 'at_least'?"),
+        (
+            "conditions: [specified, no_access]",
+            "conditions: [specified, no_acess]",
+            "claim 2, comparison 1: unknown condition 'no_acess'; did you mean 'no_access'?",
+        ),
+        (
+            "methods: [rune, surf]",
+            "methods: [rune, surff]",
+            "claim 4, comparison 1: unknown method 'surff'; did you mean 'surf'?",
+        ),
+        ("MASwimmer-v0]", "MASwimer-v0]", "claim 4: unknown env 'MASwimer-v0'; did you mean 'MASwimmer-v0'?"),
+        ("      - at_least: 0.9", "      - at_least: near", "claim 5, comparison 1: at_least='near' must be a number"),
+    ],
+)
+def test_a_wrong_key_or_name_in_the_claims_file_is_named(tmp_path, old, new, message):
+    text = CLAIMS_FILE.read_text()
+    assert text.count(old) == 1, old
+    path = tmp_path / "claims.yml"
+    path.write_text(text.replace(old, new))
+    with pytest.raises(ClaimsFileError) as error:
+        load_claims(path)
+    assert message in str(error.value) and str(path) in str(error.value)
+
+
+def test_the_claims_file_decides_what_the_report_measures(tmp_path):
+    """Two claims of a file of one's own, on fake cells: the report measures those, with their
+    text and threshold, and the paper's file still gives claim 5 its threshold of 0.9."""
+    spec = load_spec(
+        tiny_spec(
+            tmp_path,
+            envs=["MAHalfCheetah-v0"],
+            conditions=["specified", "no_access"],
+            seeds=[0, 1, 2],
+            n_timesteps=100_000,
+            eval_freq=25_000,
+            references=[],
+        )
+    )
+    out = tmp_path / "out"
+    band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
+    for seed in range(3):
+        for condition, final in (("specified", 900), ("no_access", 100)):
+            returns = [final / 2, final - 10 + seed, final + seed, final + 10 + seed]
+            _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", returns, [25_000, 50_000, 75_000, 100_000])
+    df = collect_results(spec, out)
+    ours = {
+        "paper_methods": ["pebble"],
+        "claims": [
+            {"number": 7, "text": "Specified reaches 0.95.", "compare": [{"at_least": 0.95, "condition": "specified"}]},
+            {"number": 8, "text": "No access beats specified.", "compare": [{"conditions": ["no_access", "specified"]}]},
+        ],
+    }
+    path = tmp_path / "claims.yml"
+    path.write_text(yaml.safe_dump(ours))
+    seven, eight = evaluate_claims(spec, df, band, path)
+    assert (seven.number, seven.text, eight.number) == (7, "Specified reaches 0.95.", 8)
+    assert {r.comparison for r in seven.rows} == {"pebble on MAHalfCheetah-v0: normalised score >= 0.95"}
+    late = next(r for r in seven.rows if r.protocol == "evaluation" and r.reading == "late")
+    assert late.effect.offset == 0.95 and late.effect.means[0] == pytest.approx(0.901)
+    assert seven.verdict == "does not hold" and seven.ci_only["evaluation"]  # 3 seeds: min p 0.125, the CI decides
+    assert {r.comparison for r in eight.rows} == {"pebble on MAHalfCheetah-v0: no_access - specified"}
+    assert eight.verdict == "does not hold" and not eight.ci_only["evaluation"]  # 3 against 3: p 0.05
+    text = claims_markdown(spec, df, band, path)
+    assert "| 7 | Specified reaches 0.95. | **does not hold**† |" in text
+    assert "| 8 | No access beats specified. | **does not hold** |" in text and "| 1 |" not in text
+    paper = evaluate_claims(spec, df, band)
+    assert [c.number for c in paper] == [1, 2, 3, 4, 5]
+    assert {r.comparison for r in paper[4].rows} == {"pebble on MAHalfCheetah-v0: normalised score >= 0.9"}
+    assert paper[1].verdict == "holds"  # claim 2: specified - no_access
