@@ -41,8 +41,14 @@ from sb3_teampref.algorithms.pbrl_config import (
 from sb3_teampref.algorithms.reward_model_callback import FeedbackSchedule, RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
-from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, resolve_env_id
-from sb3_teampref.envs.team_env import ActionSplit, check_access_budget, check_human_after_budget
+from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, env_family, make_env, resolve_env_id
+from sb3_teampref.envs.team_env import (
+    ActionSplit,
+    TeamEnv,
+    check_access_budget,
+    check_human_after_budget,
+    check_no_human_settings,
+)
 from sb3_teampref.feedback.query_samplers import QuerySampler, make_query_sampler
 from sb3_teampref.feedback.teachers import TEACHERS, Teacher, make_teacher
 from sb3_teampref.humans.human_model import HumanModel, HumanModelFit
@@ -101,7 +107,12 @@ class TeamPbrlSAC(FastSAC):
     """SAC on a preference-learned reward for the AI agent of a human-AI team (PEBBLE).
 
     :param env: a team env id (``"MAHalfCheetah"`` or ``"MAHalfCheetah-v0"``), a
-        :class:`~sb3_teampref.TeamEnv` (possibly wrapped) or a VecEnv of them.
+        :class:`~sb3_teampref.TeamEnv` (possibly wrapped) or a VecEnv of them. Any other
+        Gymnasium id with a ``Box`` action space (``"HalfCheetah-v5"``), or an env instance
+        that is no team env, is a single-agent team (``TeamEnv(env)``): no human, the AI agent
+        controls every action dimension, the same PbRL on the whole action; the human
+        arguments below do not apply and are refused. A VecEnv of single agents:
+        ``make_vec_env(env_id, wrapper_class=TeamEnv)``.
     :param policy: SAC policy (``"MlpPolicy"``); SAC's networks keep SB3's defaults.
     :param method: ``"pebble"``, ``"surf"`` or ``"rune"`` (:data:`METHODS`): presets of the
         switches below and of the segment length (Tables 7, 8: SURF 15, RUNE 20 on MA Highway).
@@ -230,6 +241,18 @@ class TeamPbrlSAC(FastSAC):
             raise TypeError(f"env must be a team env id, a TeamEnv (possibly wrapped) or a VecEnv of them, got {env!r}")
         self.team_env_id: str | None = resolve_env_id(env) if isinstance(env, str) else None
         builds_env = self.team_env_id is not None
+        if builds_env and self.team_env_id not in DOMAINS:  # a single-agent team: no human settings
+            check_no_human_settings(human_policies, access_budget, human_after_budget, where=self.team_env_id)
+            if human_model_kwargs:
+                raise ValueError(
+                    f"human_model_kwargs={human_model_kwargs} need a human, but {self.team_env_id} is a single-agent team"
+                )
+        if (
+            isinstance(env, gym.Env)
+            and isinstance(env.action_space, gym.spaces.Box)
+            and self._env_attr(env, "action_split", None) is None
+        ):
+            env = TeamEnv(env)  # an env that is no team env: a single-agent team
         if env is not None and not isinstance(env, str) and (human_policies, access_budget, human_after_budget) != (None,) * 3:
             raise ValueError(
                 "human_policies, access_budget and human_after_budget are TeamPbrlSAC arguments only when env is an id; "
@@ -242,7 +265,7 @@ class TeamPbrlSAC(FastSAC):
             human_policies, access_budget = spec.kwargs.get("human_policies"), spec.kwargs.get("access_budget")
         if self.team_env_id in DOMAINS:
             domain_human_policies(self.team_env_id, human_policies)  # e.g. "flexible" on a one-oracle domain
-        family = DOMAINS[self.team_env_id].family if self.team_env_id in DOMAINS else "mujoco"
+        family = env_family(self.team_env_id) if self.team_env_id is not None else "mujoco"
         surf = SurfConfig(mu=surf_mu, tau=surf_tau, lam=surf_lambda, crop=surf_crop, unlabeled_per_query=surf_unlabeled_per_query)
         config = PbrlConfig.resolve(
             method,
@@ -384,6 +407,10 @@ class TeamPbrlSAC(FastSAC):
             with full access).
         :param n_envs: more than 1: a ``DummyVecEnv`` of that many (as ``make_vec_env``).
         """
+        if self.team_env_id not in DOMAINS:  # a single-agent team: no human settings
+            if n_envs > 1:
+                return make_vec_env(self.team_env_id, n_envs=n_envs, wrapper_class=TeamEnv)
+            return make_env(self.team_env_id)
         budget = self.access_budget if access_budget is None else access_budget
         after = getattr(self, "human_after_budget", "random") if human_after_budget is None else human_after_budget
         kwargs = team_env_kwargs(self.human_policies, budget, after)
@@ -393,18 +420,29 @@ class TeamPbrlSAC(FastSAC):
 
     @staticmethod
     def _domain_spec(env: gym.Env | VecEnv) -> EnvSpec | None:
-        """The spec of an env made from a registered domain id (``gym.make``, rl_zoo3), else None."""
+        """The spec of an env made from a registered domain id (``gym.make``, rl_zoo3), or of a
+        single-agent team on a registered id (``make_env``), else None."""
         try:
             spec = env.get_attr("spec")[0] if isinstance(env, VecEnv) else env.spec
+            split = env.get_attr("action_split")[0] if isinstance(env, VecEnv) else env.get_wrapper_attr("action_split")
         except (AttributeError, IndexError):
             return None
-        return spec if spec is not None and spec.id in DOMAINS else None
+        if spec is None:
+            return None
+        single_agent = spec.id not in DOMAINS and spec.id in gym.registry and not split.has_human
+        return spec if spec.id in DOMAINS or single_agent else None
 
     @staticmethod
     def _check_env(env: gym.Env | VecEnv, segment_length: int) -> ActionSplit:
         """The env's action split; clear errors for non-team envs and too long segments."""
         if isinstance(env, VecEnv):
-            splits = env.get_attr("action_split")
+            try:
+                splits = env.get_attr("action_split")
+            except AttributeError:
+                raise TypeError(
+                    f"TeamPbrlSAC needs a VecEnv of TeamEnvs, got {env}; for single agents: "
+                    "make_vec_env(env_id, wrapper_class=TeamEnv)"
+                ) from None
             spec = env.get_attr("spec")[0]
         else:
             try:
@@ -639,10 +677,11 @@ class TeamPbrlSAC(FastSAC):
 
     # ------------------------------------------------------------------ evaluation
     def make_eval_env(self) -> gym.Env:
-        """An evaluation env: the same domain and human policies, always with full access."""
+        """An evaluation env: the same domain and human policies, always with full access (a
+        single-agent team: ``TeamEnv(gym.make(env_id))``)."""
         if self.team_env_id is None:
             raise ValueError("This model was built on an env instance: pass your own evaluation env")
-        return gym.make(self.team_env_id, **eval_env_kwargs(self.human_policies))
+        return make_env(self.team_env_id, **eval_env_kwargs(self.human_policies))
 
     def evaluate_team(self, n_eval_episodes: int = 10, deterministic: bool = True) -> tuple[float, float]:
         """Mean and std of the true team return with the real human policy (full access)."""

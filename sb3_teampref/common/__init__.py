@@ -8,10 +8,18 @@ where they always did (``sb3_teampref.ActionSplit``, ``sb3_teampref.envs.team_en
 """
 
 from sb3_teampref.common.reward_protocol import RewardFn, RewardSourceProtocol, split_mean_std
-from sb3_teampref.common.team import HUMAN_SOURCE_MODEL, HUMAN_SOURCE_ORACLE, HUMAN_SOURCE_RANDOM, INFO_ABSORBING, ActionSplit
+from sb3_teampref.common.team import (
+    HUMAN_SOURCE_MODEL,
+    HUMAN_SOURCE_NONE,
+    HUMAN_SOURCE_ORACLE,
+    HUMAN_SOURCE_RANDOM,
+    INFO_ABSORBING,
+    ActionSplit,
+)
 
 __all__ = [
     "HUMAN_SOURCE_MODEL",
+    "HUMAN_SOURCE_NONE",
     "HUMAN_SOURCE_ORACLE",
     "HUMAN_SOURCE_RANDOM",
     "INFO_ABSORBING",

@@ -4,6 +4,9 @@ Each domain is one :class:`TeamDomain` entry: the base env, the human's and the 
 action indices (paper, Table 4) and the shipped human oracles. ``import sb3_teampref``
 registers every entry, so ``gym.make("MAHalfCheetah-v0")`` and
 ``TeamPbrlSAC("MAHalfCheetah")`` both work.
+
+Any other Gymnasium id with a ``Box`` action space (``"HalfCheetah-v5"``) is a single-agent team:
+:func:`make_env` builds it as ``TeamEnv(gym.make(env_id))``, with no human.
 """
 
 from __future__ import annotations
@@ -18,16 +21,20 @@ from typing import Any
 import gymnasium as gym
 from gymnasium.envs.registration import load_env_creator
 
-from sb3_teampref.envs.team_env import TeamEnv, check_human_after_budget
+from sb3_teampref.envs.team_env import TeamEnv, check_human_after_budget, check_no_human_settings
 from sb3_teampref.humans.policies import HumanPolicySpec
 
 __all__ = [
     "DOMAINS",
     "FLEXIBLE",
+    "HUMAN_ENV_KWARGS",
     "TRACKING_CAMERA",
     "TeamDomain",
     "check_team_env_kwargs",
     "domain_human_policies",
+    "env_family",
+    "is_single_agent_id",
+    "make_env",
     "make_team_env",
     "register_domain",
     "resolve_env_id",
@@ -213,6 +220,36 @@ def make_team_env(
     except Exception:
         base.close()
         raise
+
+
+#: The env kwargs of a team's human side (:func:`make_team_env`'s), which a single-agent team refuses.
+HUMAN_ENV_KWARGS = ("human_policies", "access_budget", "human_after_budget")
+
+
+def is_single_agent_id(env_id: str) -> bool:
+    """Whether ``env_id`` is a registered Gymnasium id that is no team domain: a single-agent team."""
+    return env_id not in DOMAINS and env_id in gym.registry
+
+
+def env_family(env_id: str) -> str:
+    """The domain family whose PbRL defaults an env takes: a domain's, ``"mujoco"`` for a single agent."""
+    return DOMAINS[env_id].family if env_id in DOMAINS else "mujoco"
+
+
+def make_env(env_id: str, **kwargs: Any) -> gym.Env:
+    """A team env by id: ``gym.make`` of a registered team domain; for any other Gymnasium id
+    (``"HalfCheetah-v5"``) the single-agent team ``TeamEnv(gym.make(env_id, **kwargs))``.
+
+    :param env_id: a registered id.
+    :param kwargs: ``gym.make`` kwargs. A single-agent team takes its base env's; of the human
+        settings only the defaults pass (``access_budget=1``, ``human_after_budget="random"``).
+    :raises ValueError: naming a human setting given to a single-agent team, before any env is built.
+    """
+    if env_id in DOMAINS:
+        return gym.make(env_id, **kwargs)
+    human = {key: kwargs.pop(key) for key in HUMAN_ENV_KWARGS if key in kwargs}
+    check_no_human_settings(**human, where=env_id)
+    return TeamEnv(gym.make(env_id, **kwargs))
 
 
 def team_env_ids() -> list[str]:

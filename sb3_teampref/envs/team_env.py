@@ -7,6 +7,12 @@ steps the base env. The observation is the full base observation, shared by both
 The reward is the true team reward: it is meant for the scripted teacher and for evaluation
 only; :class:`~sb3_teampref.TeamPbrlSAC` never trains on it.
 
+With no human (``TeamEnv(env)``: no ``human_dims``, no ``human_policies``) the team is a single
+agent, the paper's "single-agent PbRL setting": the AI agent controls the whole action, the
+action space is the base env's, the human action in ``info`` is empty and
+``info["human_source"]`` is ``"none"``. The data take the same path as a team's; the human's
+settings (access budget, Human Flexibility, a behaviour-cloned human) do not apply and are refused.
+
 Two dimensions of the paper are settings of this wrapper:
 
 * **Human Flexibility** (section 4.2): with several human policies, one is drawn uniformly
@@ -37,13 +43,21 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_teampref.common.team import HUMAN_SOURCE_MODEL, HUMAN_SOURCE_ORACLE, HUMAN_SOURCE_RANDOM, INFO_ABSORBING, ActionSplit
+from sb3_teampref.common.team import (
+    HUMAN_SOURCE_MODEL,
+    HUMAN_SOURCE_NONE,
+    HUMAN_SOURCE_ORACLE,
+    HUMAN_SOURCE_RANDOM,
+    INFO_ABSORBING,
+    ActionSplit,
+)
 from sb3_teampref.envs.replay import SceneReplay, make_scene_replay
 from sb3_teampref.humans.policies import HumanPolicy, HumanPolicySpec, make_human_policy
 
 __all__ = [
     "HUMAN_AFTER_BUDGET",
     "HUMAN_SOURCE_MODEL",
+    "HUMAN_SOURCE_NONE",
     "HUMAN_SOURCE_ORACLE",
     "HUMAN_SOURCE_RANDOM",
     "INFO_ABSORBING",
@@ -52,6 +66,7 @@ __all__ = [
     "TeamEnv",
     "check_access_budget",
     "check_human_after_budget",
+    "check_no_human_settings",
 ]
 
 #: What stands in for the human once the access budget is spent: uniform random actions (the
@@ -93,6 +108,36 @@ def check_human_after_budget(human_after_budget: Any, access_budget: Any = 1.0) 
         )
 
 
+def check_no_human_settings(
+    human_policies: Any = None, access_budget: Any = None, human_after_budget: Any = None, where: str = ""
+) -> None:
+    """Raise a ``ValueError`` naming a human setting given to a single-agent team (no human).
+
+    Such a team has no human to draw (Human Flexibility), to give access to (an access budget
+    below 1) or to clone (``human_after_budget="bc"``). ``None`` (left out), ``access_budget=1``
+    and ``human_after_budget="random"`` (the defaults, which change nothing) pass.
+
+    :param human_policies: must be ``None``.
+    :param access_budget: ``None`` or 1.
+    :param human_after_budget: ``None`` or ``"random"``.
+    :param where: what the team is, for the message (e.g. ``"HalfCheetah-v5"``).
+    """
+    bad = []
+    if human_policies is not None:
+        bad.append(f"human_policies={human_policies!r}")
+    if access_budget is not None and (isinstance(access_budget, bool) or access_budget != 1.0):
+        bad.append(f"access_budget={access_budget!r}")
+    if human_after_budget is not None and human_after_budget != "random":
+        bad.append(f"human_after_budget={human_after_budget!r}")
+    if bad:
+        team = f"{where} is a single-agent team" if where else "a single-agent team has no human"
+        verb = "needs" if len(bad) == 1 else "need"
+        raise ValueError(
+            f"{' and '.join(bad)} {verb} a human, but {team}: the AI agent controls every action dimension "
+            "and there is no human policy to draw, give access to or clone; leave it out"
+        )
+
+
 def _sub_box(box: spaces.Box, dims: Sequence[int]) -> spaces.Box:
     idx = list(dims)
     return spaces.Box(low=box.low[idx], high=box.high[idx], dtype=box.dtype)
@@ -101,14 +146,21 @@ def _sub_box(box: spaces.Box, dims: Sequence[int]) -> spaces.Box:
 class TeamEnv(gym.Wrapper):
     """A human-AI team on a continuous-control env; its action space is the AI agent's.
 
+    ``TeamEnv(env)``, with neither ``human_dims`` nor ``human_policies``, is a single-agent team:
+    no human, the AI agent controls every action dimension, and the base env's steps and random
+    draws are exactly those of ``env`` alone (the human's settings are refused).
+
     :param env: the base env, with a ``Box`` action space (the joint action).
-    :param human_dims: indices of the joint action controlled by the human.
-    :param agent_dims: indices of the joint action controlled by the AI agent.
+    :param human_dims: indices of the joint action controlled by the human; empty (the
+        default) only with no human.
+    :param agent_dims: indices of the joint action controlled by the AI agent (default: all
+        those not in ``human_dims``).
     :param human_policies: one human policy (Specified Orchestration) or several (Human
         Flexibility, one drawn uniformly per episode). Each is a callable
         ``obs -> human_action``, a shipped oracle name, an ``.npz`` actor or an SB3 ``.zip``.
+        ``None`` (the default): no human, a single-agent team.
     :param access_budget: the access budget ``H_B`` in ``[0, 1]``: the share of the training
-        timesteps during which human actions come from the human policy.
+        timesteps during which human actions come from the human policy (with no human: 1 only).
     :param human_after_budget: who acts for the human once the budget is spent: ``"random"``
         (uniform random actions, the paper) or ``"bc"`` (the model given to
         :meth:`set_human_model`; ``TeamPbrlSAC`` fits and sets it).
@@ -117,30 +169,44 @@ class TeamEnv(gym.Wrapper):
     def __init__(
         self,
         env: gym.Env,
-        human_dims: Sequence[int],
-        agent_dims: Sequence[int],
-        human_policies: HumanPolicySpec | Sequence[HumanPolicySpec],
+        human_dims: Sequence[int] = (),
+        agent_dims: Sequence[int] | None = None,
+        human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None,
         access_budget: float = 1.0,
         human_after_budget: str = "random",
     ):
         if not isinstance(env.action_space, spaces.Box):
             raise TypeError(f"TeamEnv needs a Box (continuous) action space, got {env.action_space}")
+        no_human = human_policies is None
+        if no_human:
+            if len(human_dims):
+                raise ValueError(f"human_dims={list(human_dims)} need human_policies: with none, TeamEnv has no human")
+            check_no_human_settings(access_budget=access_budget, human_after_budget=human_after_budget)
         check_access_budget(access_budget)
         check_human_after_budget(human_after_budget, access_budget)
         super().__init__(env)
         joint_space: spaces.Box = env.action_space
-        self.action_split = ActionSplit.build(human_dims, agent_dims, int(np.prod(joint_space.shape)))
+        joint_dim = int(np.prod(joint_space.shape))
+        if agent_dims is None:
+            agent_dims = [i for i in range(joint_dim) if i not in {int(h) for h in human_dims}]
+        self.action_split = ActionSplit.build(human_dims, agent_dims, joint_dim, no_human=no_human)
         self.action_space = _sub_box(joint_space, self.action_split.agent_dims)
         self.human_action_space = _sub_box(joint_space, self.action_split.human_dims)
         self.access_budget = float(access_budget)
         self.human_after_budget = human_after_budget
         self.human_model: HumanActionModel | None = None
 
-        specs = [human_policies] if isinstance(human_policies, (str, bytes)) or callable(human_policies) else list(human_policies)
-        if not specs:
+        if no_human:
+            specs = []
+        elif isinstance(human_policies, (str, bytes)) or callable(human_policies):
+            specs = [human_policies]
+        else:
+            specs = list(human_policies)
+        if not specs and not no_human:
             raise ValueError("human_policies is empty: give at least one human policy")
         self.human_policies: list[HumanPolicy] = [make_human_policy(s, self.action_split.human_dims) for s in specs]
-        self._check_human_policies()
+        if not no_human:
+            self._check_human_policies()
 
         # Access schedule: global index of this sub-env's next step, and the budget in steps.
         self._next_global_step = 0
@@ -200,16 +266,20 @@ class TeamEnv(gym.Wrapper):
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
-        if seed is not None:
-            self.human_action_space.seed(int(self.np_random.integers(2**31)))
-        # Human Flexibility: one human policy per episode, drawn uniformly.
-        self.human_policy_index = int(self.np_random.integers(len(self.human_policies)))
+        if self.action_split.has_human:  # with no human, the base env's random stream is its own
+            if seed is not None:
+                self.human_action_space.seed(int(self.np_random.integers(2**31)))
+            # Human Flexibility: one human policy per episode, drawn uniformly.
+            self.human_policy_index = int(self.np_random.integers(len(self.human_policies)))
         self._last_obs = obs
         info["human_policy_index"] = self.human_policy_index
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
-        if self._human_has_access():
+        if not self.action_split.has_human:
+            human_action = np.zeros(0, dtype=self.human_action_space.dtype)
+            source = HUMAN_SOURCE_NONE
+        elif self._human_has_access():
             human_action = np.asarray(
                 self.human_policies[self.human_policy_index](self._last_obs), dtype=self.human_action_space.dtype
             )
