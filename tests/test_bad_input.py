@@ -117,7 +117,7 @@ CASES = [
     # ---- TeamPbrlSAC arguments
     ("env id", nothing, model(env="MAWalrus"), ValueError, r"Unknown env id 'MAWalrus'. sb3_teampref registers: \['MAAnt-v0'"),
     ("env type", nothing, model(env=42), TypeError, r"env must be a team env id, a TeamEnv .* got 42"),
-    ("env not a team", nothing, lambda tmp: TeamPbrlSAC(gym.make("HalfCheetah-v5")), TypeError, "needs a TeamEnv"),
+    ("env not a team", nothing, lambda tmp: TeamPbrlSAC(gym.make("CartPole-v1")), TypeError, "needs a TeamEnv"),
     (
         "policy first",
         nothing,

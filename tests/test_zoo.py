@@ -55,24 +55,34 @@ def test_every_zoo_config_entry_validates_and_builds_a_model(profile):
     path = zoo_config_path(profile)
     assert path.parent == ROOT / "zoo_configs"
     config = validate_zoo_config(path)
-    assert set(config) == set(DOMAINS)  # every domain has an entry in both profiles
-    for env_id, hyperparams in config.items():
+    assert set(config) == {*DOMAINS, "default"}  # every domain has an entry in both profiles; default: single agents
+    for key, hyperparams in config.items():
+        env_id = "HalfCheetah-v5" if key == "default" else key  # default: a single-agent team
         kwargs = {k: v for k, v in hyperparams.items() if k not in ZOO_KEYS}
         if "policy_kwargs" in kwargs:  # RL Zoo evaluates this string
             call = ast.parse(kwargs["policy_kwargs"], mode="eval").body
             kwargs["policy_kwargs"] = {kw.arg: ast.literal_eval(kw.value) for kw in call.keywords}
         kwargs["buffer_size"] = 1000  # keep the test light
-        model = TeamPbrlSAC(env_id, **kwargs, **hyperparams["env_kwargs"])
-        for key in ("segment_length", "feedback_freq", "queries_per_session", "max_labels", "unsupervised_steps", "method"):
-            assert getattr(model, key) == hyperparams[key], (profile, env_id, key)
-        assert model.access_budget == hyperparams["env_kwargs"]["access_budget"]
+        model = TeamPbrlSAC(env_id, **kwargs, **hyperparams.get("env_kwargs", {}))
+        for name in ("segment_length", "feedback_freq", "queries_per_session", "max_labels", "unsupervised_steps", "method"):
+            assert getattr(model, name) == hyperparams[name], (profile, env_id, name)
+        assert model.access_budget == hyperparams.get("env_kwargs", {}).get("access_budget")
+        assert model.action_split.has_human == (key != "default")
         model.env.close()
 
 
 @pytest.mark.parametrize(
     "entry, message",
     [
-        ({"Pendulum-v1": {}}, "unknown env id 'Pendulum-v1'"),
+        ({"Pendulm-v1": {}}, "unknown env id 'Pendulm-v1'"),
+        (
+            {"Hopper-v5": {"env_kwargs": {"access_budget": 0.1}}},
+            "access_budget=0.1 needs a human, but Hopper-v5 is a single-agent",
+        ),
+        (
+            {"Hopper-v5": {"env_kwargs": {"access_budget": 1.0}}},
+            "Hopper-v5 is a single-agent team .no human.: leave out access_budget=1.0",
+        ),
         ({"MAHalfCheetah": {}}, "did you mean 'MAHalfCheetah-v0'"),
         ({"MAHalfCheetah-v0": {"segment_lenght": 50}}, "unknown hyperparameter 'segment_lenght'; did you mean 'segment_length'"),
         ({"MAHalfCheetah-v0": {"segment_length": "50"}}, r"segment_length='50' \(str\) must be int"),

@@ -67,3 +67,25 @@ MAHighwayRight-v0: &highway
     access_budget: 1.0
 MAHighwayLeft-v0: *highway
 MAHighwayMiddle-v0: *highway
+
+# Any other Gymnasium id (`--env Hopper-v5`, a Box action space) is a single-agent team with no
+# human: the MA MuJoCo schedule above, and no human settings (env_kwargs are the base env's).
+default:
+  n_timesteps: !!float 1e5
+  policy: "MlpPolicy"
+  learning_starts: 1000
+  method: "pebble"
+  # feedback schedule
+  segment_length: 50
+  feedback_freq: 5000
+  queries_per_session: 50
+  max_labels: 1000
+  unsupervised_steps: 5000
+  # reward model
+  ensemble_size: 3
+  reward_learning_rate: !!float 3e-4
+  reward_batch_size: 128
+  # queries and teacher
+  query_sampler: "disagreement"
+  teacher: "oracle"
+  teacher_kwargs: {}

@@ -63,3 +63,29 @@ MAHighwayRight-v0: &highway
     access_budget: 1.0
 MAHighwayLeft-v0: *highway
 MAHighwayMiddle-v0: *highway
+
+# Any other Gymnasium id (`--env Hopper-v5`, a Box action space) is a single-agent team with no
+# human: the MA MuJoCo schedule above, and no human settings (env_kwargs are the base env's).
+default:
+  n_timesteps: !!float 1e6
+  policy: "MlpPolicy"
+  learning_rate: !!float 3e-4
+  batch_size: 1024
+  tau: 0.005
+  gamma: 0.99
+  ent_coef: "auto_0.1"
+  target_update_interval: 2
+  learning_starts: 1000
+  policy_kwargs: "dict(net_arch=[1024, 1024])"
+  method: "pebble"
+  segment_length: 50
+  feedback_freq: 10000
+  queries_per_session: 14
+  max_labels: 1400
+  unsupervised_steps: 5000
+  ensemble_size: 3
+  reward_learning_rate: !!float 3e-4
+  reward_batch_size: 128
+  query_sampler: "disagreement"
+  teacher: "oracle"
+  teacher_kwargs: {}

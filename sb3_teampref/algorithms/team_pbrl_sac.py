@@ -126,7 +126,8 @@ class TeamPbrlSAC(FastSAC):
     :param surf_unlabeled_per_query: unlabeled pairs kept per labelled query (10).
     :param rune_beta0: RUNE's initial bonus weight ``beta_0`` (Table 8: 0.05).
     :param rune_decay: RUNE's decay ``rho``: ``beta_t = beta_0 (1 - rho)^t`` (1e-5).
-    :param human_policies: only when ``env`` is an id: the human policy or policies (Human
+    :param human_policies: only when ``env`` is a team env id (a single-agent team has no human:
+        none of the four human arguments applies): the human policy or policies (Human
         Flexibility: one drawn per episode). Default: the domain's first shipped oracle,
         i.e. Specified Orchestration. ``"flexible"``: the domain's three shipped oracles.
     :param access_budget: only when ``env`` is an id: the access budget ``H_B`` in ``[0, 1]``,

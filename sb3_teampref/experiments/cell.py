@@ -59,7 +59,7 @@ from sb3_teampref.algorithms.checkpoint import load_checkpoint
 from sb3_teampref.algorithms.pbrl_config import method_preset
 from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 from sb3_teampref.data.atomic import atomic_write_text
-from sb3_teampref.envs.registry import DOMAINS
+from sb3_teampref.envs.registry import env_family, make_env
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec, ExperimentSpecError
 
 __all__ = [
@@ -141,7 +141,7 @@ def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
         keep = _sac_arg_names()
         hyperparams = {k: v for k, v in hyperparams.items() if k in keep}
     else:
-        preset = method_preset(cell.method, DOMAINS[cell.env_id].family)
+        preset = method_preset(cell.method, env_family(cell.env_id))
         hyperparams.update({k: v for k, v in preset.items() if k == "method" or k not in spec.params})
     return hyperparams
 
@@ -475,11 +475,9 @@ def _reference_class(cell: Cell) -> type:
 
 
 def _build_model(spec: ExperimentSpec, cell: Cell, hyperparams: dict[str, Any], folder: Path) -> Any:
-    import gymnasium as gym
-
     kwargs = evaluate_zoo_strings(hyperparams)
     policy = _entry(spec, cell).get("policy", "MlpPolicy")
-    env = gym.make(cell.env_id, **spec.env_kwargs(cell))
+    env = make_env(cell.env_id, **spec.env_kwargs(cell))
     if cell.is_reference:
         return _reference_class(cell)(policy, env, seed=cell.seed, **kwargs)
     return TeamPbrlSAC(env, policy, seed=cell.seed, preferences_path=str(folder / CELL_FILES["labels"]), **kwargs)
@@ -493,11 +491,9 @@ def _load_model(cell: Cell, folder: Path) -> Any:
     env resets, so no queried segment spans it) and the labels given after the checkpoint (a kill
     between a session and its checkpoint) come back from the cell's label file.
     """
-    import gymnasium as gym
-
     checkpoint = folder / CELL_FILES["checkpoint"]
     if cell.is_reference:
-        model = _reference_class(cell).load(checkpoint / "model.zip", env=gym.make(cell.env_id))
+        model = _reference_class(cell).load(checkpoint / "model.zip", env=make_env(cell.env_id))
         model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
         return model
     labels = folder / CELL_FILES["labels"]
@@ -595,10 +591,9 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
         atomic_write_text(folder / CELL_FILES["config"], json.dumps(config, indent=1, default=repr))
         model.verbose = verbose
         if cell.is_reference:
-            import gymnasium as gym
 
             def make_eval_env() -> Any:
-                return gym.make(cell.env_id)
+                return make_env(cell.env_id)
         else:
             make_eval_env = model.make_eval_env
         from sb3_teampref.experiments.fork import fork_steps_of_source, no_snapshot, snapshot_folder, write_snapshot

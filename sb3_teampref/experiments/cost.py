@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_teampref.algorithms.pbrl_config import PBRL_DEFAULTS, method_preset
-from sb3_teampref.envs.registry import DOMAINS
+from sb3_teampref.envs.registry import DOMAINS, env_family
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec
 
 __all__ = [
@@ -129,7 +129,7 @@ def session_steps(
 def _schedule(spec: ExperimentSpec, cell: Cell) -> dict[str, int]:
     from sb3_teampref.experiments.cell import cell_hyperparams
 
-    family = DOMAINS[cell.env_id].family
+    family = env_family(cell.env_id)
     params = cell_hyperparams(spec, cell)
     schedule = {**PBRL_DEFAULTS[family], **{k: params[k] for k in PBRL_DEFAULTS[family] if k in params}}
     schedule.update({k: v for k, v in method_preset(cell.method, family).items() if k != "method" and k not in params})
@@ -146,7 +146,7 @@ def cell_work(spec: ExperimentSpec, cell: Cell, start: int = 0) -> CellWork:
     """
     n = spec.n_timesteps[cell.env_id]
     schedule = _schedule(spec, cell)
-    family = DOMAINS[cell.env_id].family
+    family = env_family(cell.env_id)
     steps = max(n - start, 0)
     updates = max(n - max(start, schedule["learning_starts"]), 0)
     every = []

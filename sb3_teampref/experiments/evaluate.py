@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -49,6 +48,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC, eval_env_kwargs
 from sb3_teampref.data.atomic import atomic_write_text
+from sb3_teampref.envs.registry import make_env
 from sb3_teampref.experiments.cell import CELL_FILES, _entry, _reference_class, provenance, read_json, settings_mismatch
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec
 
@@ -122,7 +122,7 @@ def reevaluation_env_kwargs(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
     """
     if cell.is_reference:
         return {}
-    trained_on = gym.make(cell.env_id, **spec.env_kwargs(cell))
+    trained_on = make_env(cell.env_id, **spec.env_kwargs(cell))
     try:
         # As TeamPbrlSAC reads an env made from a registered domain.
         human_policies = trained_on.spec.kwargs.get("human_policies")
@@ -179,7 +179,7 @@ def reevaluate_cell(
 
     threads = th.get_num_threads()
     th.set_num_threads(1)  # as the cell evaluated
-    env = DummyVecEnv([lambda: gym.make(cell.env_id, **env_kwargs)])
+    env = DummyVecEnv([lambda: make_env(cell.env_id, **env_kwargs)])
     try:
         env.seed(int(seed))
         returns, lengths = evaluate_policy(

@@ -21,6 +21,11 @@ experimental conditions have names (:data:`CONDITIONS`); a condition may also be
 env kwargs, with an optional ``name``. :func:`load_spec` checks everything before anything
 starts: an unknown key, env id, condition or method stops it with a message naming the value
 and the closest valid one.
+
+An env may also be any other Gymnasium id with a ``Box`` action space (``HalfCheetah-v5``): a
+single-agent team, with no human (:func:`~sb3_teampref.envs.registry.make_env`). Its only
+condition is ``specified`` (no human settings); one that needs a human (``flexible``,
+``no_access``, ``partial_access``, ``partial_access_bc``, an access budget below 1) stops the spec.
 """
 
 from __future__ import annotations
@@ -35,8 +40,8 @@ import yaml
 
 from sb3_teampref.algorithms.team_pbrl_sac import METHODS
 from sb3_teampref.envs.conditions import CONDITIONS
-from sb3_teampref.envs.registry import DOMAINS, domain_human_policies
-from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
+from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, env_family, is_single_agent_id
+from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget, check_no_human_settings
 from sb3_teampref.zoo.config import PROFILES, ZooConfigError, check_entry, validate_zoo_config, zoo_config_path
 
 __all__ = [
@@ -130,7 +135,7 @@ def condition_env_kwargs(condition: str | Mapping[str, Any], env_id: str) -> dic
     """The env kwargs of a condition on one env (the human policies and the access budget)."""
     if isinstance(condition, Mapping):
         return {k: v for k, v in condition.items() if k != "name"}
-    return dict(CONDITIONS[condition][DOMAINS[env_id].family])
+    return dict(CONDITIONS[condition][env_family(env_id)])
 
 
 def _condition_name(condition: str | Mapping[str, Any]) -> str:
@@ -146,7 +151,7 @@ class ExperimentSpec:
     """A checked experiment grid; build it with :func:`load_spec`.
 
     :param name: the spec's name (its file stem).
-    :param envs: registered team env ids.
+    :param envs: registered team env ids, or other Gymnasium ids (single-agent teams).
     :param conditions: condition name -> condition (a name of :data:`CONDITIONS` or env kwargs).
     :param methods: PbRL methods (:data:`~sb3_teampref.algorithms.team_pbrl_sac.METHODS`).
     :param seeds: seeds, one cell each.
@@ -225,7 +230,7 @@ def _check_type(key: str, value: Any, where: str) -> None:
 
 
 def _check_env_id(env_id: Any, where: str) -> str:
-    if env_id not in DOMAINS:
+    if env_id not in DOMAINS and not (isinstance(env_id, str) and is_single_agent_id(env_id)):
         raise ExperimentSpecError(f"{where}: unknown env id {env_id!r}{_closest(env_id, list(DOMAINS))}")
     return env_id
 
@@ -253,6 +258,9 @@ def _check_condition(condition: Any, env_ids: Sequence[str], where: str) -> None
     for env_id in env_ids:  # e.g. "flexible" on a domain that ships one oracle
         kwargs = condition_env_kwargs(condition, env_id)
         try:
+            if env_id not in DOMAINS:  # a single-agent team: no human settings
+                check_no_human_settings(**{k: kwargs[k] for k in _CONDITION_KWARGS if k in kwargs}, where=env_id)
+                continue
             domain_human_policies(env_id, kwargs.get("human_policies"))
         except ValueError as error:
             raise ExperimentSpecError(f"{where}: condition {_condition_name(condition)!r}: {error}") from None

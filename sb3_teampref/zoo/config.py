@@ -1,7 +1,9 @@
 """RL-Zoo-style hyperparameter files for TeamPbrlSAC: where they are and what they may hold.
 
 A file in ``zoo_configs/`` maps registered team env ids (and optionally ``default``) to one
-entry each, in RL Baselines3 Zoo's format. An entry's keys are
+entry each, in RL Baselines3 Zoo's format. Any other Gymnasium id (``Hopper-v5``) is a
+single-agent team (no human): its entry, or ``default``, holds its base env's ``env_kwargs``
+and no human settings. An entry's keys are
 
 * the keys RL Zoo consumes itself (:data:`ZOO_KEYS`: ``n_timesteps``, ``env_kwargs``, ...),
 * and :class:`~sb3_teampref.TeamPbrlSAC` constructor arguments: SB3 ``SAC``'s and the PbRL
@@ -34,8 +36,14 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.team_pbrl_sac import METHODS, TeamPbrlSAC
-from sb3_teampref.envs.registry import DOMAINS, check_team_env_kwargs, domain_human_policies
-from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget
+from sb3_teampref.envs.registry import (
+    DOMAINS,
+    HUMAN_ENV_KWARGS,
+    check_team_env_kwargs,
+    domain_human_policies,
+    is_single_agent_id,
+)
+from sb3_teampref.envs.team_env import check_access_budget, check_human_after_budget, check_no_human_settings
 from sb3_teampref.feedback.query_samplers import QUERY_SAMPLERS
 from sb3_teampref.feedback.teachers import TEACHER_NAMES
 from sb3_teampref.humans.policies import check_human_policy_spec
@@ -210,12 +218,20 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], where: str = "--en
     """Check a team env's keyword arguments: known names, the access budget (and who acts after
     it), the human policies.
 
-    :param env_id: a team env id (or ``"default"``: then only the values are checked).
+    :param env_id: a team env id (or ``"default"``: then only the values are checked). For a
+        single-agent team (any other Gymnasium id) the kwargs are its base env's: every human
+        setting is refused.
     :param env_kwargs: an entry's ``env_kwargs``, or ``--env-kwargs`` as parsed.
     :param where: where they come from, for messages.
     :raises ZooConfigError: naming the first bad key or value.
     """
     try:
+        if is_single_agent_id(env_id):
+            check_no_human_settings(**{k: env_kwargs[k] for k in HUMAN_ENV_KWARGS if k in env_kwargs}, where=env_id)
+            human = [f"{k}={env_kwargs[k]!r}" for k in HUMAN_ENV_KWARGS if k in env_kwargs]
+            if human:  # the defaults, which would reach the base env's constructor
+                raise ValueError(f"{env_id} is a single-agent team (no human): leave out {', '.join(human)}")
+            return
         if env_id in DOMAINS:
             check_team_env_kwargs(env_id, env_kwargs)
         if "access_budget" in env_kwargs:
@@ -248,7 +264,7 @@ def validate_zoo_config(config: str | Path | dict[str, Any]) -> dict[str, Any]:
     if not isinstance(config, dict) or not config:
         raise ZooConfigError(f"{where or 'config'}: must map env ids to hyperparameter entries")
     for env_id, entry in config.items():
-        if env_id != "default" and env_id not in DOMAINS:
+        if env_id != "default" and env_id not in DOMAINS and not is_single_agent_id(str(env_id)):
             close = difflib.get_close_matches(str(env_id), list(DOMAINS), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else f"; registered team envs: {sorted(DOMAINS)}"
             raise ZooConfigError(f"{where}: unknown env id {env_id!r}{hint}")

@@ -22,7 +22,11 @@ For the TeamPbrlSAC keys (:data:`ALGO_METHODS`), and only for them:
   ``-optimize`` on it runs with Optuna's heartbeat, fails and retries the trials of dead
   workers, and holds ``--max-total-trials`` trials at the end
   (:mod:`sb3_teampref.zoo.distributed`);
-* each trial records the worker that ran it (user attribute ``worker``: ``host:pid``).
+* each trial records the worker that ran it (user attribute ``worker``: ``host:pid``);
+* any Gymnasium id that is no team env (``--env Hopper-v5``) trains a single-agent team: each
+  env is wrapped in a :class:`~sb3_teampref.envs.team_env.TeamEnv` with no human, takes the
+  file's entry for it or its ``default`` entry (the shipped profiles': the MA MuJoCo
+  schedule), and refuses human settings.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ import argparse
 import os
 import shutil
 import socket
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +47,8 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms.pbrl_config import method_preset
 from sb3_teampref.algorithms.team_pbrl_sac import METHODS
-from sb3_teampref.envs.registry import DOMAINS
+from sb3_teampref.envs.registry import DOMAINS, env_family, is_single_agent_id
+from sb3_teampref.envs.team_env import TeamEnv
 from sb3_teampref.zoo.checkpoints import CheckpointedRuns
 from sb3_teampref.zoo.config import (
     PROFILES,
@@ -92,12 +97,15 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
         if Path(self.config).suffix in (".yml", ".yaml"):
             validate_zoo_config(self.config)
         env_id = self.env_name.gym_id
-        if env_id not in DOMAINS:
-            raise ZooConfigError(f"--env {env_id} is not a team env; TeamPbrlSAC runs on {sorted(DOMAINS)}")
+        if env_id not in DOMAINS and not is_single_agent_id(env_id):
+            raise ZooConfigError(
+                f"--env {env_id} is no registered Gymnasium id; TeamPbrlSAC runs on the team envs {sorted(DOMAINS)} "
+                "and, as a single-agent team, on any Gymnasium id with a Box action space"
+            )
         overrides: dict[str, Any] = {}
         method = ALGO_METHODS[self.algo]
         if method is not None:
-            overrides.update(method_preset(method, DOMAINS[env_id].family))
+            overrides.update(method_preset(method, env_family(env_id)))
         trial_id, self.trial_id = self.trial_id, None
         if self.storage and self.study_name and trial_id is not None:
             print(f"Loading trial {trial_id} from Optuna study {self.study_name}...")
@@ -119,12 +127,21 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
         # setup_experiment prints the ones used.
         processed = super()._preprocess_hyperparams(hyperparams)
         self._set_team_eval_env_kwargs()
+        if self.is_team and self._single_agent:  # every env (training and evaluation) a TeamEnv with no human
+            hyperparams, env_wrapper, callbacks, vec_env_wrapper = processed
+            processed = hyperparams, _single_agent_wrapper(env_wrapper), callbacks, vec_env_wrapper
         return processed
 
+    @property
+    def _single_agent(self) -> bool:
+        return is_single_agent_id(self.env_name.gym_id)
+
     def _set_team_eval_env_kwargs(self) -> None:
-        """The training env kwargs with full access, unless ``--eval-env-kwargs`` was given."""
+        """The training env kwargs with full access, unless ``--eval-env-kwargs`` was given
+        (a single-agent team: the training env kwargs, its base env's)."""
         if self.is_team and self._eval_env_kwargs_args is None:
-            self.eval_env_kwargs = {**self.env_kwargs, "access_budget": 1.0}
+            full_access = {} if self._single_agent else {"access_budget": 1.0}
+            self.eval_env_kwargs = {**self.env_kwargs, **full_access}
 
     def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:
         if eval_env:
@@ -199,11 +216,22 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
         if self.is_team:
             # What the PbRL sampler needs to know, stored with the trial.
             method = self._hyperparams.get("method", "pebble")
-            trial.set_user_attr("family", DOMAINS[self.env_name.gym_id].family)
+            trial.set_user_attr("family", env_family(self.env_name.gym_id))
             for switch, default in METHODS[method].items():
                 value = self._hyperparams.get(switch)
                 trial.set_user_attr(switch, bool(default if value is None else value))
         return super().objective(trial)
+
+
+def _single_agent_wrapper(env_wrapper: Callable[[Any], Any] | None) -> Callable[[Any], Any]:
+    """rl_zoo3's ``env_wrapper`` (``None`` or the file's) with a single-agent TeamEnv outside it."""
+    if env_wrapper is None:
+        return TeamEnv
+
+    def wrap(env: Any) -> TeamEnv:
+        return TeamEnv(env_wrapper(env))
+
+    return wrap
 
 
 def _store_dict(
