@@ -17,15 +17,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from sb3_teampref.common.validation import unknown
-from sb3_teampref.envs.registry import FLEXIBLE
+from sb3_teampref.envs.registry import FLEXIBLE, HUMAN_ENV_KWARGS
 from sb3_teampref.envs.team_env import TeamEnv, check_access_budget, check_human_after_budget
 
 __all__ = ["CONDITIONS", "CONDITION_KWARGS", "check_condition_kwargs", "check_human_side"]
 
-_TEAM_ENV_ARGUMENTS = inspect.signature(TeamEnv.__init__).parameters
-#: The env kwargs a condition may set: TeamEnv's arguments after the base env and the action
-#: split (``human_policies``, ``access_budget``, ``human_after_budget``).
-CONDITION_KWARGS: tuple[str, ...] = tuple(_TEAM_ENV_ARGUMENTS)[list(_TEAM_ENV_ARGUMENTS).index("agent_dims") + 1 :]
+#: The env kwargs a condition may set: TeamEnv's human-side arguments
+#: (:data:`~sb3_teampref.envs.registry.HUMAN_ENV_KWARGS`, read from its signature).
+CONDITION_KWARGS: tuple[str, ...] = HUMAN_ENV_KWARGS
 
 
 def check_human_side(env_kwargs: Mapping[str, Any]) -> None:
@@ -35,7 +34,7 @@ def check_human_side(env_kwargs: Mapping[str, Any]) -> None:
     :param env_kwargs: team env kwargs (a condition, an entry's ``env_kwargs``, ``--env-kwargs``).
     :raises ValueError: naming the bad value.
     """
-    budget = env_kwargs.get("access_budget", _TEAM_ENV_ARGUMENTS["access_budget"].default)
+    budget = env_kwargs.get("access_budget", inspect.signature(TeamEnv.__init__).parameters["access_budget"].default)
     if "access_budget" in env_kwargs:
         check_access_budget(budget)
     if "human_after_budget" in env_kwargs:
