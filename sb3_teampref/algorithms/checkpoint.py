@@ -13,7 +13,9 @@ included, leaves the previous checkpoint loadable. The zip also holds the global
 (``random``, NumPy, PyTorch) and the action space's. :func:`load_checkpoint` loads the lot, ends
 the buffer's unfinished episodes at the cut (so that no queried segment spans it), and takes back
 the labels given after the checkpoint from the run's label file
-(:meth:`~sb3_teampref.TeamPbrlSAC.recover_labels`). Then::
+(:meth:`~sb3_teampref.TeamPbrlSAC.recover_labels`), then a web teacher's answers that only its
+journal holds (:meth:`~sb3_teampref.TeamPbrlSAC.recover_answers`: the session training died in
+is re-opened with its own segments, and the page asks only its unanswered queries). Then::
 
     model = load_checkpoint(latest_checkpoint("checkpoints"))
     model.learn(total_timesteps - model.num_timesteps, callback=TeamCheckpointCallback(5000, "checkpoints"),
@@ -222,6 +224,9 @@ def load_checkpoint(
         recovered = model.recover_labels(labels_file)
         if recovered and model.verbose >= 1:
             print(f"Recovered {recovered} labels given after the checkpoint from {labels_file}")
+    recovered = model.recover_answers()  # a web teacher's journal: the answers of sessions a crash cut short
+    if recovered and model.verbose >= 1:
+        print(f"Recovered {recovered} answers from the web teacher's journal")
     if preferences_path is not None:
         model.preferences_path = str(preferences_path)
     if model.preferences_path is not None and len(model.preferences):

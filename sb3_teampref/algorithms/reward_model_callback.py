@@ -237,20 +237,26 @@ class RewardModelCallback(BaseCallback):
 
         clock = time.perf_counter()
         margin = model.margin  # SURF cuts w more steps at each end of a segment
-        # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler
-        try:
-            candidates = buffer.sample_segment_pairs(
-                n_queries * sampler.candidates_per_query,
-                model.segment_length,
-                model.query_rng,
-                window=self.query_window,
-                margin=margin,
-                skip_absorbing_pairs=model.skip_absorbing_pairs,
-            )
-        except NoSegmentError:
-            return False  # no episode is long enough yet: try again after the next step
-        picked = sampler.select(candidates.centre(), n_queries, reward_model, model.query_rng, model.preferences)
-        queries = candidates[picked]
+        # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler; or
+        #    the queries of the session a crash interrupted, which the teacher re-opens
+        #    (TeamPbrlSAC.recover_answers: no new draw, the answers given are kept)
+        queries = model.teacher.pending_queries(model.feedback_sessions)
+        if queries is not None:
+            n_queries = len(queries)
+        else:
+            try:
+                candidates = buffer.sample_segment_pairs(
+                    n_queries * sampler.candidates_per_query,
+                    model.segment_length,
+                    model.query_rng,
+                    window=self.query_window,
+                    margin=margin,
+                    skip_absorbing_pairs=model.skip_absorbing_pairs,
+                )
+            except NoSegmentError:
+                return False  # no episode is long enough yet: try again after the next step
+            picked = sampler.select(candidates.centre(), n_queries, reward_model, model.query_rng, model.preferences)
+            queries = candidates[picked]
         # 2. teacher: labels (of the centre) from the (simulated) human, stored at once and in
         #    order; a skipped query is stored with label NaN and counts against the label budget
         #    (B-Pref's total_feedback), but no loss sees it

@@ -9,6 +9,7 @@ their relabeling in :class:`~sb3_teampref.data.buffers.TeamReplayBuffer`.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import inspect
@@ -614,7 +615,41 @@ class TeamPbrlSAC(FastSAC):
         )
         if saved.margin != own.margin or saved.observations.shape[2:] != own.observations.shape[2:] or not same_start:
             raise ValueError(f"{path}: its first {n} labels are not this model's, so it is the label file of another run")
-        sessions = len(np.unique(saved.session[n:]))
+        return self._take_back(saved, len(np.unique(saved.session[n:])))
+
+    def recover_answers(self) -> int:
+        """Take back the answers a crash left only in the teacher's journal, after a resume.
+
+        A :class:`~sb3_teampref.feedback.web.WebTeacher` journals each answer the moment it is
+        given, and writes each session's segments when the session opens, so a run killed
+        mid-session (or between a session's end and its label file) leaves answers that neither
+        the checkpoint nor the label file holds. :func:`~sb3_teampref.algorithms.checkpoint.load_checkpoint` calls this
+        after :meth:`recover_labels`: the journal's finished sessions from :attr:`feedback_sessions`
+        on (of this model's own runs; :mod:`sb3_teampref.feedback.recovery`) are added to
+        :attr:`preferences` on their own segments, as :meth:`recover_labels` adds a label file's;
+        the session training died in is kept by the teacher and re-opened when the schedule
+        reaches it (:meth:`Teacher.pending_queries`): the same segments, the answers given filled
+        in, only the others asked. Its queries count against the budget once it ends, as any
+        session's. A scripted teacher keeps no journal: nothing happens.
+
+        :return: the number of queries added now, skipped ones included.
+        :raises FileNotFoundError: for a journal session whose segments file is missing, naming it.
+        """
+        finished = self.teacher.recover_sessions(self.feedback_sessions, self.margin)
+        if not finished:
+            return 0
+        saved = copy.deepcopy(self.preferences)
+        for session in finished:
+            saved.add(session.queries, session.labels, session=session.session)
+        return self._take_back(saved, len(finished))
+
+    def _take_back(self, saved: PreferenceDataset, sessions: int) -> int:
+        """Make ``saved`` (the model's labels, then ``sessions`` later sessions') the model's own.
+
+        Counts the new queries against the label budget, moves the schedule past their sessions,
+        retrains the reward model on every label and relabels the buffer (see :meth:`recover_labels`).
+        """
+        n = len(self.preferences)
         self.preferences = saved
         schedule = self.schedule
         schedule.labels_queried += len(saved) - n

@@ -50,6 +50,17 @@ class Teacher(ABC):
         that needs more than the queries (e.g. to replay them) prepares here (default: nothing)."""
         return None
 
+    def recover_sessions(self, first_session: int, margin: int = 0) -> list[Any]:
+        """The sessions from ``first_session`` on whose answers this teacher kept outside the model
+        (a web teacher's journal: :meth:`~sb3_teampref.feedback.web.WebTeacher.recover_sessions`);
+        default: none, a scripted teacher keeps nothing."""
+        return []
+
+    def pending_queries(self, session: int) -> SegmentPairs | None:
+        """The queries of an interrupted session to ask again at index ``session`` instead of new
+        ones (a web teacher after a crash); default: ``None``, draw new queries."""
+        return None
+
     @abstractmethod
     def label(self, queries: SegmentPairs) -> np.ndarray:
         """Labels for a batch of segment pairs, shape ``(n_pairs,)``."""

@@ -20,6 +20,13 @@ unanswered query. The session's segments are written (atomically) beside it as
 ``session_<run>_<session>.npz`` when the session starts, so that the journal's labels can be
 matched to their segments even if training itself dies mid-session (:func:`read_journal`).
 
+Recovery after a crash: a model resumed from a checkpoint (:func:`~sb3_teampref.algorithms.checkpoint.load_checkpoint`)
+takes back every journal answer it lacks (:meth:`~sb3_teampref.TeamPbrlSAC.recover_answers`,
+:mod:`sb3_teampref.feedback.recovery`). A finished session that did not reach the model goes
+straight into its preferences; the session that training died in is re-opened when the resumed
+run reaches it in its schedule: the same segments (the session file keeps their scenes), the
+answers already given filled in, so the page asks only the queries still unanswered.
+
 Security (:class:`~sb3_teampref.localweb.server.LocalServer`, shared with the study pages):
 the server binds ``127.0.0.1`` unless another ``host`` is given; every request must carry the
 run's random token (``?token=`` or an ``X-Token`` header) or gets 403; a label must be 0, 0.5,
@@ -39,6 +46,7 @@ import re
 import secrets
 import threading
 import time
+import warnings
 from dataclasses import dataclass, field
 from http import HTTPStatus
 from pathlib import Path
@@ -48,6 +56,7 @@ import numpy as np
 
 from sb3_teampref.data.atomic import atomic_write
 from sb3_teampref.data.preferences import SegmentPairs
+from sb3_teampref.feedback.recovery import JournalSession, journal_sessions
 from sb3_teampref.feedback.teachers import Teacher
 from sb3_teampref.localweb import journal
 from sb3_teampref.localweb.server import (
@@ -187,6 +196,8 @@ class WebTeacher(Teacher):
         #: file included), and until its first query could be shown
         self.last_render_seconds: float | None = None
         self.last_first_query_seconds: float | None = None
+        #: the runs this one resumed from, oldest first: whose journal records a resumed model takes back
+        self.past_runs: list[str] = []
         self._init_runtime()
         self.start()
 
@@ -211,6 +222,8 @@ class WebTeacher(Teacher):
         self._session: _Session | None = None
         self._replay: Any = None
         self._journal: journal.Journal | None = None
+        #: the interrupted session to re-open at its index (:meth:`recover_sessions`)
+        self._reopen: JournalSession | None = None
 
     # ------------------------------------------------------------------ server
     def start(self) -> str:
@@ -257,12 +270,55 @@ class WebTeacher(Teacher):
 
     def __getstate__(self) -> dict[str, Any]:
         # Saved with the model: the settings and the count, not the server, the journal or the env.
-        runtime = ("token", "run_id", "port", "_cond", "_server", "_session", "_replay", "_journal")
-        return {key: value for key, value in self.__dict__.items() if key not in runtime}
+        runtime = ("token", "run_id", "port", "_cond", "_server", "_session", "_replay", "_journal", "_reopen")
+        state = {key: value for key, value in self.__dict__.items() if key not in runtime}
+        return {**state, "past_runs": [*getattr(self, "past_runs", []), self.run_id]}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
+        self.__dict__.update({"past_runs": [], **state})  # saved before runs were kept: none
         self._init_runtime()  # a new token and run; the server starts with the next attach() or label()
+
+    # ------------------------------------------------------------------ recovery
+    def recover_sessions(self, first_session: int, margin: int = 0) -> list[JournalSession]:
+        """The journal's sessions of :attr:`past_runs` from ``first_session`` on; keep the unfinished one to re-open.
+
+        The finished sessions are returned for the model to store; an unfinished last one is
+        re-opened by :meth:`label` at its index (:meth:`pending_queries`), its answers filled in.
+
+        :param first_session: the first session the model does not hold.
+        :param margin: the model's stored steps at each end of a segment (SURF's ``w``): the
+            session files hold only the labelled centre, so with a margin nothing is recovered
+            (a warning says so).
+        :raises FileNotFoundError: for a journal session whose segments file is missing, naming it.
+        """
+        sessions = journal_sessions(self.labels_dir, JOURNAL_NAME, self.past_runs, first_session)
+        if sessions and margin:
+            warnings.warn(
+                f"{self.labels_dir / JOURNAL_NAME}: the answers of session(s) {[s.session for s in sessions]} are not "
+                f"recovered: the session files hold only the labelled centre, and this model stores {margin} more "
+                "steps at each end of a segment (SURF)",
+                UserWarning,
+                stacklevel=2,
+            )
+            return []
+        self._reopen = None
+        if sessions and not sessions[-1].finished:
+            if sessions[-1].queries.render_states is None:
+                warnings.warn(
+                    f"{sessions[-1].segments} holds no scenes to draw (written before sessions were re-opened): session "
+                    f"{sessions[-1].session}'s {int(sessions[-1].answered.sum())} answers are not recovered",
+                    UserWarning,
+                    stacklevel=2,
+                )
+            else:
+                self._reopen = sessions[-1]
+            sessions = sessions[:-1]
+        return sessions
+
+    def pending_queries(self, session: int) -> SegmentPairs | None:
+        """The segments of the interrupted session to re-open at index ``session``, if any."""
+        reopen = self._reopen
+        return reopen.queries if reopen is not None and reopen.session == session else None
 
     # ------------------------------------------------------------------ teacher
     def attach(self, model: Any) -> None:
@@ -299,6 +355,11 @@ class WebTeacher(Teacher):
         n, steps = len(queries), int(queries.render_states.shape[2])
         index = self.sessions
         session = _Session(index, n, steps, np.full(n, np.nan, dtype=np.float32), np.zeros(n, dtype=bool), fps=replay.fps)
+        reopen, self._reopen = self._reopen, None
+        if reopen is not None and (
+            reopen.session != index or not np.array_equal(reopen.queries.observations, queries.observations)
+        ):
+            reopen = None  # not the interrupted session's queries
         segments = f"session_{self.run_id}_{index:04d}.npz"
         clock = time.perf_counter()
         self.labels_dir.mkdir(parents=True, exist_ok=True)
@@ -307,10 +368,26 @@ class WebTeacher(Teacher):
             "joint_actions": queries.joint_actions,
             "true_rewards": queries.true_rewards,
             "buffer_indices": queries.buffer_indices,
+            "render_states": queries.render_states,
         }
         atomic_write(self.labels_dir / segments, lambda file: np.savez_compressed(file, **arrays))
         with self._cond:
-            self._log({"event": "session", "run": self.run_id, "session": index, "queries": n, "segments": segments})
+            record = {"event": "session", "run": self.run_id, "session": index, "queries": n, "segments": segments}
+            self._log({**record, "reopens": reopen.run} if reopen is not None else record)
+            if reopen is not None:  # the answers given before the crash, journalled again under this run
+                for query in np.flatnonzero(reopen.answered):
+                    label = float(reopen.labels[query])
+                    self._log(
+                        {
+                            "event": "label",
+                            "run": self.run_id,
+                            "session": index,
+                            "query": int(query),
+                            "label": _label_json(label),
+                            "recovered_from": reopen.run,
+                        }
+                    )
+                    session.labels[query], session.answered[query] = label, True
             self._session = session
             self._cond.notify_all()
         print(f"[web] session {index}: {n} queries to label at {self.url}", flush=True)
