@@ -234,14 +234,15 @@ def test_recovery_takes_only_its_own_runs_unsaved_sessions_and_reopens_the_inter
     records = [
         _write_session(web, own, 0, s0),
         *[_label(own, 0, q, label) for q, label in enumerate([0.0, 1.0, 0.0, 1.0])],
-        _write_session(web, "other", 1, foreign),  # another run in the same folder
-        *[_label("other", 1, q, 1.0) for q in range(4)],
         _write_session(web, own, 1, s1),
         *[_label(own, 1, q, label) for q, label in enumerate([1.0, "skip", 0.5, 0.0])],
+        _write_session(web, "other", 1, foreign),  # another run in the same folder, later
+        *[_label("other", 1, q, 1.0) for q in range(4)],
         _write_session(web, own, 2, s2),
         _label(own, 2, 0, 1.0),
-        _label("other", 2, 1, 0.0),
         _label(own, 2, 1, 0.0),
+        _label("other", 2, 1, 1.0),
+        _label("other", 2, 3, 1.0),
     ]
     torn = json.dumps(_label(own, 2, 2, 1.0))[:25]  # the crash cut the last write short
     (web / "answers.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records) + torn)
@@ -258,7 +259,7 @@ def test_recovery_takes_only_its_own_runs_unsaved_sessions_and_reopens_the_inter
     np.testing.assert_array_equal(pending.render_states, s2.render_states)
     reopen = model.teacher._reopen
     np.testing.assert_array_equal(reopen.answered, [True, True, False, False])  # the torn line is not an answer
-    np.testing.assert_array_equal(reopen.labels[:2], [1.0, 0.0])  # its own run's, not the other run's 0.0 on query 1
+    np.testing.assert_array_equal(reopen.labels[:2], [1.0, 0.0])  # its own run's, not the other run's 1.0 on query 1
     assert model.recover_answers() == 0  # nothing twice
 
 
