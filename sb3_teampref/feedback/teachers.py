@@ -73,8 +73,9 @@ class ScriptedTeacher(Teacher):
 
     * **skip**: queries where both undiscounted returns are below ``θ_skip`` get no label;
     * **rational** (``beta=inf``): the segment with the larger ``R_i``; exact ties uniform
-      (``ties="random"``, B-Pref) or ``0.5`` (``ties="equal"``: what a person shown two equally
-      good segments, e.g. two cars stopped in a crash, would say);
+      (``ties="random"``, the paper's appendix C.4; B-Pref labels a tie 0, the first segment)
+      or ``0.5`` (``ties="equal"``: what a person shown two equally good segments, e.g. two cars
+      stopped in a crash, would say);
       **noisy** (finite ``beta > 0``): label ``~ Bernoulli(softmax(β R)[1])``;
     * **mistake**: each label is flipped with probability ``eps_mistake``;
     * **equal**: pairs whose undiscounted returns differ by less than ``θ_equal`` get ``0.5``.
@@ -89,9 +90,9 @@ class ScriptedTeacher(Teacher):
     :param eps_mistake: probability of flipping a label.
     :param eps_skip: skip threshold factor.
     :param eps_equal: equal threshold factor.
-    :param ties: exact ties of ``R_i`` (rational teacher): ``"random"`` (a coin flip, B-Pref's)
-        or ``"equal"`` (label ``0.5``). B-Pref's ``eps_equal`` does not catch them where returns
-        are negative (its threshold is then below 0), as on MA Highway.
+    :param ties: exact ties of ``R_i`` (rational teacher): ``"random"`` (a coin flip, the paper's;
+        B-Pref's ``1 * (R_0 < R_1)`` gives 0) or ``"equal"`` (label ``0.5``). B-Pref's
+        ``eps_equal`` does not catch them where returns are negative (its threshold is then below 0), as on MA Highway.
     :param seed: seed of the teacher's random generator.
     """
 
