@@ -9,7 +9,7 @@ from stable_baselines3.common.logger import configure
 
 from sb3_teampref import PreferenceDataset, TeamEnv, TeamPbrlSAC
 from sb3_teampref.algorithms.pbrl_config import CONFIG_FIELDS, PbrlConfig
-from sb3_teampref.algorithms.reward_model_callback import FeedbackSchedule
+from sb3_teampref.algorithms.reward_model_callback import FeedbackSchedule, PreferenceLearner
 
 
 def buffer_predictions(model):
@@ -249,20 +249,7 @@ def test_labels_given_after_the_last_save_are_recovered_on_resume(tiny_schedule,
         fresh.recover_labels(tmp_path / "other.npz")
 
 
-def test_a_model_saved_with_the_schedule_as_attributes_loads_into_the_schedule(tmp_path):
-    model = TeamPbrlSAC("MAHalfCheetah", seed=0, buffer_size=500)
-    legacy = {"feedback_started": True, "feedback_sessions": 3, "labels_queried": 42, "next_feedback_step": 9000}
-    legacy |= {"feedback_seconds": 12.5, "last_session_stats": {"epochs": 4}}
-    del model.__dict__["schedule"]
-    model.__dict__.update(legacy)  # how zips saved before FeedbackSchedule hold it
-    model.save(tmp_path / "old.zip")
-    loaded = TeamPbrlSAC.load(tmp_path / "old.zip")
-    assert loaded.schedule == FeedbackSchedule(True, 3, 42, 9000, 12.5, {"epochs": 4})
-    assert (loaded.feedback_sessions, loaded.labels_left, loaded.next_feedback_step) == (3, 1400 - 42, 9000)
-    assert not set(legacy) & set(loaded.__dict__)
-
-
-def test_the_settings_are_one_frozen_config_and_old_zips_load_into_it(tmp_path):
+def test_the_settings_are_one_frozen_config():
     model = TeamPbrlSAC("MAHalfCheetah", method="rune", seed=0, buffer_size=500, feedback_freq=2000, queries_per_session=7)
     assert model.config == PbrlConfig.resolve("rune", "mujoco", feedback_freq=2000, queries_per_session=7)
     assert (model.exploration_bonus, model.feedback_freq, model.segment_length, model.max_labels) == (True, 2000, 50, 1400)
@@ -272,11 +259,18 @@ def test_the_settings_are_one_frozen_config_and_old_zips_load_into_it(tmp_path):
         model.config.feedback_freq = 10
     with pytest.raises(ValueError, match="queries_per_session=7 is more than the max_labels=5"):
         dataclasses.replace(model.config, max_labels=5)  # a replaced config is checked again
-    # A zip saved before the config held the settings as attributes of the model.
-    legacy = {name: getattr(model.config, name) for name in CONFIG_FIELDS} | {"feedback_freq": 3000}
-    del model.__dict__["config"]
-    model.__dict__.update(legacy)
-    model.save(tmp_path / "old.zip")
-    loaded = TeamPbrlSAC.load(tmp_path / "old.zip")
-    assert loaded.config == dataclasses.replace(PbrlConfig.resolve("rune", "mujoco", queries_per_session=7), feedback_freq=3000)
-    assert not set(CONFIG_FIELDS) & set(loaded.__dict__)
+    assert {name: getattr(model, name) for name in CONFIG_FIELDS} == {
+        f.name: getattr(model.config, f.name) for f in dataclasses.fields(model.config)
+    }
+    # The schedule's state reads as attributes too.
+    model.schedule = FeedbackSchedule(True, 3, 42, 9000, 12.5, {"epochs": 4})
+    assert (model.feedback_started, model.feedback_sessions, model.labels_queried, model.next_feedback_step) == (
+        True,
+        3,
+        42,
+        9000,
+    )
+    assert (model.feedback_seconds, model.last_session_stats, model.labels_left) == (12.5, {"epochs": 4}, 1400 - 42)
+    # The callback's narrow interface: every member it uses beside SB3's, on the model.
+    members = [*PreferenceLearner.__annotations__, "learn_reward", "reset_critic"]
+    assert [name for name in members if not hasattr(model, name)] == []

@@ -136,27 +136,44 @@ SURF_ARGUMENTS: dict[str, str] = {
 class PbrlConfig:
     """TeamPbrlSAC's preference-learning settings (the arguments of the same names).
 
-    :param method: ``"pebble"``, ``"rune"`` or ``"surf"`` (:data:`METHODS`).
-    :param exploration_bonus: RUNE's bonus on or off.
-    :param semi_supervised: SURF's semi-supervised learning with temporal cropping on or off.
-    :param surf: SURF's settings.
-    :param rune_beta0: RUNE's initial bonus weight ``beta_0``.
-    :param rune_decay: RUNE's decay ``rho``.
-    :param segment_length: steps per queried segment.
-    :param feedback_freq: env steps between feedback sessions.
-    :param queries_per_session: queries per session.
-    :param max_labels: total label budget.
-    :param unsupervised_steps: PEBBLE pre-training steps after the seed phase.
-    :param ensemble_size: reward-model ensemble members.
-    :param reward_learning_rate: reward-model Adam learning rate.
-    :param reward_batch_size: labelled pairs per reward-model step.
-    :param reward_epochs: max reward-model epochs per session.
-    :param query_window: queries come from the most recent ``query_window`` transitions
-        (``None``: 100 episodes, resolved by the callback from the env's time limit).
-    :param state_entropy_k: the k of the k-NN state entropy.
-    :param reset_critic_updates: gradient steps right after the critic reset.
-    :param skip_absorbing_pairs: never query two segments that both lie wholly in an absorbing
-        state (MA Highway's crash; ``info["absorbing"]``): their true returns tie exactly.
+    The one settings object of a model (``model.config``); :class:`~sb3_teampref.TeamPbrlSAC`'s
+    keyword arguments of these names make it (:meth:`resolve`, :meth:`from_arguments`). The
+    defaults in parentheses are Table 6's (MA MuJoCo / MA Highway) and Tables 7-8's.
+
+    :param method: ``"pebble"``, ``"surf"`` or ``"rune"`` (:data:`METHODS`): presets of the
+        switches below and of the segment length (Tables 7, 8: SURF 15, RUNE 20 on MA Highway).
+    :param exploration_bonus: RUNE's bonus on or off (default: from ``method``).
+    :param semi_supervised: SURF's semi-supervised learning with temporal cropping on or off
+        (default: from ``method``).
+    :param surf: SURF's settings, which TeamPbrlSAC's arguments ``surf_mu`` (the
+        unlabeled-to-labelled batch ratio, Table 7: 4), ``surf_tau`` (the pseudo-label
+        confidence threshold, 0.95), ``surf_lambda`` (the unlabeled loss weight, 1),
+        ``surf_crop`` (the crop half-range ``w``, 5: segments are stored ``2w`` longer) and
+        ``surf_unlabeled_per_query`` (unlabeled pairs kept per labelled query, 10) set
+        (:data:`SURF_ARGUMENTS`).
+    :param rune_beta0: RUNE's initial bonus weight ``beta_0`` (Table 8: 0.05).
+    :param rune_decay: RUNE's decay ``rho``: ``beta_t = beta_0 (1 - rho)^t`` (1e-5).
+    :param segment_length: steps per queried segment (Table 6: 50 MuJoCo, 30 Highway).
+    :param feedback_freq: env steps between feedback sessions, ``K`` (10 000 / 500 in Table 6;
+        the MA Highway default is 3 000, which spreads the 800 labels over 100k steps:
+        :data:`PBRL_DEFAULTS`).
+    :param queries_per_session: queries per session, ``M`` (14 / 25).
+    :param max_labels: total label budget (1 400 / 800).
+    :param unsupervised_steps: PEBBLE pre-training steps after the seed phase (5 000 / 1 000).
+    :param ensemble_size: reward-model ensemble members (3).
+    :param reward_learning_rate: reward-model Adam learning rate (3e-4).
+    :param reward_batch_size: labelled pairs per reward-model step (128).
+    :param reward_epochs: max reward-model epochs per session; training stops early once
+        training accuracy exceeds 0.97 (B-Pref's scripts: 50).
+    :param query_window: queries come from the most recent ``query_window`` transitions, over
+        all envs (``None``, the default: 100 episodes of the env's time limit per env, as B-Pref
+        keeps; resolved by the callback).
+    :param state_entropy_k: the k of the k-NN state entropy (5).
+    :param reset_critic_updates: gradient steps right after the critic reset (B-Pref: 100).
+    :param skip_absorbing_pairs: never query a pair of two segments that both lie wholly in an
+        absorbing state (MA Highway's crash, ``info["absorbing"]``; the pair ties exactly, and a
+        person shown two crashed cars would say "equal"); the candidates are drawn uniformly
+        among the other pairs. Off by default (the paper, B-Pref).
     """
 
     method: str

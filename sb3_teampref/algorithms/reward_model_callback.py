@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -54,9 +54,15 @@ from sb3_teampref.rewards.reward_source import RewardSource
 from sb3_teampref.rewards.state_entropy import StateEntropyReward
 
 if TYPE_CHECKING:
-    from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
+    from sb3_teampref.algorithms.pbrl_config import PbrlConfig
+    from sb3_teampref.data.buffers import TeamReplayBuffer
+    from sb3_teampref.data.preferences import PreferenceDataset
+    from sb3_teampref.feedback.query_samplers import QuerySampler
+    from sb3_teampref.feedback.teachers import Teacher
+    from sb3_teampref.humans.human_model import HumanModel
+    from sb3_teampref.rewards.reward_model import RewardEnsemble
 
-__all__ = ["QUERY_WINDOW_EPISODES", "FeedbackSchedule", "RewardModelCallback"]
+__all__ = ["QUERY_WINDOW_EPISODES", "SCHEDULE_VIEWS", "FeedbackSchedule", "PreferenceLearner", "RewardModelCallback"]
 
 #: Default query window, in episodes (per env): B-Pref's buffer of the last 100 episodes.
 QUERY_WINDOW_EPISODES = 100
@@ -83,20 +89,66 @@ class FeedbackSchedule:
     last_session: dict[str, Any] = field(default_factory=dict)
 
 
+#: The model attributes that read the schedule (``model.feedback_sessions`` is
+#: ``model.schedule.sessions``, ...) -> the :class:`FeedbackSchedule` field each reads.
+SCHEDULE_VIEWS: dict[str, str] = {
+    "feedback_started": "started",
+    "feedback_sessions": "sessions",
+    "labels_queried": "labels_queried",
+    "next_feedback_step": "next_step",
+    "feedback_seconds": "seconds",
+    "last_session_stats": "last_session",
+}
+
+
+class PreferenceLearner(Protocol):
+    """What :class:`RewardModelCallback` uses of its model, beside SB3's off-policy algorithm
+    (``num_timesteps``, ``learning_starts``, ``batch_size``, ``get_env()``, ``train()``, ...).
+
+    :class:`~sb3_teampref.TeamPbrlSAC` is one. The callback reads the settings from
+    ``config`` only, and writes only ``schedule``, the datasets, the buffer (through
+    :meth:`learn_reward`), the critic (through :meth:`reset_critic`) and the human model's fit.
+    """
+
+    #: The preference-learning settings (read only).
+    config: PbrlConfig
+    #: Where the schedule stands (the callback advances it).
+    schedule: FeedbackSchedule
+    replay_buffer: TeamReplayBuffer
+    reward_model: RewardEnsemble
+    #: The labelled queries, and SURF's unlabeled pairs (``None`` without SURF).
+    preferences: PreferenceDataset
+    unlabeled: PreferenceDataset | None
+    #: Where the labels are written after every session (``None``: nowhere).
+    preferences_path: str | None
+    query_sampler: QuerySampler
+    query_rng: np.random.Generator
+    teacher: Teacher
+    #: With ``human_after_budget="bc"``: the behaviour-cloned human, and its last fit.
+    human_model: HumanModel | None
+    last_human_model_fit: HumanModelFit | None
+
+    def learn_reward(self) -> dict[str, Any]:
+        """Train the reward model on every label so far and relabel the buffer (steps 3-4)."""
+
+    def reset_critic(self) -> None:
+        """Re-initialise the critic, its target and its optimiser (the end of pre-training)."""
+
+
 class RewardModelCallback(BaseCallback):
     """Runs the feedback sessions of a :class:`~sb3_teampref.TeamPbrlSAC`.
 
     ``TeamPbrlSAC.learn()`` attaches it in front of the user's callbacks. Its contract with the
-    model: it *reads* the model's settings (the schedule's ``learning_starts``,
-    ``unsupervised_steps``, ``feedback_freq``, ``queries_per_session``, ``max_labels``,
-    ``segment_length`` and ``margin``, the sampler, the teacher, the method switches); it
-    *writes* only ``model.schedule`` (:class:`FeedbackSchedule`), the labelled (and SURF's
-    unlabeled) datasets, the reward model's weights, the buffer's rewards and reward source,
-    and, with ``human_after_budget="bc"``, the human model. Everything it writes is saved
-    with the model, so a loaded model resumes the schedule where it stopped.
+    model is :class:`PreferenceLearner`: it *reads* the settings from ``model.config`` (and
+    SAC's ``learning_starts``), the sampler and the teacher; it *writes* only ``model.schedule``
+    (:class:`FeedbackSchedule`), the labelled (and SURF's unlabeled) datasets, the reward
+    model's weights and the buffer's rewards (``model.learn_reward()``), the buffer's reward
+    source, the critic (``model.reset_critic()``) and, with ``human_after_budget="bc"``, the
+    human model. Everything it writes is saved with the model, so a loaded model resumes the
+    schedule where it stopped.
     """
 
-    model: TeamPbrlSAC
+    model: PreferenceLearner
 
     def _on_training_start(self) -> None:
         model = self.model
@@ -111,11 +163,11 @@ class RewardModelCallback(BaseCallback):
         for i in range(n_envs):
             model.get_env().env_method("set_access_schedule", model._total_timesteps, model.num_timesteps, i, n_envs, indices=[i])
         buffer = model.replay_buffer
-        self._learned_phase = "learned_with_bonus" if model.exploration_bonus else "learned"
-        if not model.feedback_started and model.unsupervised_steps > 0:
-            entropy = StateEntropyReward(buffer, k=model.state_entropy_k)
+        self._learned_phase = "learned_with_bonus" if model.config.exploration_bonus else "learned"
+        if not model.schedule.started and model.config.unsupervised_steps > 0:
+            entropy = StateEntropyReward(buffer, k=model.config.state_entropy_k)
             buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, entropy, phase="state_entropy")
-        elif not model.feedback_started:  # no learned reward before the first label: the first session relabels
+        elif not model.schedule.started:  # no learned reward before the first label: the first session relabels
             buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, phase="before_labels")
         else:
             buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, phase=self._learned_phase)
@@ -124,7 +176,7 @@ class RewardModelCallback(BaseCallback):
         spec = model.get_env().get_attr("spec")[0]
         self._episode_length = spec.max_episode_steps if spec is not None and spec.max_episode_steps else 1000
         # Queries come from the most recent transitions: B-Pref keeps the last 100 episodes.
-        self.query_window = model.query_window or QUERY_WINDOW_EPISODES * self._episode_length * n_envs
+        self.query_window = model.config.query_window or QUERY_WINDOW_EPISODES * self._episode_length * n_envs
         self._n_envs = n_envs
         self._human_model_pending = False  # a final behaviour-cloning fit is still to come
         if model.human_model is not None:
@@ -192,33 +244,37 @@ class RewardModelCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         model = self.model
         t = model.num_timesteps
-        if not model.feedback_started:
-            if t >= model.learning_starts + model.unsupervised_steps and t >= model.next_feedback_step:
+        if not model.schedule.started:
+            if t >= model.learning_starts + model.config.unsupervised_steps and t >= model.schedule.next_step:
                 if self.feedback_session(first=True):
                     model.replay_buffer.reward_source.switch(self._learned_phase)  # pre-training ends
                     model.reset_critic()
                     self._set_exploration_beta(t)  # RUNE's bonus holds in the reset updates too
-                    if model.reset_critic_updates > 0:
-                        model.train(gradient_steps=model.reset_critic_updates, batch_size=model.batch_size)
-        elif model.labels_left > 0 and t >= model.next_feedback_step:
+                    if model.config.reset_critic_updates > 0:
+                        model.train(gradient_steps=model.config.reset_critic_updates, batch_size=model.batch_size)
+        elif self._labels_left() > 0 and t >= model.schedule.next_step:
             self.feedback_session(first=False)
         self._set_exploration_beta(t)
         self._record_progress()
+
+    def _labels_left(self) -> int:
+        """Labels that may still be queried (``model.labels_left``)."""
+        return self.model.config.max_labels - self.model.schedule.labels_queried
 
     def _record_progress(self) -> None:
         """Record the running counters, so that every log row has them."""
         model = self.model
         self.logger.record("pref/labels", model.preferences.n_labelled)
-        self.logger.record("pref/labels_queried", model.labels_queried)
-        self.logger.record("pref/sessions", model.feedback_sessions)
+        self.logger.record("pref/labels_queried", model.schedule.labels_queried)
+        self.logger.record("pref/sessions", model.schedule.sessions)
         if self._steps:
             self.logger.record("pref/oracle_share", self._oracle_steps / self._steps)
 
     def _set_exploration_beta(self, t: int) -> None:
         """RUNE: the critic's reward is ``r_hat_mean + beta_t * r_hat_std``, ``t`` the global env step."""
         model, source = self.model, self.model.replay_buffer.reward_source
-        if model.exploration_bonus and model.feedback_started:
-            source.set_beta(model.rune_beta0 * (1.0 - model.rune_decay) ** t)
+        if model.config.exploration_bonus and model.schedule.started:
+            source.set_beta(model.config.rune_beta0 * (1.0 - model.config.rune_decay) ** t)
             self.logger.record("pref/rune_beta", source.beta)
             self.logger.record("pref/rune_bonus_mean", source.last_bonus)
 
@@ -230,28 +286,28 @@ class RewardModelCallback(BaseCallback):
             yet, or, before the first label, every query may have been skipped).
         """
         model, buffer, reward_model = self.model, self.model.replay_buffer, self.model.reward_model
-        n_queries = min(model.queries_per_session, model.labels_left)
+        config, schedule = model.config, model.schedule
+        n_queries = min(config.queries_per_session, self._labels_left())
         sampler = UniformSampler() if first else model.query_sampler
         if n_queries <= 0:
             return False
 
         clock = time.perf_counter()
-        margin = model.margin  # SURF cuts w more steps at each end of a segment
         # 1. queries: candidate segment pairs from the replay buffer, chosen by the sampler; or
         #    the queries of the session a crash interrupted, which the teacher re-opens
         #    (TeamPbrlSAC.recover_answers: no new draw, the answers given are kept)
-        queries = model.teacher.pending_queries(model.feedback_sessions)
+        queries = model.teacher.pending_queries(schedule.sessions)
         if queries is not None:
             n_queries = len(queries)
         else:
             try:
                 candidates = buffer.sample_segment_pairs(
                     n_queries * sampler.candidates_per_query,
-                    model.segment_length,
+                    config.segment_length,
                     model.query_rng,
                     window=self.query_window,
-                    margin=margin,
-                    skip_absorbing_pairs=model.skip_absorbing_pairs,
+                    margin=config.margin,
+                    skip_absorbing_pairs=config.skip_absorbing_pairs,
                 )
             except NoSegmentError:
                 return False  # no episode is long enough yet: try again after the next step
@@ -262,19 +318,18 @@ class RewardModelCallback(BaseCallback):
         #    (B-Pref's total_feedback), but no loss sees it
         if model.ep_info_buffer:
             recent = [episode["r"] for episode in list(model.ep_info_buffer)[-10:]]
-            model.teacher.set_return_scale(float(np.mean(recent)), model.segment_length, self._episode_length)
+            model.teacher.set_return_scale(float(np.mean(recent)), config.segment_length, self._episode_length)
         labels = model.teacher.label(queries.centre())
-        model.preferences.add(queries, labels, session=model.feedback_sessions)
-        if model.semi_supervised:
+        model.preferences.add(queries, labels, session=schedule.sessions)
+        if config.semi_supervised:
             unlabeled = buffer.sample_segment_pairs(
-                n_queries * model.surf.unlabeled_per_query,
-                model.segment_length,
+                n_queries * config.surf.unlabeled_per_query,
+                config.segment_length,
                 model.query_rng,
                 window=self.query_window,
-                margin=margin,
+                margin=config.margin,
             )
-            model.unlabeled.add(unlabeled, None, session=model.feedback_sessions)
-        schedule = model.schedule
+            model.unlabeled.add(unlabeled, None, session=schedule.sessions)
         schedule.sessions += 1
         schedule.labels_queried += n_queries
         if model.preferences_path is not None:
@@ -283,26 +338,20 @@ class RewardModelCallback(BaseCallback):
             # Every query so far was skipped (a person who did not answer, a web teacher's timeout):
             # nothing to train on yet, so pre-training goes on until a later session brings a label.
             schedule.seconds += time.perf_counter() - clock
-            schedule.next_step = model.num_timesteps + model.feedback_freq
+            schedule.next_step = model.num_timesteps + config.feedback_freq
             self._record_progress()
             if self.verbose >= 1:
-                print(f"[pref] step {model.num_timesteps}: session {model.feedback_sessions}, every query skipped: no label yet")
+                print(f"[pref] step {model.num_timesteps}: session {schedule.sessions}, every query skipped: no label yet")
             return False
         query_seconds = time.perf_counter() - clock
-        # 3. reward model: Bradley-Terry training on all labels so far
-        stats = reward_model.train_on(
-            model.preferences,
-            max_epochs=model.reward_epochs,
-            surf=model.surf if model.semi_supervised else None,
-            unlabeled=model.unlabeled,
-        )
-        train_seconds = time.perf_counter() - clock - query_seconds
-        # 4. relabel: every transition in the buffer gets the new learned reward
-        buffer.relabel(reward_model.predict_mean_std)  # mean and std: RUNE's bonus is relabeled too
-        relabel_seconds = time.perf_counter() - clock - query_seconds - train_seconds
+        # 3. reward model: Bradley-Terry training on all labels so far, and
+        # 4. relabel: every transition in the buffer gets the new learned reward (mean and std:
+        #    RUNE's bonus is relabeled too); the label recovery runs these steps with it too
+        stats = model.learn_reward()
+        train_seconds, relabel_seconds = stats.pop("reward_train_seconds"), stats.pop("relabel_seconds")
         schedule.seconds += time.perf_counter() - clock
         schedule.started = True
-        schedule.next_step = model.num_timesteps + model.feedback_freq
+        schedule.next_step = model.num_timesteps + config.feedback_freq
 
         n = buffer.n_stored
         predicted, true = buffer.rewards[:n].ravel(), buffer.true_rewards[:n].ravel()
@@ -332,7 +381,7 @@ class RewardModelCallback(BaseCallback):
         }
         if self.verbose >= 1:
             print(
-                f"[pref] step {model.num_timesteps}: session {model.feedback_sessions}, {model.preferences.n_labelled} labels, "
+                f"[pref] step {model.num_timesteps}: session {schedule.sessions}, {model.preferences.n_labelled} labels, "
                 f"reward acc {stats['accuracy']:.3f} ({stats['epochs']} epochs), corr(r_hat, r) {corr:.3f}"
             )
         return True
