@@ -125,7 +125,7 @@ def test_default_human_is_the_first_oracle_and_flexible_reaches_the_model():
 
 @pytest.mark.parametrize("env_id", MUJOCO_IDS)
 def test_team_pbrl_sac_learns_a_few_thousand_steps(env_id, tiny_schedule):
-    model = TeamPbrlSAC(env_id.split("-")[0], seed=0, policy_kwargs={"net_arch": [64, 64]}, **tiny_schedule)
+    model = TeamPbrlSAC(env_id.split("-")[0], seed=0, **{**tiny_schedule, "policy_kwargs": {"net_arch": [64, 64]}})
     model.learn(2000)
     assert model.num_timesteps == 2000
     assert model.feedback_sessions == 4  # at 300, 600, 900 and 1200; then the 32 labels are spent

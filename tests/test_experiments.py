@@ -216,7 +216,7 @@ def test_a_failing_cell_keeps_its_traceback_and_the_others_go_on(tmp_path):
 
 def test_kill_9_mid_grid_then_the_same_command_finishes_it_without_rerun_or_lost_labels(tmp_path):
     # Two PbRL cells one after the other; the second is killed after its second session.
-    spec_path = tiny_spec(tmp_path, seeds=[0, 1], references=[], n_timesteps=1000, eval_freq=500)  # sessions at 200-400
+    spec_path = tiny_spec(tmp_path, seeds=[0, 1], references=[], n_timesteps=600, eval_freq=300)  # sessions at 200-400
     out = tmp_path / "out"
     first, second = (out / f"MAHopper-v0/specified/pebble/seed_{s}" for s in (0, 1))
     command = [CLI, "experiment", "run", str(spec_path), "--out", str(out), "--workers", "1", "--no-progress-bar", "-v", "1"]
@@ -248,7 +248,7 @@ def test_kill_9_mid_grid_then_the_same_command_finishes_it_without_rerun_or_lost
     assert (first / CELL_FILES["result"]).read_text() == first_result  # never run again
     assert (first / CELL_FILES["result"]).stat().st_mtime_ns == first_stamp
     result = json.loads((second / CELL_FILES["result"]).read_text())
-    assert result["labels"] == 12 and result["timestep"] == 1000
+    assert result["labels"] == 12 and result["timestep"] == 600
     labels_after = PreferenceDataset.load(second / CELL_FILES["labels"])
     # every label of the killed run is still there, in order, and the budget was kept
     assert len(labels_after) == 12 and len(labels_before) >= 8

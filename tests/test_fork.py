@@ -22,7 +22,7 @@ HALF_BC = {"name": "partial_access_bc", "access_budget": 0.5, "human_after_budge
 #: on their size.
 EQUALITY = dict(
     n_timesteps=500,
-    params={**TINY_GRID_PARAMS, "reward_epochs": 5, "policy_kwargs": "dict(net_arch=[32, 32])"},
+    params={**TINY_GRID_PARAMS, "reward_epochs": 5},
 )
 
 

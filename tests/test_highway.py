@@ -248,7 +248,9 @@ def test_a_vec_env_of_a_highway_domain_gets_the_highway_defaults_and_is_remember
 
 
 def test_short_learn_on_highway(tiny_schedule):
-    model = TeamPbrlSAC("MAHighwayLeft", seed=0, policy_kwargs={"net_arch": [64, 64]}, **{**tiny_schedule, "segment_length": 30})
+    model = TeamPbrlSAC(
+        "MAHighwayLeft", seed=0, **{**tiny_schedule, "segment_length": 30, "policy_kwargs": {"net_arch": [64, 64]}}
+    )
     model.learn(1200)
     assert model.feedback_sessions >= 3 and len(model.preferences) >= 24
     mean, _ = model.evaluate_team(n_eval_episodes=1)
@@ -315,7 +317,6 @@ def test_a_teacher_that_calls_exact_ties_equal_labels_the_crashed_pairs_half(tin
     model = TeamPbrlSAC(
         "MAHighwayRight",
         seed=0,
-        policy_kwargs={"net_arch": [32, 32]},
         teacher_kwargs={"ties": ties},
         **{**tiny_schedule, "segment_length": 10, "query_sampler": "uniform"},
     )
@@ -336,7 +337,6 @@ def test_skip_absorbing_pairs_never_queries_two_wholly_crashed_segments(tiny_sch
     model = TeamPbrlSAC(
         "MAHighwayRight",
         seed=0,
-        policy_kwargs={"net_arch": [32, 32]},
         skip_absorbing_pairs=True,
         **{**tiny_schedule, "segment_length": 10, "query_sampler": "uniform"},
     )

@@ -108,7 +108,9 @@ def test_vecenv_and_sb3_arguments_keep_working(tiny_schedule):
     from stable_baselines3.common.env_util import make_vec_env
 
     vec = make_vec_env("MAHalfCheetah-v0", n_envs=2, seed=0)
-    model = TeamPbrlSAC(vec, policy="MlpPolicy", gamma=0.98, tau=0.01, policy_kwargs={"net_arch": [64, 64]}, **tiny_schedule)
+    model = TeamPbrlSAC(
+        vec, policy="MlpPolicy", gamma=0.98, tau=0.01, **{**tiny_schedule, "policy_kwargs": {"net_arch": [64, 64]}}
+    )
     model.learn(800)
     assert model.gamma == 0.98 and model.feedback_sessions >= 1
     stored, predicted = buffer_predictions(model)

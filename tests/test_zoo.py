@@ -25,9 +25,10 @@ ROOT = Path(__file__).parents[1]
 CLI = str(Path(sys.executable).parent / "sb3-teampref")
 # A schedule that reaches feedback sessions within a few hundred steps.
 TINY = ["learning_starts:100", "unsupervised_steps:50", "feedback_freq:100", "queries_per_session:5", "max_labels:100"]
-#: TINY with a few reward-model epochs a session: the tests of the zoo's plumbing, not of the reward
-#: model (SURF's 50 epochs took 13 of a 200-step run's 42 s).
-TINY_TRAIN = [*TINY, "reward_epochs:5"]
+#: TINY with a few reward-model epochs a session and SAC networks of 2 x 32 with batch 32: the tests
+#: of the zoo's plumbing, not of the reward model or SAC (SURF's 50 epochs took 13 of a 200-step
+#: run's 42 s).
+TINY_TRAIN = [*TINY, "reward_epochs:5", "batch_size:32", "policy_kwargs:dict(net_arch=[32,32])"]
 
 
 def cli(*args, cwd, check=True, timeout=300, env=None):
