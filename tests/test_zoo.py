@@ -224,7 +224,7 @@ def test_optimize_two_trials_then_train_from_trial_zero(tmp_path):
     study_flags = "--storage study.log --study-name cheetah"
     cli(
         "train",
-        *"--env MAHalfCheetah-v0 -n 200 -f logs".split(),
+        *"--env MAHalfCheetah-v0 -n 200 -f logs --seed 2".split(),
         *search.split(),
         *study_flags.split(),
         "-params",
