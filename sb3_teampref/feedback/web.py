@@ -101,7 +101,10 @@ def read_journal(path: str | Path) -> list[dict[str, Any]]:
     Each record has ``event`` (``"session"``: a session started, with its ``queries`` count
     and ``segments`` file; ``"label"``: an answer, ``label`` 0, 0.5, 1 or ``"skip"``;
     ``"timeout"``: the session ended with ``queries`` unanswered), ``run``, ``session`` and
-    ``time`` (UTC, ISO 8601). A last line cut short by a crash is left out.
+    ``time`` (UTC, ISO 8601). With :attr:`WebTeacher.repeat_pairs`, a session's record lists
+    its ``repeats`` (``query``: the shown query, ``session``, ``of_query``: the pair it asks
+    again), shown after its ``queries`` own ones, and a repeat's ``label`` has ``repeat_of``
+    ``[session, query]``. A last line cut short by a crash is left out.
 
     :param path: the journal, or the ``labels_dir`` that holds it.
     """
@@ -124,6 +127,8 @@ class _Session:
     deadline: float | None = None
     ready: bool = False
     closed: bool = False
+    #: shown query -> the (session, query) it repeats (:attr:`WebTeacher.repeat_pairs`)
+    repeat_of: dict[int, tuple[int, int]] = field(default_factory=dict)
 
     def next_query(self) -> int | None:
         missing = np.flatnonzero(~self.answered)
@@ -150,7 +155,13 @@ class WebTeacher(Teacher):
     :param frame_size: ``(width, height)`` of a frame in pixels; default 320 x 240 for MuJoCo,
         480 x 120 for MA Highway.
     :param jpeg_quality: JPEG quality of the frames, 1 to 95.
-    :param seed: unused (a person is not seeded); kept for the :class:`Teacher` interface.
+    :param repeat_pairs: pairs answered in an earlier session (not skipped) to ask again, for a
+        consistency check: each session after the first appends up to the ones still due, drawn
+        with the teacher's random generator, after its own queries. Their answers are journalled
+        with ``repeat_of`` (the session and query they repeat) and never reach the model: the
+        labels returned are the session's own. A re-opened session gets no repeats; a resumed
+        run draws them from the sessions it labels itself.
+    :param seed: seeds the draw of the repeated pairs (a person is not seeded).
     """
 
     def __init__(
@@ -162,6 +173,7 @@ class WebTeacher(Teacher):
         labels_dir: str | os.PathLike = "web_labels",
         frame_size: tuple[int, int] | None = None,
         jpeg_quality: int = 80,
+        repeat_pairs: int = 0,
         seed: int | None = None,
     ):
         super().__init__(seed)
@@ -182,11 +194,16 @@ class WebTeacher(Teacher):
             raise ValueError(f"frame_size must be (width, height) in pixels, each in [16, 1920], got {frame_size!r}")
         if not isinstance(jpeg_quality, int) or isinstance(jpeg_quality, bool) or not 1 <= jpeg_quality <= 95:
             raise ValueError(f"jpeg_quality must be an integer in [1, 95], got {jpeg_quality!r}")
+        if not isinstance(repeat_pairs, int) or isinstance(repeat_pairs, bool) or repeat_pairs < 0:
+            raise ValueError(f"repeat_pairs must be an integer >= 0, got {repeat_pairs!r}")
         self.host, self.requested_port, self._given_token = host, port, token
         self.timeout = None if timeout is None else float(timeout)
         self.labels_dir = Path(labels_dir)
         self.frame_size = None if frame_size is None else (int(frame_size[0]), int(frame_size[1]))
         self.jpeg_quality = jpeg_quality
+        self.repeat_pairs = repeat_pairs
+        #: repeated pairs asked so far (:attr:`repeat_pairs` in all)
+        self.repeats_asked = 0
         #: sessions labelled so far (``TeamPbrlSAC`` sets it to its own count in :meth:`attach`)
         self.sessions = 0
         #: the team env id and base env kwargs the segments are replayed in (:meth:`attach`)
@@ -224,6 +241,8 @@ class WebTeacher(Teacher):
         self._journal: journal.Journal | None = None
         #: the interrupted session to re-open at its index (:meth:`recover_sessions`)
         self._reopen: JournalSession | None = None
+        #: the answered pairs a later session may repeat: (session, query, their scenes)
+        self._repeatable: list[tuple[int, int, np.ndarray]] = []
 
     # ------------------------------------------------------------------ server
     def start(self) -> str:
@@ -270,12 +289,12 @@ class WebTeacher(Teacher):
 
     def __getstate__(self) -> dict[str, Any]:
         # Saved with the model: the settings and the count, not the server, the journal or the env.
-        runtime = ("token", "run_id", "port", "_cond", "_server", "_session", "_replay", "_journal", "_reopen")
+        runtime = ("token", "run_id", "port", "_cond", "_server", "_session", "_replay", "_journal", "_reopen", "_repeatable")
         state = {key: value for key, value in self.__dict__.items() if key not in runtime}
         return {**state, "past_runs": [*getattr(self, "past_runs", []), self.run_id]}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update({"past_runs": [], **state})  # saved before runs were kept: none
+        self.__dict__.update({"past_runs": [], "repeat_pairs": 0, "repeats_asked": 0, **state})  # saved before: none
         self._init_runtime()  # a new token and run; the server starts with the next attach() or label()
 
     # ------------------------------------------------------------------ recovery
@@ -354,12 +373,20 @@ class WebTeacher(Teacher):
         self.start()
         n, steps = len(queries), int(queries.render_states.shape[2])
         index = self.sessions
-        session = _Session(index, n, steps, np.full(n, np.nan, dtype=np.float32), np.zeros(n, dtype=bool), fps=replay.fps)
         reopen, self._reopen = self._reopen, None
         if reopen is not None and (
             reopen.session != index or not np.array_equal(reopen.queries.observations, queries.observations)
         ):
             reopen = None  # not the interrupted session's queries
+        repeats = self._draw_repeats(steps) if reopen is None else []
+        scenes = queries.render_states
+        if repeats:
+            scenes = np.concatenate([scenes, np.stack([r[2] for r in repeats])])
+        shown = len(scenes)
+        session = _Session(
+            index, shown, steps, np.full(shown, np.nan, dtype=np.float32), np.zeros(shown, dtype=bool), fps=replay.fps
+        )
+        session.repeat_of = {n + j: (s, q) for j, (s, q, _) in enumerate(repeats)}
         segments = f"session_{self.run_id}_{index:04d}.npz"
         clock = time.perf_counter()
         self.labels_dir.mkdir(parents=True, exist_ok=True)
@@ -373,6 +400,8 @@ class WebTeacher(Teacher):
         atomic_write(self.labels_dir / segments, lambda file: np.savez_compressed(file, **arrays))
         with self._cond:
             record = {"event": "session", "run": self.run_id, "session": index, "queries": n, "segments": segments}
+            if repeats:  # shown after the session's own queries: query n + j repeats (session, query)
+                record["repeats"] = [{"query": q, "session": s, "of_query": oq} for q, (s, oq) in session.repeat_of.items()]
             self._log({**record, "reopens": reopen.run} if reopen is not None else record)
             if reopen is not None:  # the answers given before the crash, journalled again under this run
                 for query in np.flatnonzero(reopen.answered):
@@ -390,10 +419,10 @@ class WebTeacher(Teacher):
                     session.labels[query], session.answered[query] = label, True
             self._session = session
             self._cond.notify_all()
-        print(f"[web] session {index}: {n} queries to label at {self.url}", flush=True)
+        print(f"[web] session {index}: {shown} queries to label at {self.url}", flush=True)
         try:
-            for i in range(n):
-                frames = [replay.draw_segment(queries.render_states[i, side]) for side in (0, 1)]
+            for i in range(shown):
+                frames = [replay.draw_segment(scenes[i, side]) for side in (0, 1)]
                 strips = (self._encode(frames[0]), self._encode(frames[1]))
                 with self._cond:
                     session.frame_size = (int(frames[0].shape[2]), int(frames[0].shape[1]))
@@ -414,13 +443,28 @@ class WebTeacher(Teacher):
                 missing = np.flatnonzero(~session.answered)
                 if missing.size:
                     self._log({"event": "timeout", "run": self.run_id, "session": index, "queries": missing.tolist()})
-                labels = session.labels.copy()
+                labels = session.labels[:n].copy()
         finally:
             with self._cond:
                 session.closed = True
                 self._cond.notify_all()
         self.sessions += 1
+        if self.repeats_asked < self.repeat_pairs:  # this session's answers may be asked again later
+            for query in np.flatnonzero(~np.isnan(labels)):
+                self._repeatable.append((index, int(query), queries.render_states[query].copy()))
         return labels
+
+    def _draw_repeats(self, steps: int) -> list[tuple[int, int, np.ndarray]]:
+        """The answered pairs this session asks again (:attr:`repeat_pairs`), taken out of the pool."""
+        pool = [r for r in self._repeatable if r[2].shape[1] == steps]
+        k = min(self.repeat_pairs - self.repeats_asked, len(pool))
+        if k <= 0:
+            return []
+        chosen = sorted(int(i) for i in self.rng.choice(len(pool), size=k, replace=False))
+        repeats = [pool[i] for i in chosen]
+        self._repeatable = [r for r in self._repeatable if all(r is not c for c in repeats)]
+        self.repeats_asked += k
+        return repeats
 
     def _scene_replay(self) -> Any:
         """The render env's scene replay, built in the labelling thread on first use."""
@@ -523,9 +567,10 @@ class WebTeacher(Teacher):
                 if given == label or (math.isnan(given) and math.isnan(label)):
                     return self._state()  # the same answer again (e.g. a retry): nothing to do
                 raise HttpError(HTTPStatus.CONFLICT, f"query {query} of session {session_index} is already answered")
-            self._log(
-                {"event": "label", "run": self.run_id, "session": session_index, "query": query, "label": _label_json(label)}
-            )
+            record = {"event": "label", "run": self.run_id, "session": session_index, "query": query, "label": _label_json(label)}
+            if query in session.repeat_of:
+                record["repeat_of"] = list(session.repeat_of[query])
+            self._log(record)
             session.labels[query], session.answered[query] = label, True
             self._cond.notify_all()
         return self._state()

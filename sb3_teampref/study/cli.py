@@ -6,12 +6,19 @@
     sb3-teampref study run my_study.yml --participant P02 --root /data/studies
     sb3-teampref study report team_cooperation                       # <root>/team_cooperation/report/
 
+    sb3-teampref study run labelling_example --participant P01      # a labelling study (kind: labelling)
+    sb3-teampref study run labelling_example --participant P01 --resume   # after a crash
+
 ``STUDY`` is a protocol file or the name of a shipped one (``zoo_configs/studies/``).
 ``--root`` (default ``runs/studies``) holds one folder per study, one per participant in it.
 ``run`` checks the protocol, enrols the participant (a new folder: an id already used is
 refused and its folder kept as it is), serves their page on ``127.0.0.1`` and returns when
 they reach the end page, or at Ctrl-C (what they did so far is in the journal). Bad values are
-refused with a message naming them, before any server starts.
+refused with a message naming them, before any server starts. For a labelling study
+(:mod:`~sb3_teampref.study.labelling_run`), ``run`` serves the consent and instruction pages,
+then trains the participant's team (their condition is the protocol's assignment) on their
+labels and returns once it is evaluated; ``--resume`` goes on from their folder's latest
+checkpoint after a crash (their folder is kept, nothing in it is overwritten).
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import sys
 import webbrowser
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from sb3_teampref.study.participants import ParticipantError, enroll
 from sb3_teampref.study.protocol import ProtocolError, load_protocol
@@ -64,6 +72,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     run.add_argument("--port", type=_port, default=0, help="TCP port (default 0: a free one)")
     run.add_argument("--open", action="store_true", help="open the page in this machine's browser")
+    run.add_argument(
+        "--resume", action="store_true", help="a labelling study: go on with the participant's run from its latest checkpoint"
+    )
     report.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     return parser
 
@@ -78,6 +89,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         protocol = load_protocol(args.study)
     except ProtocolError as error:
         raise SystemExit(f"sb3-teampref study: {error}") from None
+    from sb3_teampref.study.labelling_protocol import LabellingProtocol
+
+    if isinstance(protocol, LabellingProtocol):
+        _labelling(protocol, args)
+        return
+    if args.command == "run" and args.resume:
+        raise SystemExit("sb3-teampref study run: --resume is for a labelling study (kind: labelling)")
     if args.command == "report":
         from sb3_teampref.study.report import study_report
 
@@ -108,8 +126,6 @@ def main(argv: Sequence[str] | None = None) -> None:
         url = server.start()
     except OSError as error:
         server.close()
-        if not participant.journal.stat().st_size if participant.journal.exists() else True:
-            pass
         raise SystemExit(f"sb3-teampref study run: {error}") from None
     try:
         print(f"Participant {participant.id} ({' then '.join(participant.order)}): open {url}", flush=True)
@@ -123,3 +139,45 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"\nStopped; participant {participant.id}'s journal keeps what they did.", flush=True)
     finally:
         server.close()
+
+
+def _labelling(protocol: Any, args: argparse.Namespace) -> None:
+    """``study run`` of a labelling study: checks, enrolment (or the resume's checkpoint), the run."""
+    if args.command == "report":
+        raise SystemExit(f"sb3-teampref study report: the report of a labelling study ({protocol.name!r}) is not built yet")
+    from sb3_teampref.localweb.server import check_host_port
+    from sb3_teampref.study.labelling_run import resumable_participant, run_participant
+
+    try:
+        protocol.condition_of(args.participant)
+        check_host_port(args.host, args.port)
+    except (ParticipantError, ValueError) as error:
+        raise SystemExit(f"sb3-teampref study run: {error}") from None
+    try:
+        _check_free(args.host, args.port)
+    except OSError as error:
+        raise SystemExit(f"sb3-teampref study run: cannot listen on {args.host}:{args.port}: {error}") from None
+    try:
+        if args.resume:
+            participant, checkpoint = resumable_participant(protocol, args.participant, args.root)
+        else:
+            participant, checkpoint = enroll(protocol, args.participant, args.root), None
+    except ParticipantError as error:
+        raise SystemExit(f"sb3-teampref study run: {error}") from None
+
+    def announce(url: str) -> None:
+        print(f"Participant {participant.id} ({participant.order[0]}): open {url}", flush=True)
+        print(f"Their folder: {participant.folder}", flush=True)
+        if args.open:
+            webbrowser.open(url)
+
+    try:
+        evaluation = run_participant(protocol, participant, args.host, args.port, checkpoint, on_url=announce)
+    except KeyboardInterrupt:
+        print(f"\nStopped; participant {participant.id}'s folder keeps their answers: --resume goes on", flush=True)
+        return
+    print(
+        f"Participant {participant.id} finished: team return {evaluation['team_return_mean']:.1f} "
+        f"+/- {evaluation['team_return_std']:.1f} after {evaluation['labels_queried']} labels",
+        flush=True,
+    )

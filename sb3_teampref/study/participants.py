@@ -21,16 +21,21 @@ import re
 import secrets
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sb3_teampref.data.atomic import atomic_write_text
 from sb3_teampref.localweb import utc_now
 from sb3_teampref.study.protocol import StudyProtocol
 
-__all__ = ["JOURNAL_NAME", "PARTICIPANT_FILE", "Participant", "ParticipantError", "enroll", "enrolled"]
+if TYPE_CHECKING:
+    from sb3_teampref.study.labelling_protocol import LabellingProtocol
+
+__all__ = ["ID_PATTERN", "JOURNAL_NAME", "PARTICIPANT_FILE", "Participant", "ParticipantError", "enroll", "enrolled"]
 
 PARTICIPANT_FILE = "participant.json"
 JOURNAL_NAME = "journal.jsonl"
-_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,31}")
+#: A participant id: letters, digits, ``-`` and ``_`` (at most 32, a letter or digit first).
+ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,31}")
 
 
 class ParticipantError(ValueError):
@@ -60,21 +65,22 @@ class Participant:
         return self.folder / JOURNAL_NAME
 
 
-def enroll(protocol: StudyProtocol, participant_id: str, root: str | os.PathLike) -> Participant:
+def enroll(protocol: StudyProtocol | LabellingProtocol, participant_id: str, root: str | os.PathLike) -> Participant:
     """Make a new participant's folder, token and treatment order.
 
-    :param protocol: the study.
+    :param protocol: the study (a labelling study records the participant's condition as their order).
     :param participant_id: letters, digits, ``-`` and ``_`` (at most 32), e.g. ``"P01"``.
     :param root: the folder that holds the studies' folders.
     :raises ParticipantError: for a bad id, or one that already has a folder (it is kept as is).
     """
-    if not (isinstance(participant_id, str) and _ID.fullmatch(participant_id)):
+    if not (isinstance(participant_id, str) and ID_PATTERN.fullmatch(participant_id)):
         raise ParticipantError(
             f"a participant id is letters, digits, '-' and '_' (at most 32, a letter or digit first), got {participant_id!r}"
         )
     study = Path(root) / protocol.name
     study.mkdir(parents=True, exist_ok=True)
     index = sum((p / PARTICIPANT_FILE).is_file() for p in study.iterdir() if p.is_dir())
+    order = protocol.order_of(participant_id, index)  # a labelling study refuses an unlisted id here
     folder = study / participant_id
     try:
         folder.mkdir()
@@ -83,7 +89,7 @@ def enroll(protocol: StudyProtocol, participant_id: str, root: str | os.PathLike
             f"participant {participant_id!r} of study {protocol.name!r} already has a folder, {folder}; "
             "a participant's folder is never overwritten: give the next participant a new id"
         ) from None
-    participant = Participant(participant_id, folder, secrets.token_urlsafe(24), protocol.order_for(index), index)
+    participant = Participant(participant_id, folder, secrets.token_urlsafe(24), order, index)
     record = {
         "id": participant.id,
         "token": participant.token,

@@ -37,7 +37,7 @@ import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -45,8 +45,12 @@ from sb3_teampref.common.validation import choices_hint, did_you_mean, shipped_d
 from sb3_teampref.envs.kitchen import HELPERS, PERSON_PLANS, KitchenLayout, get_layout
 from sb3_teampref.study.questionnaire import Question, paper_questionnaire
 
+if TYPE_CHECKING:
+    from sb3_teampref.study.labelling_protocol import LabellingProtocol
+
 __all__ = [
     "DEMO_PERSONS",
+    "KINDS",
     "ORDERS",
     "Demo",
     "Practice",
@@ -58,16 +62,32 @@ __all__ = [
     "shipped_protocols",
 ]
 
+#: The protocol kinds (the key ``kind``): ``team``, the default, the team cooperation study;
+#: ``labelling``, people label segment pairs while a team trains
+#: (:mod:`~sb3_teampref.study.labelling_protocol`).
+KINDS = ("team", "labelling")
 #: ``counterbalanced``: the k-th enrolled participant plays the treatments as listed when k is
 #: even, in reverse when odd; ``fixed``: everyone as listed.
 ORDERS = ("counterbalanced", "fixed")
 #: The scripted persons a demo can show (:mod:`sb3_teampref.envs.kitchen.persons`).
 DEMO_PERSONS = ("rigid_plan", "solo_plan", "adapting", "own_strategy")
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,31}")
-_KEYS = {"title", "layout", "time_limit", "max_steps", "order", "welcome", "treatments", "practice", "demos", "questionnaire"}
+_KEYS = {
+    "kind",
+    "title",
+    "layout",
+    "time_limit",
+    "max_steps",
+    "order",
+    "welcome",
+    "treatments",
+    "practice",
+    "demos",
+    "questionnaire",
+}
 _TREATMENT_KEYS = {"name", "title", "helper", "plan", "seed", "instructions"}
 _PRACTICE_KEYS = {"helper", "time_limit", "seed"}
-_DEMO_KEYS = {"title", "person", "helper", "seed"}
+_DEMO_KEYS = {"kind", "title", "person", "helper", "seed"}
 
 
 class ProtocolError(ValueError):
@@ -165,6 +185,10 @@ class StudyProtocol:
         """The treatment called ``name``."""
         return next(t for t in self.treatments if t.name == name)
 
+    def order_of(self, participant_id: str, index: int) -> tuple[str, ...]:
+        """The treatment order :func:`~sb3_teampref.study.participants.enroll` gives a participant: :meth:`order_for`."""
+        return self.order_for(index)
+
     def order_for(self, index: int) -> tuple[str, ...]:
         """The treatment order of the ``index``-th enrolled participant (0 for the first)."""
         names = tuple(t.name for t in self.treatments)
@@ -228,8 +252,14 @@ class _Checker:
         return value
 
 
-def load_protocol(study: str | Path, check_demos: Callable[[StudyProtocol], None] | None = None) -> StudyProtocol:
+def load_protocol(
+    study: str | Path, check_demos: Callable[[StudyProtocol], None] | None = None
+) -> StudyProtocol | LabellingProtocol:
     """Read and check a protocol; nothing is started.
+
+    A protocol with ``kind: labelling`` is a labelling study's
+    (:func:`~sb3_teampref.study.labelling_protocol.check_labelling_protocol`); without ``kind``
+    (or ``kind: team``), the team cooperation study's.
 
     :param study: a shipped protocol's name or a ``.yml`` path.
     :param check_demos: called with the checked protocol; default
@@ -243,7 +273,13 @@ def load_protocol(study: str | Path, check_demos: Callable[[StudyProtocol], None
     except yaml.YAMLError as error:
         raise ProtocolError(f"{path}: not valid YAML: {error}") from None
     c = _Checker(str(path))
-    data = c.mapping(data, "the protocol", _KEYS, _KEYS - {"order", "practice", "demos"})
+    kind = data.get("kind", "team") if isinstance(data, Mapping) else "team"
+    c.choice(kind, "kind", list(KINDS))
+    if kind == "labelling":
+        from sb3_teampref.study.labelling_protocol import check_labelling_protocol
+
+        return check_labelling_protocol(path, source, data)
+    data = c.mapping(data, "the protocol", _KEYS, _KEYS - {"kind", "order", "practice", "demos"})
     try:
         layout = get_layout(data["layout"])
     except (TypeError, ValueError) as error:
