@@ -45,7 +45,7 @@ from sb3_teampref.common.validation import choices_hint, did_you_mean
 from sb3_teampref.envs.conditions import CONDITIONS
 from sb3_teampref.envs.registry import DOMAINS
 from sb3_teampref.study.participants import ID_PATTERN, ParticipantError
-from sb3_teampref.study.protocol import _Checker
+from sb3_teampref.study.protocol import ProtocolError, _Checker
 from sb3_teampref.zoo.config import ZOO_KEYS, ZooConfigError, check_entry
 
 __all__ = ["ASSIGNMENTS", "STUDY_OWNED", "LabellingProtocol", "check_labelling_protocol"]
@@ -234,16 +234,15 @@ def check_labelling_protocol(path: Path, source: str, data: Mapping[str, Any]) -
     learning_starts = hyperparams.get("learning_starts", 1000)
     first_session = learning_starts + config.unsupervised_steps
     if n_timesteps < first_session:
-        raise c.fail(
-            "n_timesteps",
-            f"={n_timesteps} ends before the first feedback session at step {first_session} (learning_starts="
+        raise ProtocolError(
+            f"{path}: n_timesteps={n_timesteps} ends before the first feedback session at step {first_session} (learning_starts="
             f"{learning_starts} + unsupervised_steps={config.unsupervised_steps}): nobody would label anything",
         )
     repeated = c.integer(data.get("repeated_pairs", 0), "repeated_pairs", 0)
-    if repeated > config.max_labels - config.queries_per_session:
-        raise c.fail(
-            "repeated_pairs",
-            f"={repeated} is more than the {config.max_labels - config.queries_per_session} pairs answered before the last "
+    before_last = config.max_labels - config.queries_per_session
+    if repeated > before_last:
+        raise ProtocolError(
+            f"{path}: repeated_pairs={repeated} is more than the {before_last} pairs answered before the last "
             f"session (max_labels={config.max_labels} - queries_per_session={config.queries_per_session}): the repeats "
             "are pairs of earlier sessions asked again in later ones",
         )

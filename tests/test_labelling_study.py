@@ -1,0 +1,262 @@
+"""A labelling study on the study core (issue 40): protocol checks, the consent gate, and one
+participant who labels by the true reward in headless Chromium while their team trains."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import socket
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from test_web_teacher import _chromium
+
+from sb3_teampref import PreferenceDataset, TeamPbrlSAC
+from sb3_teampref.data.preferences import SegmentPairs
+from sb3_teampref.feedback import OracleTeacher, read_journal
+from sb3_teampref.study import ParticipantError, ProtocolError, enroll, load_protocol
+from sb3_teampref.study.labelling_session import LabellingSession
+from sb3_teampref.study.protocol import protocol_path
+from sb3_teampref.study.session import SessionError
+from sb3_teampref.zoo.cli import main as cli_main
+
+SHIPPED = protocol_path("labelling_example")
+
+
+def write_protocol(folder: Path, **changes) -> Path:
+    """The shipped example with ``changes`` (``a.b`` for a nested key, ``None`` deletes one)."""
+    data = yaml.safe_load(SHIPPED.read_text())
+    for key, value in changes.items():
+        *parents, last = key.split(".")
+        holder = data
+        for part in parents:
+            holder = holder[part]
+        if value is None:
+            del holder[last]
+        else:
+            holder[last] = value
+    path = folder / "labelling_ci.yml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def folder_bytes(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest() for p in folder.rglob("*") if p.is_file()}
+
+
+# ---------------------------------------------------------------------- the protocol
+def test_the_shipped_example_assigns_the_conditions_in_turn_and_the_team_study_is_as_it_was():
+    protocol = load_protocol("labelling_example")
+    assert protocol.kind == "labelling" and protocol.domain == "MAHalfCheetah-v0"
+    assert [protocol.condition_of(p) for p in ("P01", "P02", "P03", "P04")] == ["specified", "flexible"] * 2
+    assert protocol.env_kwargs("specified") == {"access_budget": 1.0}
+    assert (protocol.config.max_labels, protocol.config.queries_per_session, protocol.repeated_pairs) == (6, 3, 1)
+    team = load_protocol("team_cooperation")
+    assert not hasattr(team, "kind") and team.order_of("P01", 1) == team.order_for(1) == ("rigid", "adaptive")
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"kind": "labeling"}, "kind must be one of ['team', 'labelling'], got 'labeling'; did you mean 'labelling'?"),
+        ({"n_timestep": 5}, "has an unknown key 'n_timestep'; did you mean 'n_timesteps'?"),
+        ({"domain": "MAHalfCheeta-v0"}, "domain must be a registered team env id, got 'MAHalfCheeta-v0'; did you mean"),
+        ({"conditions": ["specified", "flexibel"]}, "conditions[1] must be one of"),
+        ({"conditions": ["specified", "specified"]}, "conditions[1] 'specified' is listed twice"),
+        ({"participants": ["P01", "P 02"]}, "participants[1] must be letters, digits, '-' and '_'"),
+        ({"assignment": "random"}, "assignment must be one of ['counterbalanced'], got 'random'"),
+        ({"assignment": {"P01": "specified", "P05": "flexible"}}, "assignment names an unknown participant 'P05'"),
+        ({"hyperparams.max_labels": 0}, "max_labels must be a positive integer, got 0"),
+        ({"hyperparams.queries_per_sesion": 3}, "unknown hyperparameter 'queries_per_sesion'; did you mean"),
+        ({"hyperparams.teacher": "oracle"}, "hyperparams may not set 'teacher'"),
+        ({"hyperparams.n_envs": 2}, "hyperparams may not set 'n_envs'"),
+        ({"n_timesteps": 20}, "n_timesteps=20 ends before the first feedback session at step 50"),
+        ({"repeated_pairs": 4}, "repeated_pairs=4 is more than the 3 pairs answered before the last session"),
+        ({"session_timeout": 0}, "session_timeout must be a number of seconds > 0"),
+        ({"instructions": None}, "is missing the key 'instructions'"),
+    ],
+)
+def test_bad_labelling_protocols_are_refused_naming_them_before_any_server(tmp_path, changes, message, capsys):
+    path = write_protocol(tmp_path, **changes)
+    with pytest.raises(ProtocolError) as error:
+        load_protocol(path)
+    assert message in str(error.value) and str(path) in str(error.value)
+    root = tmp_path / "studies"
+    with pytest.raises(SystemExit) as exit_:
+        cli_main(["study", "run", str(path), "--participant", "P01", "--root", str(root)])
+    assert message in str(exit_.value)
+    assert not root.exists() and "open http" not in capsys.readouterr().out  # nobody enrolled, nothing served
+
+
+@pytest.mark.parametrize(
+    "participant, message",
+    [
+        ("P09", "participant 'P09' is not one of study 'labelling_example''s participants ['P01', 'P02', 'P03', 'P04']"),
+        ("../P01", "a participant id is letters, digits, '-' and '_'"),
+    ],
+)
+def test_an_unknown_participant_is_refused_before_any_server(tmp_path, participant, message, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli_main(["study", "run", "labelling_example", "--participant", participant, "--root", str(tmp_path / "studies")])
+    assert message in str(exit_.value)
+    assert not (tmp_path / "studies").exists() and "open http" not in capsys.readouterr().out
+    with pytest.raises(ParticipantError, match=r"P09|letters"):
+        enroll(load_protocol("labelling_example"), participant, tmp_path / "studies")
+    assert not (tmp_path / "studies" / "labelling_example" / participant).exists()
+
+
+def test_the_labelling_link_comes_only_after_consent_and_the_instructions(tmp_path):
+    protocol = load_protocol("labelling_example")
+    participant = enroll(protocol, "P02", tmp_path)
+    assert participant.order == ("flexible",)
+    session = LabellingSession(protocol, participant, "flexible")
+    session.label_url = "http://127.0.0.1:1/?token=secret"
+    try:
+        view = session.state()
+        assert view["page"] == "welcome" and "label_url" not in view and "robot" in view["welcome"]
+        with pytest.raises(SessionError, match="consent box"):
+            session.advance({"index": 0})
+        assert session.advance({"index": 0, "consent": True})["page"] == "instructions"
+        assert not session.labelling.is_set()
+        view = session.advance({"index": 1})
+        assert view["page"] == "labelling" and view["label_url"].endswith("token=secret") and session.labelling.is_set()
+        with pytest.raises(SessionError, match="ends with training"):
+            session.advance({"index": 2})
+    finally:
+        session.close()
+    events = [(r["event"], r.get("page")) for r in read_journal(participant.journal)]
+    assert events == [("session", None), ("page", "welcome"), ("consent", None), ("page", "instructions"), ("page", "labelling")]
+
+
+# ---------------------------------------------------------------------- a participant in Chromium
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _listening(port: int) -> bool:
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+def _session_records(labels_dir: Path) -> dict[int, dict]:
+    return {r["session"]: r for r in read_journal(labels_dir) if r["event"] == "session"}
+
+
+def _pair(labels_dir: Path, session: int, query: int) -> SegmentPairs:
+    """Query ``query`` of ``session`` as shown on the page: its own, or the earlier pair a repeat asks again."""
+    record = _session_records(labels_dir)[session]
+    if query >= record["queries"]:
+        repeat = record["repeats"][query - record["queries"]]
+        return _pair(labels_dir, repeat["session"], repeat["of_query"])
+    with np.load(labels_dir / record["segments"]) as data:
+        keys = ("observations", "joint_actions", "true_rewards", "buffer_indices")
+        return SegmentPairs(*(data[k][[query]] for k in keys))
+
+
+def test_a_participant_labels_by_the_true_reward_in_chromium_and_cannot_run_twice(tmp_path, capsys):
+    protocol = load_protocol("labelling_example")
+    root, port = tmp_path / "studies", _free_port()
+    folder = root / protocol.name / "P01"
+    argv = ["study", "run", "labelling_example", "--participant", "P01", "--root", str(root), "--port", str(port)]
+    errors: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            cli_main(argv)
+        except BaseException as error:  # re-raised in the test's thread
+            errors.append(error)
+
+    server = threading.Thread(target=run, daemon=True)
+    server.start()
+    oracle = OracleTeacher()
+    clicked: dict[tuple[int, int], float] = {}
+    browsers = _chromium()
+    try:
+        browser = next(browsers)
+        deadline = time.monotonic() + 120
+        while not _listening(port):
+            assert server.is_alive() and time.monotonic() < deadline, errors
+            time.sleep(0.05)
+        token = json.loads((folder / "participant.json").read_text())["token"]
+        browser.open(f"http://127.0.0.1:{port}/?token={token}")
+        page = lambda: browser.body().get_attribute("data-page")  # noqa: E731
+        browser.until(lambda: page() == "welcome" and "robot" in browser.text("welcome-text"), "the welcome page")
+        assert not browser.element("btn-welcome").is_enabled()  # no consent, no study
+        browser.element("consent").click()
+        browser.element("btn-welcome").click()
+        browser.until(lambda: page() == "instructions", "the instructions")
+        assert "Left or Right" in browser.text("instructions-text")
+        browser.element("btn-instructions").click()
+        browser.until(lambda: page() == "labelling" and "token=" in browser.element("label-link").get_attribute("href"), "link")
+        browser.open(browser.element("label-link").get_attribute("href"))
+        labels_dir = folder / "labels"
+        buttons = {0.0: "btn-left", 1.0: "btn-right", 0.5: "btn-equal"}
+
+        def shown():
+            query = browser.body().get_attribute("data-query")
+            if query is None or not browser.element("btn-left").is_enabled():
+                return None
+            shown_at = (int(browser.text("session").strip("()").split()[1]), int(query))
+            return shown_at if shown_at not in clicked else None
+
+        while server.is_alive():
+            try:
+                at = shown()
+            except browser.errors:  # the page between two loads, or its server gone at the end
+                at = None
+            if at is None:
+                time.sleep(0.05)
+                continue
+            label = float(oracle.label(_pair(labels_dir, *at))[0])  # by the true reward
+            browser.element(buttons[label]).click()
+            clicked[at] = label
+    finally:
+        browsers.close()
+    server.join(120)
+    assert not errors and not server.is_alive(), errors
+    out = capsys.readouterr().out
+    assert "Participant P01 (specified): open http://127.0.0.1:" in out and "Participant P01 finished: team return" in out
+
+    # the WebTeacher's journal: two sessions of 3, the second with one pair of the first again
+    sessions = _session_records(labels_dir)
+    assert sorted(sessions) == [0, 1] and [sessions[s]["queries"] for s in (0, 1)] == [3, 3]
+    assert "repeats" not in sessions[0] and len(sessions[1]["repeats"]) == 1
+    repeat = sessions[1]["repeats"][0]
+    assert repeat["query"] == 3 and repeat["session"] == 0
+    answers = {(r["session"], r["query"]): r for r in read_journal(labels_dir) if r["event"] == "label"}
+    assert sorted(answers) == sorted(clicked) == [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (1, 3)]
+    assert {at: r["label"] for at, r in answers.items()} == clicked
+    assert answers[(1, 3)]["repeat_of"] == [0, repeat["of_query"]] and "repeat_of" not in answers[(1, 0)]
+    assert clicked[(1, 3)] == clicked[(0, repeat["of_query"])]  # the true reward answers a repeat alike
+
+    # the model's labels: the six own queries, the oracle's on the same pairs; the repeat is not among them
+    stored = PreferenceDataset.load(folder / "labels.npz")
+    np.testing.assert_array_equal(stored.labels, [clicked[(s, q)] for s in (0, 1) for q in range(3)])
+    np.testing.assert_array_equal(stored.labels, OracleTeacher().label(stored))
+    model = TeamPbrlSAC.load(folder / "model.zip")
+    assert model.num_timesteps == protocol.n_timesteps and model.preferences.n_labelled == 6 and model.feedback_sessions == 2
+    assert model.access_budget == 1.0 and model.teacher.repeats_asked == 1  # the condition P01 was assigned
+    model.get_env().close()
+    evaluation = json.loads((folder / "evaluation.json").read_text())
+    assert evaluation["condition"] == "specified" and evaluation["labels_queried"] == 6
+    assert np.isfinite(evaluation["team_return_mean"]) and evaluation["n_eval_episodes"] == 1
+    assert list((folder / "checkpoints").glob("rl_model_*_steps.zip"))
+    events = [r["event"] for r in read_journal(folder / "journal.jsonl")]
+    assert events == ["session", "page", "consent", "page", "page", "training_start", "training_end", "page"]
+
+    # a second run of the same participant is refused, and their folder is kept as it is
+    before = folder_bytes(folder)
+    with pytest.raises(SystemExit, match="'P01' of study 'labelling_example' already has a folder"):
+        cli_main(argv)
+    with pytest.raises(SystemExit, match="finished their run"):
+        cli_main([*argv, "--resume"])
+    assert folder_bytes(folder) == before
