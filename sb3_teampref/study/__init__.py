@@ -10,8 +10,16 @@ its questionnaire in :mod:`~sb3_teampref.study.questionnaire`) served on a local
 for a dry run (:mod:`~sb3_teampref.study.simulate`). The command line is
 ``sb3-teampref study run STUDY --participant P01`` and ``sb3-teampref study report STUDY``
 (:mod:`~sb3_teampref.study.cli`).
+
+A labelling study (``kind: labelling``) runs on the same core: its protocol
+(:mod:`~sb3_teampref.study.labelling_protocol`), its consent and instruction pages
+(:mod:`~sb3_teampref.study.labelling_session`) and each participant's training run on their
+labels (:mod:`~sb3_teampref.study.labelling_run`).
 """
 
+from sb3_teampref.study.labelling_protocol import LabellingProtocol
+from sb3_teampref.study.labelling_run import run_participant
+from sb3_teampref.study.labelling_session import LabellingSession
 from sb3_teampref.study.metrics import TIME_METRICS, GameMetrics, participant_metrics, questionnaire_answers
 from sb3_teampref.study.participants import Participant, ParticipantError, enroll, enrolled
 from sb3_teampref.study.protocol import ProtocolError, StudyProtocol, load_protocol, shipped_protocols
@@ -25,6 +33,8 @@ __all__ = [
     "PAGES",
     "TIME_METRICS",
     "GameMetrics",
+    "LabellingProtocol",
+    "LabellingSession",
     "Participant",
     "ParticipantError",
     "ProtocolError",
@@ -40,6 +50,7 @@ __all__ = [
     "paper_questionnaire",
     "participant_metrics",
     "questionnaire_answers",
+    "run_participant",
     "shipped_protocols",
     "simulate_study",
     "study_report",
