@@ -203,6 +203,8 @@ def test_mujoco_replay_draws_the_cheetah_through_the_tracking_camera():
         ({"host": ""}, r"host must be a non-empty address"),
         ({"frame_size": (8, 8)}, r"frame_size must be \(width, height\)"),
         ({"jpeg_quality": 100}, r"jpeg_quality must be an integer in \[1, 95\]"),
+        ({"repeat_pairs": -1}, r"repeat_pairs must be an integer >= 0, got -1"),
+        ({"repeat_pairs": True}, r"repeat_pairs must be an integer >= 0, got True"),
     ],
 )
 def test_bad_web_teacher_arguments_fail_before_anything_starts(kwargs, message):
