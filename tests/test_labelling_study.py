@@ -8,6 +8,7 @@ import json
 import socket
 import threading
 import time
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -260,3 +261,68 @@ def test_a_participant_labels_by_the_true_reward_in_chromium_and_cannot_run_twic
     with pytest.raises(SystemExit, match="finished their run"):
         cli_main([*argv, "--resume"])
     assert folder_bytes(folder) == before
+
+
+# ---------------------------------------------------------------------- the report
+def _fake_participant(root: Path, protocol, pid: str, answers: list, evaluation: dict | None) -> Path:
+    """An enrolled participant whose labels/ holds one session of 4 pairs and one repeat, answered ``answers``."""
+    folder = enroll(protocol, pid, root).folder
+    labels = folder / "labels"
+    labels.mkdir()
+    rewards = np.zeros((4, 2, 3), dtype=np.float32)
+    rewards[0, 1] = 1.0  # the oracle: right
+    rewards[1, 0] = 1.0  # left
+    rewards[2, 0] = 2.0  # left
+    # pair 3: a tie, the oracle says equal
+    np.savez(labels / "session_r_0000.npz", true_rewards=rewards)
+    records = [{"event": "session", "run": "r", "session": 0, "queries": 4, "segments": "session_r_0000.npz"}]
+    records[0]["repeats"] = [{"query": 4, "session": 0, "of_query": 0}]
+    for query, (label, seconds) in enumerate(answers):
+        record = {"event": "label", "run": "r", "session": 0, "query": query, "label": label, "seconds": seconds}
+        if query == 4:
+            record["repeat_of"] = [0, 0]
+        records.append(record)
+    start, clock = 1_800_000_000.0, 0.0
+    lines = []
+    for record in records:
+        clock += record.pop("seconds", 0.0)
+        lines.append(json.dumps({**record, "time": datetime.fromtimestamp(start + clock, timezone.utc).isoformat()}))
+    (labels / "answers.jsonl").write_text("\n".join(lines) + "\n")
+    if evaluation is not None:
+        (folder / "evaluation.json").write_text(json.dumps(evaluation))
+    return folder
+
+
+def test_the_report_computes_agreement_times_rates_and_consistency_per_participant_and_condition(tmp_path):
+    protocol = load_protocol("labelling_example")
+    root = tmp_path / "studies"
+    # P01 (specified): right, left, skip, equal (the tie), then the repeat of query 0 answered left
+    _fake_participant(
+        root,
+        protocol,
+        "P01",
+        [(1, 2.0), (0, 4.0), ("skip", 1.0), (0.5, 3.0), (0, 5.0)],
+        {"team_return_mean": 12.5, "team_return_std": 1.0},
+    )
+    # P02 (flexible): left on all four own pairs, the repeat alike; not finished
+    _fake_participant(root, protocol, "P02", [(0, 1.0)] * 5, None)
+    cli_main(["study", "report", "labelling_example", "--root", str(root)])
+    out = root / "labelling_example" / "report"
+    report = json.loads((out / "report.json").read_text())
+    p01, p02 = report["participants"]
+    assert p01["condition"] == "specified" and p01["answered"] == 4 and p01["labelled"] == 3
+    assert p01["agreement"] == 1.0 and p01["oracle_ties"] == 1  # right, left, equal on the tie: all the oracle's
+    assert p01["skip_rate"] == 0.25 and p01["equal_rate"] == 0.25
+    assert p01["response_time_mean"] == 3.0 and p01["response_time_median"] == 3.0  # 2, 4, 1, 3, 5 s
+    assert p01["repeats"] == 1 and p01["consistency"] == 0.0  # right, then left
+    assert p01["team_return_mean"] == 12.5 and p01["finished"]
+    assert p02["agreement"] == 0.5 and p02["consistency"] == 1.0 and p02["equal_rate"] == 0.0  # left is right on 1 and 2
+    assert p02["team_return_mean"] is None and not p02["finished"]
+    conditions = {c["condition"]: c for c in report["conditions"]}
+    assert conditions["specified"]["participants"] == 1 and conditions["specified"]["agreement_mean"] == 1.0
+    assert conditions["flexible"]["finished"] == 0 and conditions["flexible"]["team_return_mean_mean"] is None
+    assert "P02: the run is not finished" in " ".join(report["notes"])
+    assert report["figures"] == ["labelling_metrics.png"] and (out / "labelling_metrics.png").stat().st_size > 0
+    assert (out / "participants.csv").read_text().splitlines()[0].startswith("participant,condition,finished")
+    assert "| P01 | specified | 3 | 1.00 |" in (out / "report.md").read_text()
+    assert len((out / "conditions.csv").read_text().splitlines()) == 3

@@ -18,7 +18,10 @@ refused with a message naming them, before any server starts. For a labelling st
 (:mod:`~sb3_teampref.study.labelling_run`), ``run`` serves the consent and instruction pages,
 then trains the participant's team (their condition is the protocol's assignment) on their
 labels and returns once it is evaluated; ``--resume`` goes on from their folder's latest
-checkpoint after a crash (their folder is kept, nothing in it is overwritten).
+checkpoint after a crash (their folder is kept, nothing in it is overwritten); ``report``
+writes each participant's agreement with the scripted oracle, response times, skip and equal
+rates, self-consistency and evaluated return, per condition
+(:mod:`~sb3_teampref.study.labelling_report`).
 """
 
 from __future__ import annotations
@@ -142,9 +145,17 @@ def main(argv: Sequence[str] | None = None) -> None:
 
 
 def _labelling(protocol: Any, args: argparse.Namespace) -> None:
-    """``study run`` of a labelling study: checks, enrolment (or the resume's checkpoint), the run."""
+    """A labelling study's ``study report`` (:mod:`~sb3_teampref.study.labelling_report`), or its
+    ``study run``: checks, enrolment (or the resume's checkpoint), the run."""
     if args.command == "report":
-        raise SystemExit(f"sb3-teampref study report: the report of a labelling study ({protocol.name!r}) is not built yet")
+        from sb3_teampref.study.labelling_report import labelling_report
+
+        try:
+            report = labelling_report(protocol, args.root / protocol.name, figures=not args.no_figures)
+        except FileNotFoundError as error:
+            raise SystemExit(f"sb3-teampref study report: {error}") from None
+        print(f"Report of {len(report['participants'])} participants: {args.root / protocol.name / 'report' / 'report.md'}")
+        return
     from sb3_teampref.localweb.server import check_host_port
     from sb3_teampref.study.labelling_run import resumable_participant, run_participant
 
