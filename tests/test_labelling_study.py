@@ -163,11 +163,13 @@ def _pair(labels_dir: Path, session: int, query: int) -> SegmentPairs:
         return SegmentPairs(*(data[k][[query]] for k in keys))
 
 
-def test_a_participant_labels_by_the_true_reward_in_chromium_and_cannot_run_twice(tmp_path, capsys):
-    protocol = load_protocol("labelling_example")
-    root, port = tmp_path / "studies", _free_port()
-    folder = root / protocol.name / "P01"
-    argv = ["study", "run", "labelling_example", "--participant", "P01", "--root", str(root), "--port", str(port)]
+_BUTTONS = {0.0: "btn-left", 1.0: "btn-right", 0.5: "btn-equal"}
+
+
+def _take_part(browser, argv: list[str], folder: Path, port: int, answer) -> dict[tuple[int, int], float]:
+    """One participant's ``study run`` (``argv``) in a thread, driven in ``browser`` through the
+    consent, the instructions and every query, each answered ``answer(pair)`` (0, 1 or 0.5);
+    returns when the run is over: the labels clicked by (session, query)."""
     errors: list[BaseException] = []
 
     def run() -> None:
@@ -178,52 +180,60 @@ def test_a_participant_labels_by_the_true_reward_in_chromium_and_cannot_run_twic
 
     server = threading.Thread(target=run, daemon=True)
     server.start()
-    oracle = OracleTeacher()
     clicked: dict[tuple[int, int], float] = {}
-    browsers = _chromium()
-    try:
-        browser = next(browsers)
-        deadline = time.monotonic() + 120
-        while not _listening(port):
-            assert server.is_alive() and time.monotonic() < deadline, errors
+    deadline = time.monotonic() + 120
+    while not _listening(port):
+        assert server.is_alive() and time.monotonic() < deadline, errors
+        time.sleep(0.05)
+    token = json.loads((folder / "participant.json").read_text())["token"]
+    browser.open(f"http://127.0.0.1:{port}/?token={token}")
+    page = lambda: browser.body().get_attribute("data-page")  # noqa: E731
+    browser.until(lambda: page() == "welcome" and "robot" in browser.text("welcome-text"), "the welcome page")
+    assert not browser.element("btn-welcome").is_enabled()  # no consent, no study
+    browser.element("consent").click()
+    browser.element("btn-welcome").click()
+    browser.until(lambda: page() == "instructions", "the instructions")
+    assert "Left or Right" in browser.text("instructions-text")
+    browser.element("btn-instructions").click()
+    browser.until(lambda: page() == "labelling" and "token=" in browser.element("label-link").get_attribute("href"), "link")
+    browser.open(browser.element("label-link").get_attribute("href"))
+    labels_dir = folder / "labels"
+
+    def shown():
+        query = browser.body().get_attribute("data-query")
+        if query is None or not browser.element("btn-left").is_enabled():
+            return None
+        shown_at = (int(browser.text("session").strip("()").split()[1]), int(query))
+        return shown_at if shown_at not in clicked else None
+
+    while server.is_alive():
+        try:
+            at = shown()
+        except browser.errors:  # the page between two loads, or its server gone at the end
+            at = None
+        if at is None:
             time.sleep(0.05)
-        token = json.loads((folder / "participant.json").read_text())["token"]
-        browser.open(f"http://127.0.0.1:{port}/?token={token}")
-        page = lambda: browser.body().get_attribute("data-page")  # noqa: E731
-        browser.until(lambda: page() == "welcome" and "robot" in browser.text("welcome-text"), "the welcome page")
-        assert not browser.element("btn-welcome").is_enabled()  # no consent, no study
-        browser.element("consent").click()
-        browser.element("btn-welcome").click()
-        browser.until(lambda: page() == "instructions", "the instructions")
-        assert "Left or Right" in browser.text("instructions-text")
-        browser.element("btn-instructions").click()
-        browser.until(lambda: page() == "labelling" and "token=" in browser.element("label-link").get_attribute("href"), "link")
-        browser.open(browser.element("label-link").get_attribute("href"))
-        labels_dir = folder / "labels"
-        buttons = {0.0: "btn-left", 1.0: "btn-right", 0.5: "btn-equal"}
-
-        def shown():
-            query = browser.body().get_attribute("data-query")
-            if query is None or not browser.element("btn-left").is_enabled():
-                return None
-            shown_at = (int(browser.text("session").strip("()").split()[1]), int(query))
-            return shown_at if shown_at not in clicked else None
-
-        while server.is_alive():
-            try:
-                at = shown()
-            except browser.errors:  # the page between two loads, or its server gone at the end
-                at = None
-            if at is None:
-                time.sleep(0.05)
-                continue
-            label = float(oracle.label(_pair(labels_dir, *at))[0])  # by the true reward
-            browser.element(buttons[label]).click()
-            clicked[at] = label
-    finally:
-        browsers.close()
+            continue
+        label = float(answer(_pair(labels_dir, *at)))
+        browser.element(_BUTTONS[label]).click()
+        clicked[at] = label
     server.join(120)
     assert not errors and not server.is_alive(), errors
+    return clicked
+
+
+def test_a_participant_labels_by_the_true_reward_in_chromium_and_cannot_run_twice(tmp_path, capsys):
+    protocol = load_protocol("labelling_example")
+    root, port = tmp_path / "studies", _free_port()
+    folder = root / protocol.name / "P01"
+    argv = ["study", "run", "labelling_example", "--participant", "P01", "--root", str(root), "--port", str(port)]
+    oracle = OracleTeacher()
+    browsers = _chromium()
+    try:
+        clicked = _take_part(next(browsers), argv, folder, port, lambda pair: oracle.label(pair)[0])  # by the true reward
+    finally:
+        browsers.close()
+    labels_dir = folder / "labels"
     out = capsys.readouterr().out
     assert "Participant P01 (specified): open http://127.0.0.1:" in out and "Participant P01 finished: team return" in out
 
@@ -326,3 +336,54 @@ def test_the_report_computes_agreement_times_rates_and_consistency_per_participa
     assert (out / "participants.csv").read_text().splitlines()[0].startswith("participant,condition,finished")
     assert "| P01 | specified | 3 | 1.00 |" in (out / "report.md").read_text()
     assert len((out / "conditions.csv").read_text().splitlines()) == 3
+
+
+def test_the_report_tells_a_truthful_participant_from_a_random_one_labelling_in_chromium(tmp_path):
+    """Two participants of the example, 20 labels each, one after the other in one Chromium: P01
+    (specified) answers by the true reward, P02 (flexible) Left or Right at random (seeded); then
+    ``study report``."""
+    from scipy.stats import binom
+
+    n_labels = 20
+    path = write_protocol(tmp_path, **{"hyperparams.max_labels": n_labels, "hyperparams.queries_per_session": n_labels // 2})
+    root = tmp_path / "studies"
+    oracle, coin = OracleTeacher(), np.random.default_rng(7)
+    answers = {"P01": lambda pair: oracle.label(pair)[0], "P02": lambda pair: float(coin.integers(2))}
+    clicked = {}
+    started = time.monotonic()
+    browsers = _chromium()
+    try:
+        browser = next(browsers)
+        for pid, answer in answers.items():
+            port = _free_port()
+            argv = ["study", "run", str(path), "--participant", pid, "--root", str(root), "--port", str(port)]
+            clicked[pid] = _take_part(browser, argv, root / "labelling_ci" / pid, port, answer)
+    finally:
+        browsers.close()
+    labelling_seconds = time.monotonic() - started
+    assert [len(c) for c in clicked.values()] == [n_labels + 1] * 2  # the own queries and one repeat each
+    cli_main(["study", "report", str(path), "--root", str(root)])
+    out = root / "labelling_ci" / "report"
+    report = json.loads((out / "report.json").read_text())
+    truthful, random_ = report["participants"]
+    assert (truthful["participant"], truthful["condition"], random_["condition"]) == ("P01", "specified", "flexible")
+    assert truthful["labelled"] == random_["labelled"] == n_labels
+    assert truthful["agreement"] >= 0.9
+    # A random Left/Right agrees with the oracle ~ Binomial(20, 0.5) times (no exact ties in
+    # continuous rewards). The band is the central 99.8 % interval, [3, 17] of 20, so a correct
+    # report fails here with probability binom.cdf(2) + binom.sf(17) = 2 * 211 / 2**20 = 0.0004.
+    low, high = binom.interval(0.998, n_labels, 0.5)
+    false_failure = binom.cdf(low - 1, n_labels, 0.5) + binom.sf(high, n_labels, 0.5)
+    assert (low, high) == (3, 17) and false_failure < 0.001
+    assert low / n_labels <= random_["agreement"] <= high / n_labels < 0.9
+    for row in (truthful, random_):
+        assert row["finished"] and row["skip_rate"] == 0.0 and row["equal_rate"] == 0.0 and row["oracle_ties"] == 0
+        assert 0 < row["response_time_median"] <= row["response_time_mean"] * n_labels < labelling_seconds
+        assert row["repeats"] == 1 and row["consistency"] in (0.0, 1.0)
+        assert np.isfinite(row["team_return_mean"]) and row["team_return_std"] >= 0
+    assert truthful["consistency"] == 1.0  # the true reward answers a pair alike twice
+    assert {c["condition"]: c["agreement_mean"] for c in report["conditions"]} == {
+        "specified": truthful["agreement"],
+        "flexible": random_["agreement"],
+    }
+    assert (out / "labelling_metrics.png").stat().st_size > 0 and "| P02 | flexible | 20 |" in (out / "report.md").read_text()
