@@ -13,11 +13,14 @@ for a dry run (:mod:`~sb3_teampref.study.simulate`). The command line is
 
 A labelling study (``kind: labelling``) runs on the same core: its protocol
 (:mod:`~sb3_teampref.study.labelling_protocol`), its consent and instruction pages
-(:mod:`~sb3_teampref.study.labelling_session`) and each participant's training run on their
-labels (:mod:`~sb3_teampref.study.labelling_run`).
+(:mod:`~sb3_teampref.study.labelling_session`), each participant's training run on their
+labels (:mod:`~sb3_teampref.study.labelling_run`), and the report of their labelling
+(:mod:`~sb3_teampref.study.labelling_metrics`, :mod:`~sb3_teampref.study.labelling_report`).
 """
 
+from sb3_teampref.study.labelling_metrics import LabellingMetrics, labelling_metrics
 from sb3_teampref.study.labelling_protocol import LabellingProtocol
+from sb3_teampref.study.labelling_report import labelling_report
 from sb3_teampref.study.labelling_run import run_participant
 from sb3_teampref.study.labelling_session import LabellingSession
 from sb3_teampref.study.metrics import TIME_METRICS, GameMetrics, participant_metrics, questionnaire_answers
@@ -33,6 +36,7 @@ __all__ = [
     "PAGES",
     "TIME_METRICS",
     "GameMetrics",
+    "LabellingMetrics",
     "LabellingProtocol",
     "LabellingSession",
     "Participant",
@@ -45,6 +49,8 @@ __all__ = [
     "StudySession",
     "enroll",
     "enrolled",
+    "labelling_metrics",
+    "labelling_report",
     "load_protocol",
     "paired_tests",
     "paper_questionnaire",
