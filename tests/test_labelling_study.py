@@ -306,6 +306,9 @@ def _fake_participant(root: Path, protocol, pid: str, answers: list, evaluation:
 def test_the_report_computes_agreement_times_rates_and_consistency_per_participant_and_condition(tmp_path):
     protocol = load_protocol("labelling_example")
     root = tmp_path / "studies"
+    with pytest.raises(SystemExit, match="no participant has been enrolled"):
+        cli_main(["study", "report", "labelling_example", "--root", str(root)])
+    assert not root.exists()
     # P01 (specified): right, left, skip, equal (the tie), then the repeat of query 0 answered left
     _fake_participant(
         root,
