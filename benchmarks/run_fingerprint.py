@@ -85,11 +85,12 @@ def fingerprint(env_id: str, steps: int = STEPS) -> dict[str, Any]:
     """
     import torch as th
 
-    from sb3_teampref import TeamPbrlSAC
+    from sb3_teampref.zoo.run_builder import build_run
 
     th.set_num_threads(1)
     start = time.perf_counter()
-    model = TeamPbrlSAC(env_id, method="pebble", seed=0, device="cpu", verbose=0, **SCHEDULE)
+    # The run builder with no profile: TeamPbrlSAC's defaults under SCHEDULE.
+    model = build_run(env_id, None, "pebble", 0, profile=None, overrides=SCHEDULE, device="cpu", verbose=0)
     model.learn(steps)
     seconds = time.perf_counter() - start
     prefs = model.preferences

@@ -3,7 +3,7 @@
 Part 1, learning: one subprocess per (env, contender), all started together, one torch thread
 each, so their ratios are measured under the same machine load. HalfCheetah-v5: SB3 SAC and
 FastSAC; MAHalfCheetah-v0: SB3 SAC and FastSAC on the true team reward, and TeamPbrlSAC with the
-``cpu`` PEBBLE schedule of ``pbrl_vs_sac.py`` (feedback every 5 000 steps, 50 queries, 1 000
+``cpu`` profile's PEBBLE schedule (feedback every 5 000 steps, 50 queries, 1 000
 labels, 5 000 pre-training steps after 1 000 seed steps). Steps per second are reported over the
 whole run and over the training phase (after the 1 000 random seed steps). With the default
 2 000 steps TeamPbrlSAC is in PEBBLE's state-entropy pre-training throughout; ``--steps 8000``
@@ -46,7 +46,7 @@ import numpy as np
 
 RESULTS = Path(__file__).parent / "results"
 LEARNING_STARTS = 1000
-#: TeamPbrlSAC's cpu PEBBLE schedule (benchmarks/pbrl_vs_sac.py, MuJoCo).
+#: TeamPbrlSAC's cpu PEBBLE schedule on MuJoCo (the cpu profile's: zoo_configs/team_pbrl_sac.yml).
 PBRL_KWARGS = dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000)
 RUNS = {
     "HalfCheetah-v5": ["sac", "fastsac"],
@@ -103,7 +103,8 @@ def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from sb3_teampref import FastSAC, TeamPbrlSAC
+    from sb3_teampref import FastSAC
+    from sb3_teampref.zoo.run_builder import build_run
 
     th.set_num_threads(1)
     parts = time_parts() if profile else None
@@ -119,8 +120,9 @@ def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
             return True
 
     if algo == "pbrl":
-        model = TeamPbrlSAC(env_id, seed=0, learning_starts=LEARNING_STARTS, **PBRL_SCHEDULES.get(env_id, PBRL_KWARGS))
-    else:
+        schedule = {"learning_starts": LEARNING_STARTS, **PBRL_SCHEDULES.get(env_id, PBRL_KWARGS)}
+        model = build_run(env_id, None, "pebble", 0, profile=None, overrides=schedule)  # TeamPbrlSAC, its defaults
+    else:  # SB3 SAC and FastSAC on the plain Gymnasium env (no TeamEnv around HalfCheetah-v5)
         cls = FastSAC if algo == "fastsac" else SAC
         model = cls("MlpPolicy", gym.make(env_id), seed=0, learning_starts=LEARNING_STARTS)
     clock = Clock()

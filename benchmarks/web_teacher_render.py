@@ -95,9 +95,9 @@ def answer_all(teacher, screenshot: Path | None) -> None:
 def measure(env_id: str, queries: int, segment_length: int, screenshot: Path | None) -> dict:
     import numpy as np
 
-    from sb3_teampref import TeamPbrlSAC
     from sb3_teampref.envs.replay import make_render_env, make_scene_replay
     from sb3_teampref.feedback import WebTeacher
+    from sb3_teampref.zoo.run_builder import build_run
 
     captured = {}
 
@@ -108,20 +108,18 @@ def measure(env_id: str, queries: int, segment_length: int, screenshot: Path | N
 
     with tempfile.TemporaryDirectory() as folder:
         teacher = Timed(labels_dir=folder)
-        model = TeamPbrlSAC(
-            env_id,
-            teacher=teacher,
-            learning_starts=200,
-            unsupervised_steps=0,
-            segment_length=segment_length,
-            queries_per_session=queries,
-            max_labels=queries,
-            feedback_freq=10**6,
-            reward_epochs=1,
-            reset_critic_updates=1,
-            buffer_size=1000,
-            seed=0,
-        )
+        schedule = {
+            "learning_starts": 200,
+            "unsupervised_steps": 0,
+            "segment_length": segment_length,
+            "queries_per_session": queries,
+            "max_labels": queries,
+            "feedback_freq": 10**6,
+            "reward_epochs": 1,
+            "reset_critic_updates": 1,
+            "buffer_size": 1000,
+        }
+        model = build_run(env_id, None, "pebble", 0, profile=None, overrides=schedule, teacher=teacher)
         helper = threading.Thread(target=answer_all, args=(teacher, screenshot), daemon=True)
         helper.start()
         model.learn(201)

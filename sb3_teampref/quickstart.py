@@ -31,18 +31,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-progress-bar", action="store_true")
     args = parser.parse_args(argv)
 
-    from sb3_teampref import TeamPbrlSAC
+    from sb3_teampref.zoo.run_builder import build_run
 
-    model = TeamPbrlSAC(
-        args.env,
-        seed=args.seed,
-        access_budget=args.access_budget,
-        feedback_freq=args.feedback_freq,
-        queries_per_session=args.queries_per_session,
-        max_labels=args.max_labels,
-        unsupervised_steps=args.unsupervised_steps,
-        verbose=1,
-    )
+    # The run builder with no profile: TeamPbrlSAC's own defaults under these flags.
+    schedule = {
+        "access_budget": args.access_budget,
+        "feedback_freq": args.feedback_freq,
+        "queries_per_session": args.queries_per_session,
+        "max_labels": args.max_labels,
+        "unsupervised_steps": args.unsupervised_steps,
+    }
+    model = build_run(args.env, None, "pebble", args.seed, profile=None, overrides=schedule, verbose=1)
     model.learn(args.steps, progress_bar=not args.no_progress_bar, log_interval=None)
     mean, std = model.evaluate_team(n_eval_episodes=args.eval_episodes)
     print(

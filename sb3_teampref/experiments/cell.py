@@ -56,11 +56,11 @@ from typing import Any
 import numpy as np
 
 from sb3_teampref.algorithms.checkpoint import load_checkpoint
-from sb3_teampref.algorithms.pbrl_config import method_preset
-from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 from sb3_teampref.data.atomic import atomic_write_text
-from sb3_teampref.envs.registry import env_family, make_env
+from sb3_teampref.envs.registry import make_env
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec, ExperimentSpecError
+from sb3_teampref.zoo.config import ZooConfigError
+from sb3_teampref.zoo.run_builder import build_run, evaluate_zoo_strings, profile_entry, reference_class, run_hyperparams
 
 __all__ = [
     "CELL_FILES",
@@ -91,10 +91,6 @@ CELL_FILES = {
     "reevaluations": "reevaluations.json",
     "lock": "lock",
 }
-#: RL Zoo keys the grid applies itself; other RL Zoo-only keys (``normalize``, wrappers, ...)
-#: are refused, since a cell trains outside rl_zoo3.
-_ZOO_KEYS_USED = {"n_timesteps", "env_kwargs", "policy"}
-_ZOO_KEYS_REFUSED = {"n_envs", "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs"}
 _PROGRESS_EVERY = 1000
 #: A cell of training seed ``s`` evaluates from reset seed ``EVAL_SEED_OFFSET + s`` (its episodes
 #: then follow from that seed), away from the seeds that training resets use.
@@ -109,41 +105,24 @@ def read_json(path: Path) -> Any:
         return None
 
 
-def _sac_arg_names() -> set[str]:
-    import inspect
-
-    from stable_baselines3 import SAC
-
-    return set(inspect.signature(SAC.__init__).parameters) - {"self", "policy", "env", "_init_setup_model"}
-
-
 def _entry(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
     """The profile's entry for the cell's env with the spec's ``params`` on top."""
-    entries = spec.profile_entries()
-    return {**entries.get(cell.env_id, entries.get("default", {})), **spec.params}
+    return profile_entry(cell.env_id, spec.profile, spec.params)
 
 
 def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
     """The constructor arguments of a cell, as JSON-able values (RL Zoo strings unevaluated).
 
-    Profile entry < spec ``params`` < the cell's method (and, on MA Highway, its segment
-    length from Tables 7-8 unless ``params`` sets one). A reference cell keeps only SAC's
-    arguments. ``buffer_size`` defaults to the cell's steps: the buffer never wraps, as with
-    SB3's 1M default, and a checkpoint holds no empty rows.
+    The run builder's order (:func:`~sb3_teampref.zoo.run_builder.run_hyperparams`): profile
+    entry < the cell's method (and, on MA Highway, its segment length from Tables 7-8) < spec
+    ``params``, the cell's method always winning. A reference cell keeps only SAC's arguments.
+    ``buffer_size`` defaults to the cell's steps: the buffer never wraps, as with SB3's 1M
+    default, and a checkpoint holds no empty rows.
     """
-    entry = _entry(spec, cell)
-    refused = sorted(set(entry) & _ZOO_KEYS_REFUSED)
-    if refused:
-        raise ExperimentSpecError(f"{cell.key}: {refused} are RL Zoo keys an experiment cell does not apply")
-    hyperparams = {k: v for k, v in entry.items() if k not in _ZOO_KEYS_USED}
-    hyperparams.setdefault("buffer_size", spec.n_timesteps[cell.env_id])
-    if cell.is_reference:
-        keep = _sac_arg_names()
-        hyperparams = {k: v for k, v in hyperparams.items() if k in keep}
-    else:
-        preset = method_preset(cell.method, env_family(cell.env_id))
-        hyperparams.update({k: v for k, v in preset.items() if k == "method" or k not in spec.params})
-    return hyperparams
+    try:
+        return run_hyperparams(cell.env_id, cell.method, spec.profile, spec.params, spec.n_timesteps[cell.env_id], where=cell.key)
+    except ZooConfigError as error:
+        raise ExperimentSpecError(str(error)) from None
 
 
 def cell_settings(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
@@ -176,23 +155,6 @@ def settings_mismatch(spec: ExperimentSpec, cell: Cell, out: str | Path) -> str 
     if not differ:
         return None
     return f"{cell.key} in {out} was made by spec {recorded.get('spec')!r} with other settings ({'; '.join(differ)})"
-
-
-def evaluate_zoo_strings(hyperparams: dict[str, Any]) -> dict[str, Any]:
-    """RL Zoo's string forms as objects: ``policy_kwargs`` expressions, ``lin_<x>`` rates."""
-    import torch.nn as nn
-
-    out = dict(hyperparams)
-    if isinstance(out.get("policy_kwargs"), str):
-        out["policy_kwargs"] = eval(out["policy_kwargs"], {"dict": dict, "nn": nn})  # as rl_zoo3 does
-    for key in ("learning_rate", "reward_learning_rate"):
-        value = out.get(key)
-        if isinstance(value, str) and value.startswith("lin_"):
-            initial = float(value[4:])
-            out[key] = lambda progress, initial=initial: progress * initial
-    if isinstance(out.get("train_freq"), list):
-        out["train_freq"] = tuple(out["train_freq"])
-    return out
 
 
 def _versions() -> dict[str, str]:
@@ -467,20 +429,15 @@ def _make_callback(
 
 def _reference_class(cell: Cell) -> type:
     """The learner of a reference cell (:data:`~sb3_teampref.experiments.spec.REFERENCES`)."""
-    from stable_baselines3 import SAC
-
-    from sb3_teampref.algorithms.fast_sac import FastSAC
-
-    return {"sac": SAC, "fastsac": FastSAC}[cell.method]
+    return reference_class(cell.method)
 
 
 def _build_model(spec: ExperimentSpec, cell: Cell, hyperparams: dict[str, Any], folder: Path) -> Any:
-    kwargs = evaluate_zoo_strings(hyperparams)
-    policy = _entry(spec, cell).get("policy", "MlpPolicy")
-    env = make_env(cell.env_id, **spec.env_kwargs(cell))
-    if cell.is_reference:
-        return _reference_class(cell)(policy, env, seed=cell.seed, **kwargs)
-    return TeamPbrlSAC(env, policy, seed=cell.seed, preferences_path=str(folder / CELL_FILES["labels"]), **kwargs)
+    """The cell's new model, from the run builder (:func:`~sb3_teampref.zoo.run_builder.build_run`)."""
+    labels = {} if cell.is_reference else {"preferences_path": str(folder / CELL_FILES["labels"])}
+    return build_run(
+        cell.env_id, spec.env_kwargs(cell), cell.method, cell.seed, spec.profile, spec.params, hyperparams=hyperparams, **labels
+    )
 
 
 def _load_model(cell: Cell, folder: Path) -> Any:

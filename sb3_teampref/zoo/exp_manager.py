@@ -45,7 +45,6 @@ from rl_zoo3.utils import StoreDict
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_teampref.algorithms.pbrl_config import method_preset
 from sb3_teampref.algorithms.team_pbrl_sac import METHODS
 from sb3_teampref.envs.registry import DOMAINS, env_family, is_single_agent_id
 from sb3_teampref.envs.team_env import TeamEnv
@@ -66,6 +65,7 @@ from sb3_teampref.zoo.distributed import (
     redact_url,
     storage_for_run,
 )
+from sb3_teampref.zoo.run_builder import method_overrides
 
 __all__ = ["ALGO_METHODS", "TeamExperimentManager", "accept_bare_words"]
 
@@ -105,7 +105,7 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
         overrides: dict[str, Any] = {}
         method = ALGO_METHODS[self.algo]
         if method is not None:
-            overrides.update(method_preset(method, env_family(env_id)))
+            overrides.update(method_overrides(env_id, method))  # the run builder's preset
         trial_id, self.trial_id = self.trial_id, None
         if self.storage and self.study_name and trial_id is not None:
             print(f"Loading trial {trial_id} from Optuna study {self.study_name}...")
