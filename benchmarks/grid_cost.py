@@ -6,8 +6,8 @@ episode) to every finished cell under ``benchmarks/results/experiments/*/cells/`
 the distinct cells, cells with a pause found in their evaluations left out of the fit), then
 checks the model against every shipped cell's ``train_seconds``, in sample and leave one out
 (the cell refitted away, all specs' copies of it), per cell, per env and method, and per spec.
-``benchmarks/results/runs/*/*.json`` (``pbrl_vs_sac.py``'s runs, most with SIGSTOP pauses in
-their seconds) are compared, not fitted. Nothing trains; it reads the measurements only.
+``benchmarks/results/runs/*/*.json`` (the runs of the retired ``pbrl_vs_sac.py``, last commit
+``010938b``, most with SIGSTOP pauses in their seconds) are compared, not fitted. Nothing trains; it reads the measurements only.
 
 Usage::
 

@@ -15,7 +15,7 @@ which also folds in ``--normalize-obs``'s statistics; or a ``ScriptedTeamDriver`
 
 With ``--team``, the model is instead a team's AI agent (a ``TeamPbrlSAC`` or SAC zip trained
 on ``MAHighway<task>-v0``): it drives the AI car beside the env's default human, full access,
-as the evaluations of ``benchmarks/pbrl_vs_sac.py`` do.
+as a grid cell's evaluations do (and those of the retired ``benchmarks/pbrl_vs_sac.py`` did).
 
 Usage::
 

@@ -1,7 +1,7 @@
 """Benchmark: does a learned reward rank the true team reward's levels?
 
 Reads a ``TeamReplayBuffer`` saved by ``model.save_replay_buffer`` (a grid cell's or a
-``pbrl_vs_sac.py`` checkpoint's ``replay_buffer.pkl``). The buffer holds, per transition, the
+checkpoint's of the retired ``pbrl_vs_sac.py``: ``replay_buffer.pkl``). The buffer holds, per transition, the
 learned reward SAC trains on (``rewards``, relabeled by the last feedback session) and the true
 team reward (``true_rewards``, kept for the scripted teacher and diagnostics only). This script
 groups the transitions by true reward, by its levels where it has at most 20 (MA Highway's

@@ -4,10 +4,11 @@
 # * SAC keeps SB3's defaults (2 x 256 networks, batch 256); the paper's SAC values are in
 #   team_pbrl_sac_paper.yml (`-conf paper`).
 # * MA MuJoCo: 100k steps with 1 000 labels (first session after 1k seed + 5k pre-training
-#   steps, then 50 queries every 5 000 steps: 19 sessions, 950 labels), the schedule of
-#   benchmarks/pbrl_vs_sac.py. MA Highway: Table 6's 800 labels in sessions of 25, spread over
-#   100k steps (every 3 000 steps, not 500), and exact ties labelled 0.5 (issue 33; the paper's
-#   Table 6 schedule and coin-flip ties are `-conf paper`).
+#   steps, then 50 queries every 5 000 steps: 19 sessions, 950 labels), the schedule of the
+#   grid figure4_cheetah_cpu (and of the retired benchmarks/pbrl_vs_sac.py). MA Highway:
+#   Table 6's 800 labels in sessions of 25, spread over 100k steps (every 3 000 steps, not
+#   500), and exact ties labelled 0.5 (issue 33; the paper's Table 6 schedule and coin-flip
+#   ties are `-conf paper`).
 # * Keys RL Zoo consumes itself: n_timesteps, env_kwargs. Everything else is a TeamPbrlSAC
 #   argument; the human side of the experimental condition is in env_kwargs:
 #     Specified Orchestration   (this file)

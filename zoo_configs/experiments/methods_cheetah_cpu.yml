@@ -1,5 +1,5 @@
 # Issue 20's re-run: PEBBLE vs RUNE vs SURF on MAHalfCheetah-v0 under Specified Orchestration,
-# at the budget of the methods benchmark (benchmarks/pbrl_vs_sac.py: 100k steps, 950 labels from
+# at the budget of the methods benchmark (the retired benchmarks/pbrl_vs_sac.py: 100k steps, 950 labels from
 # the oracle teacher, disagreement sampler; the cpu profile is that schedule), plus SB3 SAC on the
 # true team reward. Its pebble cells are bc_cheetah_cpu's specified cells and its sac cells are
 # fastsac_cheetah_cpu's: give the three specs one --out and no cell runs twice.
