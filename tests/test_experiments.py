@@ -184,6 +184,34 @@ def test_a_two_cell_grid_runs_on_the_local_pool_and_is_not_run_again(tmp_path):
     assert (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["result"]).stat().st_mtime_ns == stamp
 
 
+def test_cells_run_in_this_process_one_after_another_equal_cells_run_alone(tmp_path):
+    # workers=0: the cells one after another in the test's process, whose global random streams
+    # and torch threads are set otherwise first; each cell seeds everything itself, so both
+    # give the numbers and labels of the same cells run alone, each in a fresh worker process.
+    import random
+
+    from test_fork import _assert_same_cell
+
+    spec = load_spec(tiny_spec(tmp_path, seeds=[0, 1], references=[]))
+    random.seed(7)
+    np.random.seed(7)
+    th.manual_seed(7)
+    threads = th.get_num_threads()
+    th.set_num_threads(2)
+    try:
+        in_process = run_experiment(spec, tmp_path / "in_process", workers=0, progress_bar=False)
+    finally:
+        th.set_num_threads(threads)
+    alone = run_experiment(spec, tmp_path / "alone", workers=2, progress_bar=False)
+    assert in_process == alone == {f"MAHopper-v0/specified/pebble/seed_{s}": "done" for s in (0, 1)}
+    for cell in spec.cells():
+        _assert_same_cell(tmp_path / "in_process" / cell.key, tmp_path / "alone" / cell.key)
+    evaluations = [json.loads((tmp_path / "alone" / c.key / CELL_FILES["evaluations"]).read_text()) for c in spec.cells()]
+    assert evaluations[0] != evaluations[1]  # two seeds: equal cells are not two copies of one run
+    with pytest.raises(ExperimentSpecError, match=r"workers must be an integer >= 0 .* got -1"):
+        run_experiment(spec, tmp_path / "in_process", workers=-1)
+
+
 def test_a_two_cell_grid_runs_as_ray_tasks(tmp_path):
     ray = pytest.importorskip("ray")
     spec = load_spec(tiny_spec(tmp_path))

@@ -3,6 +3,7 @@
 ::
 
     sb3-teampref experiment run figure4_cheetah_cpu --workers 2        # this machine
+    sb3-teampref experiment run tiny.yml --workers 0                   # in this process (debugging)
     sb3-teampref experiment run figure4 --backend ray --address auto --out /shared/figure4
     sb3-teampref experiment run figure4 --only env=MAHalfCheetah-v0 --only method=pebble,rune
     sb3-teampref experiment status figure4_cheetah_cpu
@@ -57,7 +58,13 @@ def _parser() -> argparse.ArgumentParser:
             "--only", nargs="+", default=[], metavar="KEY=VALUE", help="only cells with env, condition, method or seed"
         )
         if name == "run":
-            p.add_argument("--workers", type=int, default=2, help="local backend: cells at a time, one core each")
+            p.add_argument(
+                "--workers",
+                type=lambda text: _count(text, 0),
+                default=2,
+                help="local backend: cells at a time, one core and one fresh process each; 0: one after another in "
+                "this process (no start-up per cell: short grids, debugging)",
+            )
             p.add_argument("--backend", choices=["local", "ray"], default="local")
             p.add_argument("--address", default=None, help="Ray cluster address, e.g. auto (default: a local Ray)")
             p.add_argument("-v", "--verbose", type=int, default=0, help="1: print evaluations and feedback sessions")

@@ -3,7 +3,10 @@
 * ``local`` (default): :class:`concurrent.futures.ProcessPoolExecutor`, one fresh process per
   cell (``spawn``, ``max_tasks_per_child=1``), ``workers`` cells at a time. No server needed.
   A worker dies with the runner (Linux ``PR_SET_PDEATHSIG``), so ``kill -9`` of the runner
-  leaves no orphan training.
+  leaves no orphan training. ``workers=0`` runs the cells in this process instead, one after
+  another (as PyTorch's ``DataLoader(num_workers=0)``): no process start-up per cell, for short
+  grids, tests and debugging (a breakpoint in a cell stops this process). Each cell seeds all
+  its random streams itself, so it gives the same numbers as in a fresh worker.
 * ``ray``: each cell is a Ray task with ``num_cpus=1`` on an existing cluster
   (``address="auto"`` after ``ray start``, or Ray's SLURM / Kubernetes launchers), writing to a
   folder all nodes share; a task whose worker dies is retried and resumes from its checkpoint.
@@ -135,7 +138,18 @@ class _Progress:
         self.bar.close()
 
 
+def _run_in_process(spec: ExperimentSpec, out: Path, cells: Sequence[Cell], verbose: int, progress: _Progress) -> dict:
+    """``workers=0``: the cells one after another in this process (:func:`run_cell` never raises for a failed cell)."""
+    outcomes: dict[str, str] = {}
+    for cell in cells:
+        outcomes[cell.key] = run_cell(spec, cell, out, verbose)
+        progress.refresh()
+    return outcomes
+
+
 def _run_local(spec: ExperimentSpec, out: Path, cells: Sequence[Cell], workers: int, verbose: int, progress: _Progress) -> dict:
+    if workers == 0:
+        return _run_in_process(spec, out, cells, verbose, progress)
     context = multiprocessing.get_context("spawn")
     outcomes: dict[str, str] = {}
     with cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_die_with_parent, max_tasks_per_child=1) as pool:
@@ -192,7 +206,9 @@ def run_experiment(
 
     :param spec: the checked grid (:func:`~sb3_teampref.experiments.spec.load_spec`).
     :param out: the output folder; it may already hold cells of an earlier run.
-    :param workers: local backend: cells at a time (each uses one core).
+    :param workers: local backend: cells at a time (each uses one core, in a fresh process); ``0``
+        runs them one after another in this process (no process start-up; for short grids,
+        tests and debugging).
     :param backend: ``"local"`` or ``"ray"``.
     :param address: Ray's cluster address (``"auto"``), default: a local Ray.
     :param only: ``KEY=VALUE`` filters (:func:`filter_cells`).
@@ -202,8 +218,8 @@ def run_experiment(
     """
     if backend not in BACKENDS:
         raise ExperimentSpecError(f"unknown backend {backend!r}; choose one of {list(BACKENDS)}")
-    if not isinstance(workers, int) or workers < 1:
-        raise ExperimentSpecError(f"workers must be a positive integer, got {workers!r}")
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 0:
+        raise ExperimentSpecError(f"workers must be an integer >= 0 (0: in this process), got {workers!r}")
     out = Path(out).resolve()
     cells = filter_cells(spec.cells(), only)
     mismatched = [m for m in (settings_mismatch(spec, c, out) for c in cells) if m is not None]
