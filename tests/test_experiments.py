@@ -229,7 +229,7 @@ def test_a_failing_cell_keeps_its_traceback_and_the_others_go_on(tmp_path):
     # Valid types, so the spec passes; TeamPbrlSAC refuses a segment longer than the episode.
     spec = load_spec(tiny_spec(tmp_path, params={**TINY_PARAMS, "segment_length": 5000}))
     out = tmp_path / "out"
-    outcomes = run_experiment(spec, out, workers=1, progress_bar=False)
+    outcomes = run_experiment(spec, out, workers=0, progress_bar=False)
     assert outcomes == {"MAHopper-v0/specified/pebble/seed_0": "failed", "MAHopper-v0/specified/sac/seed_0": "done"}
     error = (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["error"]).read_text()
     assert "Traceback" in error and "segment_length=5000 is longer than the episode limit" in error
@@ -698,7 +698,7 @@ def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):
     spec = load_spec(tiny_spec(tmp_path, conditions=[], methods=[], references=["sac", "fastsac"]))
     assert [c.key for c in spec.cells()] == ["MAHopper-v0/specified/sac/seed_0", "MAHopper-v0/specified/fastsac/seed_0"]
     out = tmp_path / "out"
-    assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+    assert set(run_experiment(spec, out, workers=0, progress_bar=False).values()) == {"done"}
     for name, cls in (("sac", SAC), ("fastsac", FastSAC)):
         folder = out / f"MAHopper-v0/specified/{name}/seed_0"
         assert json.loads((folder / CELL_FILES["result"]).read_text())["timestep"] == 500
@@ -714,7 +714,7 @@ def test_a_cells_evaluations_are_reproducible(tmp_path):
     spec = load_spec(tiny_spec(tmp_path, conditions=[], methods=[], references=["sac"], params=params))
     returns = []
     for out in (tmp_path / "a", tmp_path / "b"):
-        assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+        assert set(run_experiment(spec, out, workers=0, progress_bar=False).values()) == {"done"}
         evaluations = json.loads((out / "MAHopper-v0/specified/sac/seed_0" / CELL_FILES["evaluations"]).read_text())
         returns.append([e["return_mean"] for e in evaluations])
     assert len(returns[0]) == 2 and returns[0] == returns[1]
@@ -740,7 +740,7 @@ def test_evaluate_reruns_the_kept_policies_in_the_cells_own_evaluation_env(tmp_p
     spec_path = tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], conditions=[condition], n_timesteps=300, eval_freq=150)
     spec = load_spec(spec_path)
     out = tmp_path / "out"
-    assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+    assert set(run_experiment(spec, out, workers=0, progress_bar=False).values()) == {"done"}
     keys = {c.method: c.key for c in spec.cells()}
     folders = {method: out / key for method, key in keys.items()}
     assert set(folders) == {"pebble", "sac"}

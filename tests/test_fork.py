@@ -55,9 +55,9 @@ def _run_both(tmp_path, env_id, conditions):
     outs = {}
     for fork in (False, True):
         spec, out = _grid(tmp_path, env_id, conditions, fork, **EQUALITY)
-        if fork:  # the runner: the partial cells start after the specified one, and fork from it
-            outcomes = run_experiment(spec, out, workers=1, progress_bar=False)
-        else:  # in this process, to save the workers' start-up
+        if fork:  # the runner (in this process): the partial cells start after the specified one, and fork from it
+            outcomes = run_experiment(spec, out, workers=0, progress_bar=False)
+        else:  # in this process, too
             outcomes = {cell.key: run_cell(spec, cell, out) for cell in spec.cells()}
         assert set(outcomes.values()) == {"done"}, outcomes
         outs[fork] = (spec, out)

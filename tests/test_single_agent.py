@@ -192,7 +192,7 @@ def _spec(tmp_path, **overrides):
 
 def test_a_grid_spec_runs_a_single_agent_cell(tmp_path):
     spec = load_spec(_spec(tmp_path))
-    assert run_experiment(spec, tmp_path / "out", workers=1, progress_bar=False) == {"Hopper-v5/specified/pebble/seed_0": "done"}
+    assert run_experiment(spec, tmp_path / "out", workers=0, progress_bar=False) == {"Hopper-v5/specified/pebble/seed_0": "done"}
     cell = tmp_path / "out" / "Hopper-v5" / "specified" / "pebble" / "seed_0"
     result = json.loads((cell / CELL_FILES["result"]).read_text())
     assert result["timestep"] == 300 and result["labels"] == 8  # sessions at 200 and 300, 4 queries each
