@@ -17,12 +17,15 @@ from sb3_teampref.experiments.spec import Cell, ExperimentSpecError, load_spec
 _TIMINGS = ("train_seconds", "wall_seconds")
 HALF = {"name": "partial_access", "access_budget": 0.5}
 HALF_BC = {"name": "partial_access_bc", "access_budget": 0.5, "human_after_budget": "bc"}
+#: The cloned human's fits: 50 gradient steps (HumanModel's default is 1 000), as the fork's
+#: exactness does not depend on how well it clones; the grid applies them to the bc cells only.
+SHORT_BC = {"human_model_kwargs": {"gradient_steps": 50}}
 #: The equality tests' cells: 500 steps, evaluations at 200, 400 and 500, sessions at 200, 300
-#: and 400; small networks and few reward-model epochs, as the fork's exactness does not depend
-#: on their size.
+#: and 400; small networks, few reward-model epochs and short behaviour-cloning fits, as the
+#: fork's exactness does not depend on their size.
 EQUALITY = dict(
     n_timesteps=500,
-    params={**TINY_GRID_PARAMS, "reward_epochs": 5},
+    params={**TINY_GRID_PARAMS, "reward_epochs": 5, **SHORT_BC},
 )
 
 
@@ -135,7 +138,7 @@ def test_a_forked_cell_resumes_from_its_own_checkpoint(tmp_path, monkeypatch):
 
     from sb3_teampref import TeamPbrlSAC
 
-    spec, out = _grid(tmp_path, "MAHalfCheetah-v0", ["specified", HALF_BC], True)
+    spec, out = _grid(tmp_path, "MAHalfCheetah-v0", ["specified", HALF_BC], True, params={**TINY_GRID_PARAMS, **SHORT_BC})
     source, cell = spec.cells()
     assert run_cell(spec, source, out) == "done"
     evaluate, calls = sb3_evaluation.evaluate_policy, []

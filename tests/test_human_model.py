@@ -319,3 +319,35 @@ def test_a_grid_cell_of_partial_access_bc_trains_saves_and_evaluates_with_the_re
         eval_env.close()
     finally:
         model.get_env().close()
+
+
+def test_a_grids_human_model_kwargs_apply_to_its_cloned_human_cells_only(tmp_path):
+    # params are the whole grid's: its specified, no-access and reference cells have no cloned
+    # human, and build as without them (TeamPbrlSAC itself refuses them there, above).
+    from sb3_teampref.experiments.cell import _build_model, cell_hyperparams
+
+    params = {**TINY_GRID_PARAMS, "human_model_kwargs": {"gradient_steps": 20}}
+    spec = load_spec(
+        {
+            "envs": ["MAHopper-v0"],
+            "conditions": ["specified", "no_access", "partial_access", "partial_access_bc"],
+            "methods": ["pebble"],
+            "seeds": [0],
+            "n_timesteps": 500,
+            "params": params,
+        }
+    )
+    cells = {c.condition if not c.is_reference else c.method: c for c in spec.cells()}
+    assert set(cells) == {"specified", "no_access", "partial_access", "partial_access_bc", "sac"}
+    for name, cell in cells.items():
+        hyperparams = cell_hyperparams(spec, cell)
+        assert ("human_model_kwargs" in hyperparams) == (name == "partial_access_bc"), name
+        model = _build_model(spec, cell, hyperparams, tmp_path / name)
+        try:
+            if name == "partial_access_bc":
+                assert model.human_model_kwargs == {"gradient_steps": 20}
+                assert model.human_model.gradient_steps == 20
+            elif name != "sac":
+                assert model.human_after_budget == "random" and model.human_model_kwargs == {}
+        finally:
+            model.get_env().close()

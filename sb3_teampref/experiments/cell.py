@@ -129,13 +129,17 @@ def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
     Profile entry < spec ``params`` < the cell's method (and, on MA Highway, its segment
     length from Tables 7-8 unless ``params`` sets one). A reference cell keeps only SAC's
     arguments. ``buffer_size`` defaults to the cell's steps: the buffer never wraps, as with
-    SB3's 1M default, and a checkpoint holds no empty rows.
+    SB3's 1M default, and a checkpoint holds no empty rows. ``human_model_kwargs`` (the cloned
+    human's :class:`~sb3_teampref.humans.human_model.HumanModel` arguments) apply only to the
+    cells whose condition has ``human_after_budget: bc``; the other cells have no cloned human.
     """
     entry = _entry(spec, cell)
     refused = sorted(set(entry) & _ZOO_KEYS_REFUSED)
     if refused:
         raise ExperimentSpecError(f"{cell.key}: {refused} are RL Zoo keys an experiment cell does not apply")
     hyperparams = {k: v for k, v in entry.items() if k not in _ZOO_KEYS_USED}
+    if spec.env_kwargs(cell).get("human_after_budget") != "bc":
+        hyperparams.pop("human_model_kwargs", None)
     hyperparams.setdefault("buffer_size", spec.n_timesteps[cell.env_id])
     if cell.is_reference:
         keep = _sac_arg_names()
