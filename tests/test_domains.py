@@ -124,11 +124,13 @@ def test_default_human_is_the_first_oracle_and_flexible_reaches_the_model():
 
 
 @pytest.mark.parametrize("env_id", MUJOCO_IDS)
-def test_team_pbrl_sac_learns_a_few_thousand_steps(env_id, tiny_schedule):
-    model = TeamPbrlSAC(env_id.split("-")[0], seed=0, **{**tiny_schedule, "policy_kwargs": {"net_arch": [64, 64]}})
-    model.learn(2000)
-    assert model.num_timesteps == 2000
-    assert model.feedback_sessions == 4  # at 300, 600, 900 and 1200; then the 32 labels are spent
+def test_team_pbrl_sac_learns_from_feedback_until_the_labels_are_spent(env_id, tiny_schedule):
+    # Sessions every 150 steps from step 200: 900 steps pass the step (800) of a fifth session.
+    schedule = {**tiny_schedule, "unsupervised_steps": 100, "feedback_freq": 150}
+    model = TeamPbrlSAC(env_id.split("-")[0], seed=0, **schedule)
+    model.learn(900)
+    assert model.num_timesteps == 900
+    assert model.feedback_sessions == 4  # at 200, 350, 500 and 650; then the 32 labels are spent
     assert len(model.preferences) == 32 and model.labels_left == 0
     buf = model.replay_buffer
     predicted = model.reward_model.predict(buf.observations[: buf.n_stored], buf.joint_actions(slice(0, buf.n_stored)))
