@@ -248,9 +248,7 @@ def test_a_vec_env_of_a_highway_domain_gets_the_highway_defaults_and_is_remember
 
 
 def test_short_learn_on_highway(tiny_schedule):
-    model = TeamPbrlSAC(
-        "MAHighwayLeft", seed=0, **{**tiny_schedule, "segment_length": 30, "policy_kwargs": {"net_arch": [64, 64]}}
-    )
+    model = TeamPbrlSAC("MAHighwayLeft", seed=0, **{**tiny_schedule, "segment_length": 30})
     model.learn(1200)
     assert model.feedback_sessions >= 3 and len(model.preferences) >= 24
     mean, _ = model.evaluate_team(n_eval_episodes=1)
