@@ -335,6 +335,7 @@ def test_a_grids_human_model_kwargs_apply_to_its_cloned_human_cells_only(tmp_pat
             "seeds": [0],
             "n_timesteps": 500,
             "params": params,
+            "references": ["sac"],
         }
     )
     cells = {c.condition if not c.is_reference else c.method: c for c in spec.cells()}
@@ -342,6 +343,7 @@ def test_a_grids_human_model_kwargs_apply_to_its_cloned_human_cells_only(tmp_pat
     for name, cell in cells.items():
         hyperparams = cell_hyperparams(spec, cell)
         assert ("human_model_kwargs" in hyperparams) == (name == "partial_access_bc"), name
+        (tmp_path / name).mkdir()  # the cell's folder, where its labels go
         model = _build_model(spec, cell, hyperparams, tmp_path / name)
         try:
             if name == "partial_access_bc":
