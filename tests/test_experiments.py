@@ -184,6 +184,34 @@ def test_a_two_cell_grid_runs_on_the_local_pool_and_is_not_run_again(tmp_path):
     assert (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["result"]).stat().st_mtime_ns == stamp
 
 
+def test_cells_run_in_this_process_one_after_another_equal_cells_run_alone(tmp_path):
+    # workers=0: the cells one after another in the test's process, whose global random streams
+    # and torch threads are set otherwise first; each cell seeds everything itself, so both
+    # give the numbers and labels of the same cells run alone, each in a fresh worker process.
+    import random
+
+    from test_fork import _assert_same_cell
+
+    spec = load_spec(tiny_spec(tmp_path, seeds=[0, 1], references=[]))
+    random.seed(7)
+    np.random.seed(7)
+    th.manual_seed(7)
+    threads = th.get_num_threads()
+    th.set_num_threads(2)
+    try:
+        in_process = run_experiment(spec, tmp_path / "in_process", workers=0, progress_bar=False)
+    finally:
+        th.set_num_threads(threads)
+    alone = run_experiment(spec, tmp_path / "alone", workers=2, progress_bar=False)
+    assert in_process == alone == {f"MAHopper-v0/specified/pebble/seed_{s}": "done" for s in (0, 1)}
+    for cell in spec.cells():
+        _assert_same_cell(tmp_path / "in_process" / cell.key, tmp_path / "alone" / cell.key)
+    evaluations = [json.loads((tmp_path / "alone" / c.key / CELL_FILES["evaluations"]).read_text()) for c in spec.cells()]
+    assert evaluations[0] != evaluations[1]  # two seeds: equal cells are not two copies of one run
+    with pytest.raises(ExperimentSpecError, match=r"workers must be an integer >= 0 .* got -1"):
+        run_experiment(spec, tmp_path / "in_process", workers=-1)
+
+
 def test_a_two_cell_grid_runs_as_ray_tasks(tmp_path):
     ray = pytest.importorskip("ray")
     spec = load_spec(tiny_spec(tmp_path))
@@ -201,7 +229,7 @@ def test_a_failing_cell_keeps_its_traceback_and_the_others_go_on(tmp_path):
     # Valid types, so the spec passes; TeamPbrlSAC refuses a segment longer than the episode.
     spec = load_spec(tiny_spec(tmp_path, params={**TINY_PARAMS, "segment_length": 5000}))
     out = tmp_path / "out"
-    outcomes = run_experiment(spec, out, workers=1, progress_bar=False)
+    outcomes = run_experiment(spec, out, workers=0, progress_bar=False)
     assert outcomes == {"MAHopper-v0/specified/pebble/seed_0": "failed", "MAHopper-v0/specified/sac/seed_0": "done"}
     error = (out / "MAHopper-v0/specified/pebble/seed_0" / CELL_FILES["error"]).read_text()
     assert "Traceback" in error and "segment_length=5000 is longer than the episode limit" in error
@@ -670,7 +698,7 @@ def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):
     spec = load_spec(tiny_spec(tmp_path, conditions=[], methods=[], references=["sac", "fastsac"]))
     assert [c.key for c in spec.cells()] == ["MAHopper-v0/specified/sac/seed_0", "MAHopper-v0/specified/fastsac/seed_0"]
     out = tmp_path / "out"
-    assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+    assert set(run_experiment(spec, out, workers=0, progress_bar=False).values()) == {"done"}
     for name, cls in (("sac", SAC), ("fastsac", FastSAC)):
         folder = out / f"MAHopper-v0/specified/{name}/seed_0"
         assert json.loads((folder / CELL_FILES["result"]).read_text())["timestep"] == 500
@@ -686,7 +714,7 @@ def test_a_cells_evaluations_are_reproducible(tmp_path):
     spec = load_spec(tiny_spec(tmp_path, conditions=[], methods=[], references=["sac"], params=params))
     returns = []
     for out in (tmp_path / "a", tmp_path / "b"):
-        assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+        assert set(run_experiment(spec, out, workers=0, progress_bar=False).values()) == {"done"}
         evaluations = json.loads((out / "MAHopper-v0/specified/sac/seed_0" / CELL_FILES["evaluations"]).read_text())
         returns.append([e["return_mean"] for e in evaluations])
     assert len(returns[0]) == 2 and returns[0] == returns[1]
@@ -712,7 +740,7 @@ def test_evaluate_reruns_the_kept_policies_in_the_cells_own_evaluation_env(tmp_p
     spec_path = tiny_spec(tmp_path, envs=["MAHalfCheetah-v0"], conditions=[condition], n_timesteps=300, eval_freq=150)
     spec = load_spec(spec_path)
     out = tmp_path / "out"
-    assert set(run_experiment(spec, out, workers=1, progress_bar=False).values()) == {"done"}
+    assert set(run_experiment(spec, out, workers=0, progress_bar=False).values()) == {"done"}
     keys = {c.method: c.key for c in spec.cells()}
     folders = {method: out / key for method, key in keys.items()}
     assert set(folders) == {"pebble", "sac"}

@@ -117,12 +117,19 @@ def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
     entry < the cell's method (and, on MA Highway, its segment length from Tables 7-8) < spec
     ``params``, the cell's method always winning. A reference cell keeps only SAC's arguments.
     ``buffer_size`` defaults to the cell's steps: the buffer never wraps, as with SB3's 1M
-    default, and a checkpoint holds no empty rows.
+    default, and a checkpoint holds no empty rows. ``human_model_kwargs`` (the cloned human's
+    :class:`~sb3_teampref.humans.human_model.HumanModel` arguments) apply only to the cells
+    whose condition has ``human_after_budget: bc``; the other cells have no cloned human.
     """
     try:
-        return run_hyperparams(cell.env_id, cell.method, spec.profile, spec.params, spec.n_timesteps[cell.env_id], where=cell.key)
+        hyperparams = run_hyperparams(
+            cell.env_id, cell.method, spec.profile, spec.params, spec.n_timesteps[cell.env_id], where=cell.key
+        )
     except ZooConfigError as error:
         raise ExperimentSpecError(str(error)) from None
+    if spec.env_kwargs(cell).get("human_after_budget") != "bc":
+        hyperparams.pop("human_model_kwargs", None)
+    return hyperparams
 
 
 def cell_settings(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
