@@ -253,7 +253,9 @@ def test_labels_given_after_the_last_save_are_recovered_on_resume(tiny_schedule,
 
 def test_the_settings_are_one_frozen_config():
     model = TeamPbrlSAC("MAHalfCheetah", method="rune", seed=0, buffer_size=500, feedback_freq=2000, queries_per_session=7)
-    assert model.config == PbrlConfig.resolve("rune", "mujoco", feedback_freq=2000, queries_per_session=7)
+    assert model.config == PbrlConfig.resolve(
+        "rune", "mujoco", feedback_freq=2000, queries_per_session=7, learned_reward_offset=0.0
+    )
     assert (model.exploration_bonus, model.feedback_freq, model.segment_length, model.max_labels) == (True, 2000, 50, 1400)
     with pytest.raises(AttributeError):
         model.feedback_freq = 10  # a frozen view: settings change through the config

@@ -64,7 +64,8 @@ def test_from_arguments_resolves_the_config_the_model_resolves():
     arguments = {"method": "surf", "surf_crop": 3, "surf_tau": 0.9, "segment_length": 20, "rune_decay": 0.01}
     model = TeamPbrlSAC(ENV, **arguments, reward_epochs=7, learning_starts=5, _init_setup_model=False)
     try:
-        assert model.config == PbrlConfig.from_arguments({**arguments, "reward_epochs": 7, "learning_starts": 5}, "mujoco")
+        resolved = PbrlConfig.from_arguments({**arguments, "reward_epochs": 7, "learning_starts": 5}, "mujoco")
+        assert model.config == resolved.for_env(ends_on_fall=False)  # MAHalfCheetah never falls
         assert model.config.surf.crop == 3 and model.config.reward_epochs == 7
     finally:
         model.env.close()

@@ -41,9 +41,14 @@ MAHalfCheetah-v0: &mujoco
     access_budget: 1.0
 
 # The other MA MuJoCo domains share the schedule.
-MAHopper-v0: *mujoco
-MAWalker-v0: *mujoco
-MAAnt-v0: *mujoco
+# On the domains whose episodes end when the body falls, SAC trains on r_hat + 1, never
+# negative, so that falling never pays (TeamPbrlSAC's default there, written out so that each
+# run's config records it; docs/guide/deviations.md).
+MAHopper-v0: &mujoco_falls
+  <<: *mujoco
+  learned_reward_offset: 1.0
+MAWalker-v0: *mujoco_falls
+MAAnt-v0: *mujoco_falls
 MASwimmer-v0: *mujoco
 
 # MA Highway: Table 6's MA Highway schedule with its labels spread over training, and ties

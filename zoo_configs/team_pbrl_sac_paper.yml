@@ -29,9 +29,14 @@ MAHalfCheetah-v0: &mujoco
   env_kwargs:
     access_budget: 1.0
 
-MAHopper-v0: *mujoco
-MAWalker-v0: *mujoco
-MAAnt-v0: *mujoco
+# On the domains whose episodes end when the body falls, SAC trains on r_hat + 1, never
+# negative, so that falling never pays (TeamPbrlSAC's default there, written out so that each
+# run's config records it; docs/guide/deviations.md).
+MAHopper-v0: &mujoco_falls
+  <<: *mujoco
+  learned_reward_offset: 1.0
+MAWalker-v0: *mujoco_falls
+MAAnt-v0: *mujoco_falls
 MASwimmer-v0: *mujoco
 
 # MA Highway: Table 6's MA Highway schedule. The paper does not state the Highway step count;

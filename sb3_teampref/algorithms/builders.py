@@ -44,6 +44,7 @@ __all__ = [
     "ModelParts",
     "build_parts",
     "check_keywords",
+    "ends_on_fall",
     "env_attr",
     "eval_env_kwargs",
     "make_team_env",
@@ -123,6 +124,18 @@ def env_attr(env: gym.Env | VecEnv, name: str, default: Any) -> Any:
         return env.get_attr(name)[0] if isinstance(env, VecEnv) else env.get_wrapper_attr(name)
     except AttributeError:
         return default
+
+
+def ends_on_fall(env: gym.Env | VecEnv) -> bool:
+    """Whether the env's episodes end when the body falls: Gymnasium MuJoCo's
+    ``terminate_when_unhealthy`` (Hopper, Walker2d and Ant, so MAHopper, MAWalker and MAAnt).
+
+    Such an env gets ``learned_reward_offset=1.0`` by default
+    (:class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig`).
+
+    :param env: the env or VecEnv (its first env is asked).
+    """
+    return bool(env_attr(env, "_terminate_when_unhealthy", False))
 
 
 def domain_spec(env: gym.Env | VecEnv) -> EnvSpec | None:
@@ -328,6 +341,8 @@ def build_parts(
                     f"human_model_kwargs={human_model_kwargs} apply only with human_after_budget='bc', "
                     f"but the env has human_after_budget={human_after_budget!r}"
                 )
+        if env is not None:
+            config = config.for_env(ends_on_fall(env))
     except Exception:
         if builds_env:
             env.close()

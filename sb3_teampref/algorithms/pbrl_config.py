@@ -11,7 +11,7 @@ a built model, replace the config: ``model.config = dataclasses.replace(model.co
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -174,6 +174,15 @@ class PbrlConfig:
         absorbing state (MA Highway's crash, ``info["absorbing"]``; the pair ties exactly, and a
         person shown two crashed cars would say "equal"); the candidates are drawn uniformly
         among the other pairs. Off by default (the paper, B-Pref).
+    :param learned_reward_offset: a constant added to the learned reward SAC trains on (after
+        the first label; not to the stored ``r_hat``, so the labels' Bradley-Terry likelihood,
+        which a constant leaves unchanged, and the reward diagnostics are PEBBLE's). ``None``,
+        the default: 1.0, the bound of the members' tanh, so that the reward is never negative,
+        on an env whose episodes end when the body falls (Gymnasium MuJoCo's
+        ``terminate_when_unhealthy``: MAHopper, MAWalker, MAAnt, Hopper-v5, ...), and 0.0 on any
+        other (PEBBLE). The preferences fix ``r_hat`` only up to a constant and no segment
+        crosses an episode's end, so where ``r_hat < 0`` SAC learns to fall on purpose
+        (issue 35; docs/guide/deviations.md). Resolved with the env, when the model is built.
     """
 
     method: str
@@ -195,6 +204,7 @@ class PbrlConfig:
     state_entropy_k: int = 5
     reset_critic_updates: int = 100
     skip_absorbing_pairs: bool = False
+    learned_reward_offset: float | None = None
 
     def __post_init__(self) -> None:
         check_method(self.method)
@@ -207,6 +217,10 @@ class PbrlConfig:
                 check_positive_int(name, getattr(self, name), allow_zero=low == 0)
         if not isinstance(self.skip_absorbing_pairs, (bool, np.bool_)):
             raise ValueError(f"skip_absorbing_pairs must be True or False, got {self.skip_absorbing_pairs!r}")
+        offset = self.learned_reward_offset
+        number = isinstance(offset, (int, float, np.integer, np.floating)) and not isinstance(offset, (bool, np.bool_))
+        if offset is not None and not (number and np.isfinite(offset)):
+            raise ValueError(f"learned_reward_offset must be a finite number or None (auto), got {offset!r}")
         if self.semi_supervised and self.segment_length <= self.surf.crop:
             raise ValueError(f"segment_length={self.segment_length} must exceed surf_crop={self.surf.crop} for SURF's crops")
         if self.queries_per_session > self.max_labels:
@@ -288,6 +302,16 @@ class PbrlConfig:
         given = {k: v for k, v in arguments.items() if k in ARGUMENTS}
         surf = SurfConfig(**{field: given.pop(arg) for arg, field in SURF_ARGUMENTS.items() if arg in given})
         return cls.resolve(given.pop("method", "pebble"), family, surf=surf, **given)
+
+    def for_env(self, ends_on_fall: bool) -> PbrlConfig:
+        """This config with its ``learned_reward_offset`` resolved for an env (``None``: 1.0 if
+        the env's episodes end when the body falls, else 0.0; a number given is kept).
+
+        :param ends_on_fall: what :func:`~sb3_teampref.algorithms.builders.ends_on_fall` says of the env.
+        """
+        if self.learned_reward_offset is not None:
+            return self
+        return replace(self, learned_reward_offset=1.0 if ends_on_fall else 0.0)
 
     @property
     def margin(self) -> int:

@@ -40,6 +40,7 @@ access (with that step's own pairs, which SB3 stores only after the callback), w
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -164,13 +165,13 @@ class RewardModelCallback(BaseCallback):
             model.get_env().env_method("set_access_schedule", model._total_timesteps, model.num_timesteps, i, n_envs, indices=[i])
         buffer = model.replay_buffer
         self._learned_phase = "learned_with_bonus" if model.config.exploration_bonus else "learned"
+        offset = model.config.learned_reward_offset or 0.0  # None: a model saved before the setting existed
         if not model.schedule.started and model.config.unsupervised_steps > 0:
             entropy = StateEntropyReward(buffer, k=model.config.state_entropy_k)
-            buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, entropy, phase="state_entropy")
-        elif not model.schedule.started:  # no learned reward before the first label: the first session relabels
-            buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, phase="before_labels")
-        else:
-            buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, phase=self._learned_phase)
+            phase = "state_entropy"
+        else:  # before the first label no learned reward is computed: the first session relabels
+            entropy, phase = None, self._learned_phase if model.schedule.started else "before_labels"
+        buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, entropy, phase=phase, offset=offset)
         self._oracle_steps = 0
         self._steps = 0
         spec = model.get_env().get_attr("spec")[0]
@@ -248,6 +249,7 @@ class RewardModelCallback(BaseCallback):
             if t >= model.learning_starts + model.config.unsupervised_steps and t >= model.schedule.next_step:
                 if self.feedback_session(first=True):
                     model.replay_buffer.reward_source.switch(self._learned_phase)  # pre-training ends
+                    self._warn_if_falling_pays()
                     model.reset_critic()
                     self._set_exploration_beta(t)  # RUNE's bonus holds in the reset updates too
                     if model.config.reset_critic_updates > 0:
@@ -256,6 +258,25 @@ class RewardModelCallback(BaseCallback):
             self.feedback_session(first=False)
         self._set_exploration_beta(t)
         self._record_progress()
+
+    def _warn_if_falling_pays(self) -> None:
+        """Warn when episodes end by termination while SAC's learned reward is negative on average.
+
+        Such an env (one that :func:`~sb3_teampref.algorithms.builders.ends_on_fall` does not
+        recognise, with ``learned_reward_offset=0``) pays SAC to end its episodes early: no
+        segment crosses an episode's end, so no label prices it.
+        """
+        model, buffer = self.model, self.model.replay_buffer
+        n = buffer.n_stored
+        terminations = int((buffer.dones[:n] * (1 - buffer.timeouts[:n])).sum())
+        mean_reward = float(buffer.rewards[:n].mean()) + model.replay_buffer.reward_source.offset
+        if terminations and mean_reward < 0:
+            warnings.warn(
+                f"TeamPbrlSAC: {terminations} episode(s) in the buffer ended by termination and the learned reward "
+                f"SAC trains on averages {mean_reward:.3f} < 0 there, so ending an episode early pays; "
+                "learned_reward_offset=1.0 makes it non-negative (docs/guide/deviations.md)",
+                stacklevel=2,
+            )
 
     def _labels_left(self) -> int:
         """Labels that may still be queried (``model.labels_left``)."""

@@ -66,8 +66,10 @@ class TeamPbrlSAC(FastSAC):
     :param method: ``"pebble"``, ``"surf"`` or ``"rune"`` (:data:`METHODS`): the presets of the
         preference-learning settings. Those settings are the keyword arguments from ``method`` to
         ``surf_unlabeled_per_query`` and from ``segment_length`` to ``reward_epochs``, with
-        ``query_window``, ``state_entropy_k``, ``reset_critic_updates`` and
-        ``skip_absorbing_pairs``: they resolve, once, into ``model.config``, a
+        ``query_window``, ``state_entropy_k``, ``reset_critic_updates``,
+        ``skip_absorbing_pairs`` and ``learned_reward_offset`` (by default 1.0 on an env whose
+        episodes end when the body falls, so that falling never pays; else 0.0): they resolve,
+        once, into ``model.config``, a
         :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig`, which documents each (SURF's
         ``surf_*`` arguments set its ``surf`` field), and read as ``model.<name>``.
     :param human_policies: only when ``env`` is a team env id (a single-agent team has no human:
@@ -145,6 +147,7 @@ class TeamPbrlSAC(FastSAC):
         state_entropy_k: int = 5,
         reset_critic_updates: int = 100,
         skip_absorbing_pairs: bool = False,
+        learned_reward_offset: float | None = None,
         preferences_path: str | None = None,
         learning_starts: int = 1000,
         fast_update: bool = True,

@@ -13,6 +13,9 @@
 * ``"learned_with_bonus"`` (RUNE): ``r_hat_mean + beta_t * r_hat_std``, mean and std stored
   per transition and relabeled together, ``beta_t`` set with :meth:`set_beta`.
 
+In both learned phases SAC's reward is shifted by the config's ``learned_reward_offset`` (1.0 on
+envs that end an episode when the body falls, else 0.0): the stored ``r_hat`` is not.
+
 The replay buffer asks it twice: :meth:`transition_rewards` when a transition is added and
 :meth:`sample_rewards` / :meth:`entropy_rewards` when SAC samples a batch. Nothing here sees
 the env reward. It is the buffer's
@@ -46,10 +49,19 @@ class RewardSource:
         :class:`~sb3_teampref.rewards.state_entropy.StateEntropyReward`); needed for the
         ``"state_entropy"`` phase.
     :param phase: the phase to start in (:data:`REWARD_PHASES`).
+    :param offset: added to the sampled learned reward in both learned phases (the config's
+        ``learned_reward_offset``).
     """
 
-    def __init__(self, reward_fn: RewardFn, state_entropy: Callable[[Any], Any] | None = None, phase: str = "learned"):
+    def __init__(
+        self,
+        reward_fn: RewardFn,
+        state_entropy: Callable[[Any], Any] | None = None,
+        phase: str = "learned",
+        offset: float = 0.0,
+    ):
         self.reward_fn = reward_fn
+        self.offset = float(offset)
         self.state_entropy = state_entropy
         self.phase = ""
         self.beta = 0.0
@@ -85,6 +97,8 @@ class RewardSource:
 
     def sample_rewards(self, rewards: np.ndarray, stds: np.ndarray) -> np.ndarray:
         """A sampled batch's rewards from the stored learned rewards and stds (learned phases)."""
+        if self.offset and self.has_labels:
+            rewards = rewards + self.offset
         if self.phase != "learned_with_bonus":
             return rewards
         bonus = self.beta * stds

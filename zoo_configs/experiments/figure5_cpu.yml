@@ -5,6 +5,9 @@
 # pre-training steps) and its evaluation steps (every 10 000), plus SB3 SAC on the true team
 # reward. MAHalfCheetah joins the figure as its fifth domain from methods_cheetah_cpu's cells as
 # shipped (5 evaluation episodes there; 20 here, as the statistics issue asks).
+# On MAHopper, MAWalker and MAAnt, whose episodes end at a fall, the PbRL learners train SAC on
+# r_hat + 1 (the profile's learned_reward_offset: 1.0), so that falling never pays; the cells
+# that ran without it are in benchmarks/results/experiments/figure5_cpu_no_offset/.
 # 4 envs x (3 methods + SAC) x 3 seeds = 48 cells. Measured costs on MAHalfCheetah: PEBBLE and
 # RUNE 23 to 55 core-minutes a cell, SURF about 108 (its feedback sessions are most of it).
 # Measured here: PEBBLE on MAHopper 2 030 training s, on MAWalker 3 278 (beside one to three
