@@ -23,48 +23,47 @@ from typing import Any
 from sb3_teampref.data.atomic import atomic_write_text
 from sb3_teampref.study.labelling_metrics import LABELLING_METRICS, LabellingMetrics, labelling_metrics
 from sb3_teampref.study.labelling_protocol import LabellingProtocol
-from sb3_teampref.study.participants import enrolled
-from sb3_teampref.study.report import _markdown, _write_csv, describe
+from sb3_teampref.study.report import (
+    describe_metrics,
+    markdown_table,
+    metric_boxes,
+    protocol_note,
+    report_folder,
+    write_csv,
+    write_markdown,
+)
 
 __all__ = ["labelling_report"]
 
 
 def labelling_report(protocol: LabellingProtocol, study_folder: str | os.PathLike, figures: bool = True) -> dict[str, Any]:
-    """Compute and write the labelling study's report (see the module docstring).
+    """Compute and write the labelling study's report (see the module docstring), one row a
+    participant, in the layout of the team study's :func:`~sb3_teampref.study.report.study_report`.
 
-    :param protocol: the study (its conditions and assignment).
-    :param study_folder: ``ROOT/<study name>``, holding the participants' folders.
-    :param figures: whether to draw the PNG figure (matplotlib).
+    :param protocol: the labelling study (its conditions, each participant's by its assignment).
+    :param study_folder: ``ROOT/<study name>``: the participants' folders, each with its team's run.
+    :param figures: whether to draw ``labelling_metrics.png`` (matplotlib).
     :return: what ``report.json`` holds.
-    :raises FileNotFoundError: when nobody was enrolled there.
+    :raises FileNotFoundError: when nobody was enrolled there (:func:`~sb3_teampref.study.report.report_folder`).
     """
-    study_folder = Path(study_folder)
-    participants = enrolled(study_folder)
-    if not participants:
-        raise FileNotFoundError(f"{study_folder}: no participant has been enrolled")
-    out = study_folder / "report"
-    out.mkdir(exist_ok=True)
+    participants, out = report_folder(study_folder)
     rows: list[LabellingMetrics] = []
     notes = []
     for p in participants:
         condition = p.order[0]
         rows.append(labelling_metrics(p.folder, p.id, condition))
-        recorded = json.loads((p.folder / "participant.json").read_text()).get("protocol_sha256")
-        if recorded != protocol.sha256:
-            notes.append(f"{p.id}: ran another version of the protocol (sha256 {str(recorded)[:12]})")
+        if note := protocol_note(p, protocol.sha256):
+            notes.append(note)
         if not rows[-1].finished:
             notes.append(f"{p.id}: the run is not finished (no evaluation.json)")
     conditions = []
     for name in protocol.conditions:
         group = [m for m in rows if m.condition == name]
         row: dict[str, Any] = {"condition": name, "participants": len(group), "finished": sum(m.finished for m in group)}
-        for metric in LABELLING_METRICS:
-            stats_ = describe([getattr(m, metric) for m in group])
-            row.update({f"{metric}_{k}": v for k, v in stats_.items() if k != "n"})
-        conditions.append(row)
+        conditions.append(row | describe_metrics(group, LABELLING_METRICS))
 
-    _write_csv(out / "participants.csv", [m.as_dict() for m in rows])
-    _write_csv(out / "conditions.csv", conditions)
+    write_csv(out / "participants.csv", [m.as_dict() for m in rows])
+    write_csv(out / "conditions.csv", conditions)
     report = {
         "study": protocol.name,
         "title": protocol.title,
@@ -98,33 +97,23 @@ def labelling_report(protocol: LabellingProtocol, study_folder: str | os.PathLik
         f"{sum(m.finished for m in rows)} finished their run. Agreement is with the scripted oracle teacher "
         "(the larger true return; an exact tie is Equal) on the same pairs, skips left out.\n",
         "## Per participant\n",
-        _markdown([m.as_dict() for m in rows], participant_columns),
+        markdown_table([m.as_dict() for m in rows], participant_columns),
         "## Per condition (mean, sd over participants)\n",
-        _markdown(
+        markdown_table(
             conditions,
             ["condition", "participants", "finished", *(f"{m}_{s}" for m in LABELLING_METRICS for s in ("mean", "sd"))],
         ),
     ]
-    if notes:
-        text += ["## Notes\n", "".join(f"- {n}\n" for n in notes)]
-    if report["figures"]:
-        text += ["## Figures\n", "".join(f"![{f}]({f})\n" for f in report["figures"])]
-    atomic_write_text(out / "report.md", "\n".join(text))
+    write_markdown(out / "report.md", text, notes, report["figures"])
     return report
 
 
 def _figures(protocol: LabellingProtocol, rows: list[LabellingMetrics], out: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     names = list(protocol.conditions)
-    fig, axes = plt.subplots(1, len(LABELLING_METRICS), figsize=(3.2 * len(LABELLING_METRICS), 3.6))
-    for ax, (metric, label) in zip(axes, LABELLING_METRICS.items(), strict=True):
-        data = [[getattr(m, metric) for m in rows if m.condition == n and getattr(m, metric) is not None] for n in names]
-        ax.boxplot(data, showmeans=True)
-        ax.set_xticks(range(1, len(names) + 1), names, fontsize=7)
+    fig, panels = metric_boxes(LABELLING_METRICS, rows, "condition", names, names, 3.2)
+    import matplotlib.pyplot as plt  # after metric_boxes chose the Agg backend
+
+    for ax, metric, _ in panels:
         for i, n in enumerate(names, 1):
             for m in rows:
                 value = getattr(m, metric)
@@ -134,7 +123,6 @@ def _figures(protocol: LabellingProtocol, rows: list[LabellingMetrics], out: Pat
         if metric == "agreement":
             ax.axhline(0.5, color="0.6", lw=0.8, ls="--")  # chance
             ax.set_ylim(-0.05, 1.05)
-        ax.set_title(label, fontsize=9)
     fig.suptitle(f"{protocol.title}: labelling metrics ({len(rows)} participants)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "labelling_metrics.png", dpi=110)

@@ -27,15 +27,27 @@ import math
 import os
 import statistics
 import warnings
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from sb3_teampref.data.atomic import atomic_write_text
 from sb3_teampref.study.metrics import TIME_METRICS, GameMetrics, participant_metrics, questionnaire_answers
-from sb3_teampref.study.participants import enrolled
+from sb3_teampref.study.participants import Participant, enrolled
 from sb3_teampref.study.protocol import StudyProtocol
 
-__all__ = ["describe", "paired_tests", "study_report"]
+__all__ = [
+    "describe",
+    "describe_metrics",
+    "markdown_table",
+    "metric_boxes",
+    "paired_tests",
+    "protocol_note",
+    "report_folder",
+    "study_report",
+    "write_csv",
+    "write_markdown",
+]
 
 
 def describe(values: list[float]) -> dict[str, float | int | None]:
@@ -88,7 +100,12 @@ def paired_tests(first: list[float], second: list[float]) -> dict[str, float | i
     return result
 
 
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    """Write ``rows`` as a CSV file (atomically), its header the first row's keys.
+
+    :param path: the file.
+    :param rows: one dict a row, all with the first row's keys; none: an empty file.
+    """
     if not rows:
         atomic_write_text(path, "")
         return
@@ -107,9 +124,74 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def _markdown(rows: list[dict[str, Any]], columns: list[str]) -> str:
+def markdown_table(rows: list[dict[str, Any]], columns: list[str]) -> str:
+    """A Markdown table of ``rows``: ``-`` for ``None``, floats to two decimals (two significant
+    digits below 0.01).
+
+    :param rows: one dict a row, holding every column.
+    :param columns: the keys to show, in order (the table's header).
+    """
     head = "| " + " | ".join(columns) + " |\n|" + "---|" * len(columns) + "\n"
     return head + "".join("| " + " | ".join(_fmt(row[c]) for c in columns) + " |\n" for row in rows)
+
+
+def report_folder(study_folder: str | os.PathLike) -> tuple[list[Participant], Path]:
+    """A study's enrolled participants and its report folder ``<study folder>/report/`` (made
+    when missing): where :func:`study_report` and
+    :func:`~sb3_teampref.study.labelling_report.labelling_report` begin.
+
+    :param study_folder: ``ROOT/<study name>``, holding the participants' folders.
+    :raises FileNotFoundError: when nobody was enrolled there.
+    """
+    study_folder = Path(study_folder)
+    participants = enrolled(study_folder)
+    if not participants:
+        raise FileNotFoundError(f"{study_folder}: no participant has been enrolled")
+    out = study_folder / "report"
+    out.mkdir(exist_ok=True)
+    return participants, out
+
+
+def protocol_note(participant: Participant, sha256: str) -> str | None:
+    """A report's note when ``participant`` ran another version of the protocol, else ``None``.
+
+    :param participant: an enrolled participant (their ``participant.json``).
+    :param sha256: the protocol's ``sha256`` now.
+    """
+    recorded = json.loads((participant.folder / "participant.json").read_text()).get("protocol_sha256")
+    if recorded == sha256:
+        return None
+    return f"{participant.id}: ran another version of the protocol (sha256 {str(recorded)[:12]})"
+
+
+def describe_metrics(items: list[Any], metrics: Iterable[str]) -> dict[str, float | None]:
+    """The mean, standard deviation and median of each metric over ``items`` (:func:`describe`),
+    as ``{"<metric>_mean": ..., "<metric>_sd": ..., "<metric>_median": ...}``.
+
+    :param items: objects with each metric as an attribute (``None``: no value).
+    :param metrics: the attributes' names.
+    """
+    row: dict[str, float | None] = {}
+    for metric in metrics:
+        stats_ = describe([getattr(item, metric) for item in items])
+        row.update({f"{metric}_{k}": v for k, v in stats_.items() if k != "n"})
+    return row
+
+
+def write_markdown(path: Path, text: list[str], notes: list[str], figures: list[str]) -> None:
+    """Write a report's Markdown: its sections, then its notes and figures (when there are any).
+
+    :param path: ``report.md``.
+    :param text: the title and tables, one section a string.
+    :param notes: one line a note.
+    :param figures: the figures' file names, beside ``path``.
+    """
+    text = list(text)
+    if notes:
+        text += ["## Notes\n", "".join(f"- {n}\n" for n in notes)]
+    if figures:
+        text += ["## Figures\n", "".join(f"![{f}]({f})\n" for f in figures)]
+    atomic_write_text(path, "\n".join(text))
 
 
 def study_report(protocol: StudyProtocol, study_folder: str | os.PathLike, figures: bool = True) -> dict[str, Any]:
@@ -121,12 +203,7 @@ def study_report(protocol: StudyProtocol, study_folder: str | os.PathLike, figur
     :return: what ``report.json`` holds.
     :raises FileNotFoundError: when nobody was enrolled there.
     """
-    study_folder = Path(study_folder)
-    participants = enrolled(study_folder)
-    if not participants:
-        raise FileNotFoundError(f"{study_folder}: no participant has been enrolled")
-    out = study_folder / "report"
-    out.mkdir(exist_ok=True)
+    participants, out = report_folder(study_folder)
     games: list[GameMetrics] = []
     answers: dict[str, dict[str, int]] = {}
     notes = []
@@ -140,9 +217,8 @@ def study_report(protocol: StudyProtocol, study_folder: str | os.PathLike, figur
             notes.append(f"{p.id}: no questionnaire answers")
         else:
             answers[p.id] = given
-        recorded = json.loads((p.folder / "participant.json").read_text()).get("protocol_sha256")
-        if recorded != protocol.sha256:
-            notes.append(f"{p.id}: ran another version of the protocol (sha256 {str(recorded)[:12]})")
+        if note := protocol_note(p, protocol.sha256):
+            notes.append(note)
     by = {(g.participant, g.game): g for g in games}
 
     treatments = []
@@ -158,10 +234,7 @@ def study_report(protocol: StudyProtocol, study_folder: str | os.PathLike, figur
             "adaptation_success": sum(g.adaptation_success for g in played),
             "adaptation_success_rate": sum(g.adaptation_success for g in played) / len(played) if played else None,
         }
-        for metric in TIME_METRICS:
-            stats_ = describe([getattr(g, metric) for g in played])
-            row.update({f"{metric}_{k}": v for k, v in stats_.items() if k != "n"})
-        treatments.append(row)
+        treatments.append(row | describe_metrics(played, TIME_METRICS))
 
     first, second = (t.name for t in protocol.treatments)
     tests = []
@@ -183,10 +256,10 @@ def study_report(protocol: StudyProtocol, study_folder: str | os.PathLike, figur
             | stats_
         )
 
-    _write_csv(out / "games.csv", [g.as_dict() for g in games])
-    _write_csv(out / "treatments.csv", treatments)
-    _write_csv(out / "tests.csv", tests)
-    _write_csv(out / "questionnaire.csv", questionnaire)
+    write_csv(out / "games.csv", [g.as_dict() for g in games])
+    write_csv(out / "treatments.csv", treatments)
+    write_csv(out / "tests.csv", tests)
+    write_csv(out / "questionnaire.csv", questionnaire)
     report = {
         "study": protocol.name,
         "title": protocol.title,
@@ -209,36 +282,53 @@ def study_report(protocol: StudyProtocol, study_folder: str | os.PathLike, figur
         f"{len(answers)} answered the questionnaire. Case 1 is {protocol.treatments[0].title}, "
         f"Case 2 {protocol.treatments[1].title}.\n",
         "## Per treatment\n",
-        _markdown(treatments, ["title", "participants", "task_success_rate", "adaptation_success_rate", *time_columns]),
+        markdown_table(treatments, ["title", "participants", "task_success_rate", "adaptation_success_rate", *time_columns]),
         f"## Paired tests ({first} against {second})\n",
-        _markdown(tests, ["name", "n", "mean_difference", "t", "t_p", "wilcoxon_w", "wilcoxon_p"]),
+        markdown_table(tests, ["name", "n", "mean_difference", "t", "t_p", "wilcoxon_w", "wilcoxon_p"]),
         "## Questionnaire (Case 1 at 1, Case 2 at 7 on the relative items; frustration 1-5 per case)\n",
-        _markdown(questionnaire, ["factor", "subfactor", "focus", "mean", "sd", "median"]),
+        markdown_table(questionnaire, ["factor", "subfactor", "focus", "mean", "sd", "median"]),
     ]
-    if notes:
-        text += ["## Notes\n", "".join(f"- {n}\n" for n in notes)]
-    if report["figures"]:
-        text += ["## Figures\n", "".join(f"![{f}]({f})\n" for f in report["figures"])]
-    atomic_write_text(out / "report.md", "\n".join(text))
+    write_markdown(out / "report.md", text, notes, report["figures"])
     return report
 
 
-def _figures(protocol: StudyProtocol, games: list[GameMetrics], answers: dict[str, dict[str, int]], out: Path) -> list[str]:
+def metric_boxes(
+    metrics: Mapping[str, str], items: list[Any], group: str, names: list[str], ticks: list[str], panel_width: float
+) -> tuple[Any, list[tuple[Any, str, list[list[float]]]]]:
+    """A matplotlib figure of one panel per metric, in each a box per group of ``items``.
+
+    :param metrics: the metrics' attribute names and their panels' titles.
+    :param items: objects with each metric as an attribute (``None``: no value) and ``group``.
+    :param group: the attribute naming an item's group (``"game"``, ``"condition"``).
+    :param names: the groups, in the panels' order.
+    :param ticks: the boxes' labels, one a group.
+    :param panel_width: each panel's width in inches.
+    :return: the figure and, per panel, its axes, its metric and its boxes' values (one list a group).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig, axes = plt.subplots(1, len(metrics), figsize=(panel_width * len(metrics), 3.6))
+    panels = []
+    for ax, (metric, label) in zip(axes, metrics.items(), strict=True):
+        values = [[v for item in items if getattr(item, group) == n and (v := getattr(item, metric)) is not None] for n in names]
+        ax.boxplot(values, showmeans=True)
+        ax.set_xticks(range(1, len(names) + 1), ticks, fontsize=7)
+        ax.set_title(label, fontsize=9)
+        panels.append((ax, metric, values))
+    return fig, panels
+
+
+def _figures(protocol: StudyProtocol, games: list[GameMetrics], answers: dict[str, dict[str, int]], out: Path) -> list[str]:
     names = [t.name for t in protocol.treatments]
-    titles = [t.title for t in protocol.treatments]
-    fig, axes = plt.subplots(1, len(TIME_METRICS), figsize=(4 * len(TIME_METRICS), 3.6))
-    for ax, (metric, label) in zip(axes, TIME_METRICS.items(), strict=True):
-        data = [[getattr(g, metric) for g in games if g.game == n and getattr(g, metric) is not None] for n in names]
-        ax.boxplot(data, showmeans=True)
-        ax.set_xticks(range(1, len(names) + 1), titles, fontsize=7)
+    fig, panels = metric_boxes(TIME_METRICS, games, "game", names, [t.title for t in protocol.treatments], 4)
+    import matplotlib.pyplot as plt  # after metric_boxes chose the Agg backend
+
+    for ax, _, data in panels:
         for i, values in enumerate(data, 1):
             ax.scatter([i] * len(values), values, s=12, color="k", zorder=3)
-        ax.set_title(label, fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "time_metrics.png", dpi=110)
     plt.close(fig)
