@@ -94,32 +94,19 @@ def main(argv: Sequence[str] | None = None) -> None:
         raise SystemExit(f"sb3-teampref study: {error}") from None
     from sb3_teampref.study.labelling_protocol import LabellingProtocol
 
-    if isinstance(protocol, LabellingProtocol):
+    labelling = isinstance(protocol, LabellingProtocol)
+    if args.command == "report":
+        _report(protocol, args, labelling)
+        return
+    if labelling:
         _labelling(protocol, args)
         return
-    if args.command == "run" and args.resume:
+    if args.resume:
         raise SystemExit("sb3-teampref study run: --resume is for a labelling study (kind: labelling)")
-    if args.command == "report":
-        from sb3_teampref.study.report import study_report
 
-        try:
-            report = study_report(protocol, args.root / protocol.name, figures=not args.no_figures)
-        except FileNotFoundError as error:
-            raise SystemExit(f"sb3-teampref study report: {error}") from None
-        print(f"Report of {len(report['participants'])} participants: {args.root / protocol.name / 'report' / 'report.md'}")
-        return
-
-    from sb3_teampref.localweb.server import check_host_port
     from sb3_teampref.study.server import StudyServer
 
-    try:
-        check_host_port(args.host, args.port)
-    except ValueError as error:
-        raise SystemExit(f"sb3-teampref study run: {error}") from None
-    try:
-        _check_free(args.host, args.port)  # before a folder is made for the participant
-    except OSError as error:
-        raise SystemExit(f"sb3-teampref study run: cannot listen on {args.host}:{args.port}: {error}") from None
+    _check_address(args)
     try:
         participant = enroll(protocol, args.participant, args.root)
     except ParticipantError as error:
@@ -144,30 +131,44 @@ def main(argv: Sequence[str] | None = None) -> None:
         server.close()
 
 
-def _labelling(protocol: Any, args: argparse.Namespace) -> None:
-    """A labelling study's ``study report`` (:mod:`~sb3_teampref.study.labelling_report`), or its
-    ``study run``: checks, enrolment (or the resume's checkpoint), the run."""
-    if args.command == "report":
-        from sb3_teampref.study.labelling_report import labelling_report
+def _report(protocol: Any, args: argparse.Namespace, labelling: bool) -> None:
+    """``study report``: the team study's (:mod:`~sb3_teampref.study.report`) or a labelling
+    study's (:mod:`~sb3_teampref.study.labelling_report`)."""
+    if labelling:
+        from sb3_teampref.study.labelling_report import labelling_report as write_report
+    else:
+        from sb3_teampref.study.report import study_report as write_report
+    try:
+        report = write_report(protocol, args.root / protocol.name, figures=not args.no_figures)
+    except FileNotFoundError as error:
+        raise SystemExit(f"sb3-teampref study report: {error}") from None
+    print(f"Report of {len(report['participants'])} participants: {args.root / protocol.name / 'report' / 'report.md'}")
 
-        try:
-            report = labelling_report(protocol, args.root / protocol.name, figures=not args.no_figures)
-        except FileNotFoundError as error:
-            raise SystemExit(f"sb3-teampref study report: {error}") from None
-        print(f"Report of {len(report['participants'])} participants: {args.root / protocol.name / 'report' / 'report.md'}")
-        return
+
+def _check_address(args: argparse.Namespace) -> None:
+    """Refuse a bad ``--host``/``--port``, or one that cannot be bound, before a folder is made
+    for the participant."""
     from sb3_teampref.localweb.server import check_host_port
-    from sb3_teampref.study.labelling_run import resumable_participant, run_participant
 
     try:
-        protocol.condition_of(args.participant)
         check_host_port(args.host, args.port)
-    except (ParticipantError, ValueError) as error:
+    except ValueError as error:
         raise SystemExit(f"sb3-teampref study run: {error}") from None
     try:
         _check_free(args.host, args.port)
     except OSError as error:
         raise SystemExit(f"sb3-teampref study run: cannot listen on {args.host}:{args.port}: {error}") from None
+
+
+def _labelling(protocol: Any, args: argparse.Namespace) -> None:
+    """A labelling study's ``study run``: checks, enrolment (or the resume's checkpoint), the run."""
+    from sb3_teampref.study.labelling_run import resumable_participant, run_participant
+
+    try:
+        protocol.condition_of(args.participant)
+    except ParticipantError as error:
+        raise SystemExit(f"sb3-teampref study run: {error}") from None
+    _check_address(args)
     try:
         if args.resume:
             participant, checkpoint = resumable_participant(protocol, args.participant, args.root)
