@@ -39,3 +39,24 @@ TINY_GRID_PARAMS = dict(
     reset_critic_updates=5,
     batch_size=32,
 )
+
+
+@pytest.fixture
+def refused_before_any_server(tmp_path, capsys):
+    """``check(path, message)``: the study protocol file ``path`` is refused with ``message`` (and
+    its path) by :func:`~sb3_teampref.study.load_protocol`, and by ``sb3-teampref study run``
+    before anything: nobody enrolled under ``tmp_path / "studies"``, no page's URL printed."""
+    from sb3_teampref.study import ProtocolError, load_protocol
+    from sb3_teampref.zoo.cli import main as cli_main
+
+    def check(path, message):
+        with pytest.raises(ProtocolError) as error:
+            load_protocol(path)
+        assert message in str(error.value) and str(path) in str(error.value)
+        root = tmp_path / "studies"
+        with pytest.raises(SystemExit) as exit_:
+            cli_main(["study", "run", str(path), "--participant", "P01", "--root", str(root)])
+        assert message in str(exit_.value)
+        assert not root.exists() and "open http" not in capsys.readouterr().out  # nobody enrolled, nothing served
+
+    return check

@@ -19,7 +19,7 @@ from test_web_teacher import _chromium
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
 from sb3_teampref.data.preferences import SegmentPairs
 from sb3_teampref.feedback import OracleTeacher, read_journal
-from sb3_teampref.study import ParticipantError, ProtocolError, enroll, load_protocol
+from sb3_teampref.study import ParticipantError, enroll, load_protocol
 from sb3_teampref.study.labelling_session import LabellingSession
 from sb3_teampref.study.protocol import protocol_path
 from sb3_teampref.study.session import SessionError
@@ -81,16 +81,8 @@ def test_the_shipped_example_assigns_the_conditions_in_turn_and_the_team_study_i
         ({"instructions": None}, "is missing the key 'instructions'"),
     ],
 )
-def test_bad_labelling_protocols_are_refused_naming_them_before_any_server(tmp_path, changes, message, capsys):
-    path = write_protocol(tmp_path, **changes)
-    with pytest.raises(ProtocolError) as error:
-        load_protocol(path)
-    assert message in str(error.value) and str(path) in str(error.value)
-    root = tmp_path / "studies"
-    with pytest.raises(SystemExit) as exit_:
-        cli_main(["study", "run", str(path), "--participant", "P01", "--root", str(root)])
-    assert message in str(exit_.value)
-    assert not root.exists() and "open http" not in capsys.readouterr().out  # nobody enrolled, nothing served
+def test_bad_labelling_protocols_are_refused_naming_them_before_any_server(tmp_path, changes, message, refused_before_any_server):
+    refused_before_any_server(write_protocol(tmp_path, **changes), message)
 
 
 @pytest.mark.parametrize(

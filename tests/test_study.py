@@ -21,7 +21,6 @@ from sb3_teampref.localweb import read_journal
 from sb3_teampref.study import (
     PAGES,
     ParticipantError,
-    ProtocolError,
     StudyServer,
     enroll,
     load_protocol,
@@ -91,17 +90,8 @@ def test_the_shipped_protocol_is_the_papers_study():
         ({"demos": [{"title": "waits", "person": "rigid_plan", "helper": "idle"}]}, "does not deliver a soup"),
     ],
 )
-def test_bad_protocol_values_are_refused_naming_them_before_any_server(tmp_path, changes, message, capsys):
-    path = write_protocol(tmp_path, **changes)
-    with pytest.raises(ProtocolError, match=None) as error:
-        load_protocol(path)
-    assert message in str(error.value) and str(path) in str(error.value)
-    root = tmp_path / "studies"
-    with pytest.raises(SystemExit) as exit_:
-        cli_main(["study", "run", str(path), "--participant", "P01", "--root", str(root)])
-    assert message in str(exit_.value)
-    assert not root.exists()  # nobody enrolled, nothing served
-    assert "open http" not in capsys.readouterr().out
+def test_bad_protocol_values_are_refused_naming_them_before_any_server(tmp_path, changes, message, refused_before_any_server):
+    refused_before_any_server(write_protocol(tmp_path, **changes), message)
 
 
 def test_a_participants_folder_is_never_overwritten_and_orders_alternate(tmp_path):
