@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 import socket
 import threading
 import time
@@ -17,7 +18,7 @@ import yaml
 from test_web_teacher import _chromium, _firefox
 
 from sb3_teampref.envs.kitchen import ACTIONS, PERSON_PLANS, ReactivePerson, TeamKitchenEnv, suggested_action
-from sb3_teampref.localweb import read_journal
+from sb3_teampref.localweb import page_template, read_journal
 from sb3_teampref.study import (
     PAGES,
     ParticipantError,
@@ -133,6 +134,10 @@ def test_the_server_guards_the_page_and_journals_before_it_replies(tmp_path):
         assert status == 200 and b"study.html" not in page and b"__NONCE__" not in page
         csp = headers["Content-Security-Policy"]
         assert "default-src 'none'" in csp and "script-src 'nonce-" in csp and "frame-ancestors 'none'" in csp
+        # the shared head, style, script and end page are inlined, each script and style under the nonce
+        nonce = re.search(r"'nonce-([^']+)'", csp)[1].encode()
+        assert b"__INCLUDE" not in page and b"const studyPage" in page and b'id="page-done"' in page
+        assert page.count(b'nonce="' + nonce + b'"') == page.count(b"<script") + page.count(b"<style") == 4
         assert _call(server, "GET", "/api/state")[0] == 200
         status, _, body = _call(server, "POST", "/api/next", {"index": 0})
         assert status == 409 and b"consent" in body  # no consent, no study
@@ -153,6 +158,25 @@ def test_the_server_guards_the_page_and_journals_before_it_replies(tmp_path):
         assert status == 409 and b"not over yet" in body
     events = [r["event"] for r in read_journal(participant.journal)]
     assert events == ["session", "page", "consent", "page", "page", "page", "page", "game_start", "action"]
+
+
+def test_a_page_inlines_the_files_it_includes_and_refuses_an_include_loop(tmp_path, monkeypatch):
+    static = tmp_path / "pages_ci" / "static"
+    static.mkdir(parents=True)
+    (static.parent / "__init__.py").write_text("")
+    (static / "page.html").write_text('<p>__INCLUDE(head.html)__</p><style nonce="__NONCE__">__INCLUDE(a.css)__</style>\n')
+    (static / "head.html").write_text("<b>__INCLUDE(a.css)__</b>\n")
+    (static / "a.css").write_text("p { color: red; }\n")
+    (static / "loop.html").write_text("__INCLUDE(back.html)__")
+    (static / "back.html").write_text("__INCLUDE(loop.html)__")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    page = page_template("pages_ci", "static/page.html")
+    expected = '<p><b>p { color: red; }</b></p><style nonce="N1">p { color: red; }</style>\n'
+    assert page("N1") == expected.encode() and page("N2") == expected.replace("N1", "N2").encode()
+    with pytest.raises(
+        ValueError, match=r"pages_ci:static/loop.html includes 'loop.html' within itself \(loop.html < back.html\)"
+    ):
+        page_template("pages_ci", "static/loop.html")("N")
 
 
 def test_metrics_come_from_the_journals_times(tmp_path):

@@ -5,9 +5,10 @@ and nothing else:
 
 - every request must carry the app's random token (``?token=`` or an ``X-Token`` header) or
   gets 403, compared in constant time;
-- ``GET /`` serves the app's one HTML file with a content security policy that lets it run
-  only its own inline script and style (a fresh nonce per load) and load nothing but its own
-  images and API: no other origin, no form posts, no framing;
+- ``GET /`` serves the app's one HTML file (with the files it includes inlined:
+  :func:`page_template`) with a content security policy that lets it run only its own inline
+  script and style (a fresh nonce per load) and load nothing but its own images and API: no
+  other origin, no form posts, no framing;
 - the app's API is a list of :class:`Route`: a method and a path pattern, answered with JSON
   (or :class:`RawReply` bytes); a known path asked with another method gets 405, anything
   else 404;
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import hmac
 import json
+import posixpath
 import re
 import secrets
 import socket
@@ -33,6 +35,7 @@ from importlib import resources
 from typing import Any
 
 __all__ = [
+    "INCLUDE_PATTERN",
     "MAX_BODY_BYTES",
     "TOKEN_PATTERN",
     "HttpError",
@@ -49,6 +52,8 @@ __all__ = [
 MAX_BODY_BYTES = 1024
 #: A token: at least 16 URL-safe characters.
 TOKEN_PATTERN = re.compile(r"[A-Za-z0-9_-]{16,}")
+#: A page's mark for a file it includes (:func:`page_template`): ``__INCLUDE(common.css)__``.
+INCLUDE_PATTERN = re.compile(r"__INCLUDE\(([\w-]+\.(?:css|js|html))\)__")
 
 
 class HttpError(Exception):
@@ -126,17 +131,31 @@ def content_security_policy(nonce: str) -> str:
 
 
 def page_template(package: str, name: str) -> Callable[[str], bytes]:
-    """A page from the package's files, its ``__NONCE__`` marks filled per load.
+    """A page from the package's files, its ``__INCLUDE(file)__`` marks replaced by the text of
+    ``file`` (a file beside the page that pages share, itself with marks of its own: a head, a
+    style, a script; inlined, so that the page is one reply under its content security policy)
+    and its ``__NONCE__`` marks filled per load.
 
     :param package: the package holding the file, e.g. ``"sb3_teampref.feedback"``.
     :param name: its path in the package, e.g. ``"static/label.html"``.
-    :return: ``page(nonce) -> bytes``; the file is read on the first call.
+    :return: ``page(nonce) -> bytes``; the file (and what it includes) is read on the first call.
+    :raises ValueError: on that call, for a file that includes itself, naming it.
     """
+    folder = resources.files(package).joinpath(posixpath.dirname(name))
     text: list[str] = []
+
+    def inlined(template: str, within: tuple[str, ...]) -> str:
+        def include(mark: re.Match[str]) -> str:
+            if mark[1] in within:
+                raise ValueError(f"{package}:{name} includes {mark[1]!r} within itself ({' < '.join(within)})")
+            return inlined(folder.joinpath(mark[1]).read_text("utf-8").removesuffix("\n"), (*within, mark[1]))
+
+        return INCLUDE_PATTERN.sub(include, template)
 
     def page(nonce: str) -> bytes:
         if not text:
-            text.append(resources.files(package).joinpath(name).read_text("utf-8"))
+            page_name = posixpath.basename(name)
+            text.append(inlined(folder.joinpath(page_name).read_text("utf-8"), (page_name,)))
         return text[0].replace("__NONCE__", nonce).encode()
 
     return page

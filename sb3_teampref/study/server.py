@@ -3,7 +3,9 @@
 The same stack as the labelling page (:class:`~sb3_teampref.localweb.server.LocalServer`):
 the standard library's HTTP server on ``127.0.0.1`` by default, one HTML file with vanilla
 JavaScript (``static/study.html``) under a content security policy, the participant's token on
-every request. The API:
+every request. What it shares with the labelling study's pages (``static/head.html`` with
+``common.css`` and ``common.js``, ``static/done.html``) is inlined into it as it is served
+(:func:`~sb3_teampref.localweb.server.page_template`). The API:
 
 - ``GET /api/state``: the current page (the first request enters page 1);
 - ``POST /api/next`` ``{"index": i, "consent": true}``: on to the next page;
