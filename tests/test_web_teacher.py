@@ -20,6 +20,7 @@ import pytest
 from sb3_teampref import DOMAINS, PreferenceDataset, TeamPbrlSAC
 from sb3_teampref.data.preferences import SegmentPairs
 from sb3_teampref.envs.replay import HighwayReplay, make_render_env, make_scene_replay
+from sb3_teampref.envs.team_colors import AI_COLOR, BODY_COLOR, HUMAN_COLOR, paint_highway_team, team_legend
 from sb3_teampref.feedback import WebTeacher, make_teacher, read_journal
 from sb3_teampref.feedback.web import MAX_BODY_BYTES
 from sb3_teampref.zoo.config import ZooConfigError, check_entry
@@ -160,11 +161,12 @@ def test_highway_replay_draws_each_stored_step_pixel_for_pixel():
     rows, frames = [], []
     for _ in range(25):
         rows.append(recorder.capture())
-        live.ai_vehicle.color = None if live.ai_vehicle.crashed else (50, 200, 0)  # the replay paints the AI car green
+        paint_highway_team(live.human_vehicle, live.ai_vehicle)  # the replay paints the team's cars
         frames.append(live.render().copy())
         live.step(rng.uniform(-0.3, 0.3, 4))
     drawn = replay.draw_segment(np.stack(rows))
     assert drawn.shape == (25, 120, 480, 3)
+    assert team_pixels(drawn[0], HUMAN_COLOR).sum() > 30 and team_pixels(drawn[0], AI_COLOR).sum() > 30  # both cars
     for step, (expected, got) in enumerate(zip(frames, drawn, strict=True)):
         assert np.array_equal(expected, got), f"step {step} differs"
     live.close()
@@ -185,6 +187,110 @@ def test_mujoco_replay_draws_the_cheetah_through_the_tracking_camera():
     with pytest.raises(ValueError, match="no recorded render state"):
         replay.draw_segment(np.full((1, 26), np.nan))
     env.close()
+
+
+# ---------------------------------------------------------------------- the team's colours
+def team_pixels(frame, color, tolerance=12.0):
+    """Pixels of ``frame`` (H, W, 3) in the hue of ``color``, saturated and lit (shading keeps the hue)."""
+    from matplotlib.colors import rgb_to_hsv
+
+    hsv = rgb_to_hsv(np.asarray(frame, dtype=np.float64)[..., :3] / 255.0)
+    hue = rgb_to_hsv(np.array(color, dtype=np.float64) / 255.0)[0]
+    distance = np.abs(hsv[..., 0] - hue)
+    distance = 360.0 * np.minimum(distance, 1.0 - distance)
+    return (distance < tolerance) & (hsv[..., 1] > 0.45) & (hsv[..., 2] > 0.25)
+
+
+#: The paper's table 4 by hand: the bodies each side's joints move (the code derives them from the split).
+TEAM_BODIES = {
+    "MAWalker-v0": ({"thigh", "leg", "foot"}, {"thigh_left", "leg_left", "foot_left"}),
+    "MAHopper-v0": ({"thigh"}, {"leg", "foot"}),
+    "MAHalfCheetah-v0": ({"fthigh", "fshin", "ffoot"}, {"bthigh", "bshin", "bfoot"}),
+    "MASwimmer-v0": ({"mid"}, {"back"}),
+    "MAAnt-v0": ({"aux_4", "aux_1"}, {"aux_2", "aux_3"}),  # each hip body and the (unnamed) ankle body in it
+}
+
+
+@pytest.mark.parametrize("env_id", list(TEAM_BODIES))
+def test_the_render_env_paints_the_human_s_bodies_orange_and_the_ai_s_purple(env_id):
+    import mujoco
+
+    env = make_render_env(env_id, frame_size=(64, 48))
+    model = env.model
+    plain = make_render_env(env_id, frame_size=(64, 48), team_colors=False).model  # Gymnasium's own colours
+
+    def name(body):
+        return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body)
+
+    def side_of(body):  # a body named in the hand list, or inside one (Ant's ankles)
+        while body:
+            for side, names in zip(("human", "ai"), TEAM_BODIES[env_id], strict=True):
+                if name(body) in names:
+                    return side
+            body = int(model.body_parentid[body])
+        return "body"
+
+    expected = {"human": np.array([*HUMAN_COLOR, 255]) / 255, "ai": np.array([*AI_COLOR, 255]) / 255}
+    expected["body"] = np.array([*BODY_COLOR, 255]) / 255
+    seen = set()
+    for geom in range(model.ngeom):
+        body = int(model.geom_bodyid[geom])
+        if body == 0:  # the floor keeps its colour and material
+            np.testing.assert_array_equal(model.geom_rgba[geom], plain.geom_rgba[geom])
+            assert model.geom_matid[geom] == plain.geom_matid[geom]
+            continue
+        side = side_of(body)
+        seen.add(side)
+        np.testing.assert_allclose(model.geom_rgba[geom], expected[side], err_msg=f"{env_id} geom {geom} of body {name(body)}")
+        assert model.geom_matid[geom] == -1
+    assert seen == {"human", "ai", "body"}
+    assert not np.array_equal(model.geom_rgba, plain.geom_rgba)
+    env.close()
+
+
+def test_the_walker_s_orange_pixels_are_its_right_leg_and_its_purple_ones_its_left():
+    import mujoco
+
+    env = make_render_env("MAWalker-v0", frame_size=(160, 120))
+    replay = make_scene_replay(env)
+    model = env.model
+    qpos = env.init_qpos.copy()
+    qpos[3], qpos[6] = -0.6, 0.6  # the right thigh forward, the left back: both legs in sight
+    row = np.concatenate([qpos, np.zeros(9)])
+
+    def leg_geoms(names):
+        return [
+            g for g in range(model.ngeom) if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]) in names
+        ]
+
+    human, ai = (leg_geoms(names) for names in TEAM_BODIES["MAWalker-v0"])
+    painted = model.geom_rgba.copy()
+
+    def counts(hidden=()):  # (orange, purple) pixels with some geoms made invisible
+        model.geom_rgba[:] = painted
+        model.geom_rgba[list(hidden), 3] = 0.0
+        frame = replay.draw(row)
+        return int(team_pixels(frame, HUMAN_COLOR).sum()), int(team_pixels(frame, AI_COLOR).sum())
+
+    orange, purple = counts()
+    assert orange > 150 and purple > 150, (orange, purple)
+    without_human = counts(human)
+    assert without_human[0] < 0.02 * orange and without_human[1] >= 0.8 * purple, without_human
+    without_ai = counts(ai)
+    assert without_ai[1] < 0.02 * purple and without_ai[0] >= 0.8 * orange, without_ai
+    env.close()
+
+
+def test_the_legend_names_each_side_s_colour_and_parts():
+    walker = team_legend("MAWalker-v0")
+    assert walker["human"] == {"color": "#ff800e", "parts": ["thigh", "leg", "foot"]}
+    assert walker["ai"] == {"color": "#8033cc", "parts": ["thigh left", "leg left", "foot left"]}
+    assert walker["body"] == "#969696" and walker["crashed"] is None
+    assert team_legend("MAHopper-v0")["human"]["parts"] == ["thigh"]
+    highway = team_legend("MAHighwayRight-v0")
+    assert highway["human"]["parts"] == ["the human car"] and highway["ai"]["parts"] == ["the AI car"]
+    assert highway["body"] is None and highway["crashed"] == "#ff6464"
+    assert "(orange)" in DOMAINS["MAHighwayRight-v0"].description and "(purple)" in DOMAINS["MAHighwayRight-v0"].description
 
 
 # ---------------------------------------------------------------------- arguments

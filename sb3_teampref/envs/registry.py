@@ -335,7 +335,7 @@ for _domain in (
 # MA Highway (section 6.1, appendix C.1): base envs on highway-env, joint action
 # [human acceleration, human steering, AI acceleration, AI steering].
 _HIGHWAY_TASKS = {
-    lane: f"The AI car (green) overtakes the human car (yellow) through the {via} lane, then merges back in front of it "
+    lane: f"The AI car (purple) overtakes the human car (orange) through the {via} lane, then merges back in front of it "
     "in its lane, without crashing."
     for lane, via in (("Right", "bottom"), ("Left", "top"), ("Middle", "top"))
 }

@@ -25,9 +25,13 @@ row back into a frame. What is recorded is the least that makes the frame exact:
   (x, y, heading, steering angle, crashed) and each traffic car (x, y, heading, crashed),
   ``10 + 4 * vehicles_count`` floats (50 for the shipped config), unused traffic rows NaN.
   highway-env's own pygame renderer draws them (the road, the cars, the view centred on the
-  human car as in the env), pixel for pixel as the live env draws them; the AI car is
-  painted green so that a person can tell the two cars apart (both are yellow in
-  highway-env) unless it has crashed (red, as highway-env paints crashed cars).
+  human car as in the env), pixel for pixel as the live env draws them once its two cars
+  carry the team's colours.
+
+The render env paints the team (:mod:`sb3_teampref.envs.team_colors`): the human's part
+orange, the AI agent's purple, so that a person can tell them apart (both cars are yellow in
+highway-env; Gymnasium's robots are one tan colour or two). MuJoCo's bodies are derived
+from the domain's action split, and a crashed car is red, as highway-env paints it.
 """
 
 from __future__ import annotations
@@ -186,7 +190,8 @@ class HighwayReplay(SceneReplay):
 
     def draw(self, row: np.ndarray) -> np.ndarray:
         from highway_env.vehicle.behavior import IDMVehicle
-        from highway_env.vehicle.graphics import VehicleGraphics
+
+        from sb3_teampref.envs.team_colors import paint_highway_team
 
         env = self.env
         if not self._reset:
@@ -197,7 +202,7 @@ class HighwayReplay(SceneReplay):
             x, y, heading, steering, crashed = row[i * self.CAR : (i + 1) * self.CAR]
             car.position, car.heading, car.crashed = np.array([x, y]), float(heading), bool(crashed)
             car.action["steering"] = float(steering)
-        ai.color = None if ai.crashed else VehicleGraphics.GREEN
+        paint_highway_team(human, ai)
         table = row[2 * self.CAR : self.size].reshape(-1, self.TRAFFIC)
         table = table[~np.isnan(table[:, 0])]
         while len(self._pool) < len(table):
@@ -239,16 +244,25 @@ def base_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in env_kwargs.items() if k not in _TEAM_KEYWORDS}
 
 
-def make_render_env(env_id: str, env_kwargs: dict[str, Any] | None = None, frame_size: tuple[int, int] | None = None) -> gym.Env:
+def make_render_env(
+    env_id: str,
+    env_kwargs: dict[str, Any] | None = None,
+    frame_size: tuple[int, int] | None = None,
+    team_colors: bool = True,
+) -> gym.Env:
     """An off-screen base env of a registered team domain to draw replayed frames in.
 
     MuJoCo renders through ``MUJOCO_GL``; when it is unset this sets it to ``egl`` (off-screen
-    OpenGL, what works without a display), before Gymnasium picks a backend.
+    OpenGL, what works without a display), before Gymnasium picks a backend. Its model is
+    painted in the team's colours (:func:`~sb3_teampref.envs.team_colors.paint_mujoco_team`,
+    from the domain's action split); an MA Highway replay paints its cars when it draws them.
 
     :param env_id: a registered team env id, e.g. ``"MAHalfCheetah-v0"``.
     :param env_kwargs: the training env's keyword arguments (the base env's are kept, e.g. a
         MuJoCo ``xml_file`` or a highway ``config``, so that the scenes match).
     :param frame_size: ``(width, height)`` in pixels; default :data:`FRAME_SIZE` of the family.
+    :param team_colors: paint a MuJoCo robot's human part orange and the AI agent's purple;
+        ``False`` keeps Gymnasium's colours.
     """
     from sb3_teampref.envs.registry import DOMAINS
 
@@ -265,4 +279,10 @@ def make_render_env(env_id: str, env_kwargs: dict[str, Any] | None = None, frame
     else:
         view = {"screen_width": int(width), "screen_height": int(height), "scaling": HIGHWAY_SCALING}
         kwargs["config"] = {**(kwargs.get("config") or {}), **view}
-    return gym.make(domain.base_env_id, render_mode="rgb_array", **kwargs).unwrapped
+    env = gym.make(domain.base_env_id, render_mode="rgb_array", **kwargs).unwrapped
+    if domain.family == "mujoco" and team_colors:
+        from sb3_teampref.common.team import ActionSplit
+        from sb3_teampref.envs.team_colors import paint_mujoco_team
+
+        paint_mujoco_team(env.model, ActionSplit.build(domain.human_dims, domain.agent_dims, int(env.model.nu)))
+    return env

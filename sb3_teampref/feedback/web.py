@@ -10,7 +10,12 @@ The page (``static/label.html``: one HTML file with vanilla JavaScript, nothing 
 elsewhere) shows one query at a time, the two segments side by side as looping animations
 played in step, the first on the left, with the buttons **Left**, **Right**, **Equal** and
 **Skip** (keys 1, 2, 3, 0: labels 0, 1, 0.5 and NaN), "Query i of n" and the session number,
-and the env's task in one sentence.
+and the env's task in one sentence. The frames paint the human's part orange and the AI
+agent's purple (:mod:`sb3_teampref.envs.team_colors`), and a legend under the task says so,
+naming the parts each moves (``/api/state``'s ``team``). Replay controls under the segments
+pause and play them, step them one frame back or forward, and play them at 0.25x, 0.5x or
+1x their real speed; a running timer shows the time spent on the current query since the
+page showed it.
 
 Durable answers: each answer is appended, with its run, session, query and a UTC timestamp,
 to the journal ``labels_dir/answers.jsonl`` and fsynced *before* the server answers the page,
@@ -56,6 +61,7 @@ import numpy as np
 
 from sb3_teampref.data.atomic import atomic_write
 from sb3_teampref.data.preferences import SegmentPairs
+from sb3_teampref.envs.team_colors import team_legend
 from sb3_teampref.feedback.recovery import JournalSession, journal_sessions
 from sb3_teampref.feedback.teachers import Teacher
 from sb3_teampref.localweb import journal
@@ -506,6 +512,7 @@ class WebTeacher(Teacher):
             "run": self.run_id,
             "env": self.env_id,
             "description": domain.description if domain is not None else "",
+            "team": team_legend(self.env_id) if domain is not None else None,
             "status": "idle",
         }
         with self._cond:
