@@ -687,6 +687,118 @@ def test_keys_1_2_3_0_answer_and_a_closed_tab_loses_nothing(tmp_path, browser):
     label_in_browser(browser, tmp_path, answer=lambda query: browser.body().send_keys(keys[query]), interrupt=reopen)
 
 
+def walker_pairs(n_pairs: int, steps: int) -> SegmentPairs:
+    """Segment pairs of MAWalker-v0 whose scenes swing the legs (a new pose every step), as if recorded."""
+    base = make_render_env("MAWalker-v0", frame_size=(16, 16), team_colors=False).init_qpos
+    t = np.arange(steps) / steps
+    rows = np.zeros((n_pairs, 2, steps, 9 + 9))  # qpos (9), then the rest of the observation (unused)
+    for i in range(n_pairs):
+        for side in (0, 1):
+            swing = 0.3 * np.sin(2 * np.pi * (t + 0.25 * i + 0.5 * side))
+            rows[i, side, :, :9] = base
+            rows[i, side, :, 0] = 0.4 * t  # moving on
+            rows[i, side, :, 3], rows[i, side, :, 6] = -0.5 - swing, 0.5 - swing  # the thighs apart: both legs in sight
+    zeros = np.zeros((n_pairs, 2, steps))
+    return SegmentPairs(
+        zeros[..., None].repeat(17, -1), zeros[..., None].repeat(6, -1), zeros, np.zeros((n_pairs, 2, 2), int), 0, rows
+    )
+
+
+def canvas_png(browser, side: str) -> bytes:
+    import base64
+
+    url = browser.script(f"return document.getElementById('{side}').toDataURL('image/png')")
+    return base64.b64decode(url.split(",", 1)[1])
+
+
+def test_the_page_shows_the_team_s_colours_a_legend_replay_controls_and_a_query_timer(tmp_path, browser):
+    import io
+
+    from PIL import Image
+
+    steps = 30
+    teacher = WebTeacher(labels_dir=tmp_path / "web", frame_size=(200, 150), timeout=300)
+    teacher.env_id = "MAWalker-v0"  # as attach() sets it; the session is labelled without training
+    result = {}
+    labeller = threading.Thread(target=lambda: result.update(labels=teacher.label(walker_pairs(2, steps))), daemon=True)
+    labeller.start()
+    data = lambda key: browser.body().get_attribute(f"data-{key}")  # noqa: E731
+    try:
+        browser.open(teacher.url)
+        browser.until(lambda: data("query") == "0" and browser.element("btn-left").is_enabled(), "query 0 on the page")
+        fps = state_of(teacher)["fps"]
+        assert fps == 125.0  # Walker2d's dt: 4 x 0.002 s
+        # the legend: each side's colour and parts, as the frames paint them
+        assert browser.element("legend").is_displayed()
+        assert browser.text("parts-human") == "thigh, leg, foot" and browser.text("parts-ai") == "thigh left, leg left, foot left"
+        swatch = "return getComputedStyle(document.getElementById('swatch-{}')).backgroundColor"
+        assert browser.script(swatch.format("human")) == "rgb({}, {}, {})".format(*HUMAN_COLOR)
+        assert browser.script(swatch.format("ai")) == "rgb({}, {}, {})".format(*AI_COLOR)
+        assert browser.script(swatch.format("body")) == "rgb({}, {}, {})".format(*BODY_COLOR)
+        assert browser.element("key-body").is_displayed() and not browser.element("key-crashed").is_displayed()
+        # the canvases show the human's leg orange and the AI's purple
+        for side in ("left", "right"):
+            frame = np.asarray(Image.open(io.BytesIO(canvas_png(browser, side))).convert("RGB"))
+            assert frame.shape == (150, 200, 3)
+            assert team_pixels(frame, HUMAN_COLOR).sum() > 40 and team_pixels(frame, AI_COLOR).sum() > 40, side
+        # the timer counts the time on this query
+        timer = lambda: re.fullmatch(r"Time on this query: (\d+):(\d\d)", browser.text("timer"))  # noqa: E731
+        browser.until(lambda: timer() and int(timer()[2]) >= 2, "the timer at 2 s")
+        first = int(timer()[1]) * 60 + int(timer()[2])
+        time.sleep(2.2)
+        assert int(timer()[1]) * 60 + int(timer()[2]) >= first + 2
+        # pause: the frame stays, the picture too
+        assert data("playing") == "true" and browser.text("btn-play") == "Pause"
+        browser.element("btn-play").click()
+        browser.until(lambda: data("playing") == "false", "the pause")
+        assert browser.text("btn-play") == "Play"
+        frame, played, picture = int(data("frame")), float(data("played")), canvas_png(browser, "left")
+        time.sleep(1.0)
+        assert (int(data("frame")), float(data("played"))) == (frame, played)
+        assert canvas_png(browser, "left") == picture
+        assert browser.text("step") == f"step {frame + 1} of {steps} (paused)"
+        # one frame forward, two back: a new picture each time, the step text follows
+        browser.element("btn-forward").click()
+        browser.until(lambda: data("frame") == str((frame + 1) % steps), "one frame forward")
+        assert (
+            canvas_png(browser, "left") != picture
+            and browser.text("step") == f"step {(frame + 1) % steps + 1} of {steps} (paused)"
+        )
+        browser.element("btn-back").click()
+        browser.element("btn-back").click()
+        browser.until(lambda: data("frame") == str((frame - 1) % steps), "two frames back")
+        assert data("playing") == "false"
+
+        def rate() -> float:  # frames played per second of the page's clock, over about a second
+            read = "return [document.body.dataset.played, document.body.dataset.clock]"  # one animation frame's
+            start = [float(v) for v in browser.script(read)]
+            time.sleep(1.0)
+            end = [float(v) for v in browser.script(read)]
+            return (end[0] - start[0]) / (end[1] - start[1]) * 1000.0
+
+        assert rate() == 0.0  # paused
+        browser.element("btn-play").click()
+        browser.until(lambda: data("playing") == "true", "playing again")
+        assert rate() == pytest.approx(fps, rel=0.02)
+        for speed in ("0.5", "0.25"):
+            browser.element(f"speed-{speed}").click()
+            browser.until(lambda s=speed: data("speed") == s, f"speed {speed}")
+            assert browser.element(f"speed-{speed}").get_attribute("aria-pressed") == "true"
+            assert browser.element("speed-1").get_attribute("aria-pressed") == "false"
+            assert rate() == pytest.approx(fps * float(speed), rel=0.02)
+        # the next query: the timer starts again, the replay plays, the speed stays; keys still answer
+        browser.body().send_keys("1")
+        browser.until(lambda: data("query") == "1" and browser.element("btn-left").is_enabled(), "query 1 on the page")
+        assert timer() and int(timer()[1]) == 0 and int(timer()[2]) <= 3
+        assert data("playing") == "true" and data("speed") == "0.25"
+        browser.body().send_keys("2")
+        labeller.join(60)
+        assert not labeller.is_alive()
+    finally:
+        teacher.close()
+    np.testing.assert_array_equal(result["labels"], [0.0, 1.0])
+
+
 def test_a_request_without_the_token_gets_403_from_a_fresh_teacher(tmp_path):
     with WebTeacher(labels_dir=tmp_path) as teacher:
         query = urllib.parse.urlsplit(teacher.url).query
