@@ -14,7 +14,7 @@ Training runs on one torch thread; the machine's load average is stored with the
 Usage::
 
     python benchmarks/web_teacher_render.py      # writes benchmarks/results/web_teacher_render.{json,png}
-    python benchmarks/web_teacher_render.py --screenshot docs/_static/web_teacher.png
+    python benchmarks/web_teacher_render.py --screenshot page.png   # the docs' screenshot: docs/label_screenshot.py
 """
 
 from __future__ import annotations

@@ -133,10 +133,12 @@ def test_the_domains_page_shows_a_rendered_frame_of_every_domain():
 
 def test_the_docs_show_headless_chromium_screenshots_of_a_guide_and_an_api_page():
     shots = sorted((DOCS / "_static" / "screenshots").glob("*.png"))
-    assert {"guide", "api"} <= {p.stem.split("_")[0] for p in shots}, shots
-    page = (DOCS / "guide" / "installation.md").read_text()
+    assert {"guide", "api", "labeling"} <= {p.stem.split("_")[0] for p in shots}, shots
+    pages = {"labeling": "labeling.md"}  # a guide page's own screenshot; the docs' pages are the installation page's
     for shot in shots:
+        page = (DOCS / "guide" / pages.get(shot.stem.split("_")[0], "installation.md")).read_text()
         assert f"_static/screenshots/{shot.name}" in page, shot.name
+    assert (DOCS / "_static" / "screenshots" / "labeling.png").stat().st_size < 150_000  # docs/label_screenshot.py
 
 
 def test_the_two_commands_are_the_same_in_the_readme_and_the_installation_page():

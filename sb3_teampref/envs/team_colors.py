@@ -33,6 +33,7 @@ from sb3_teampref.common.team import ActionSplit
 __all__ = [
     "AI_COLOR",
     "BODY_COLOR",
+    "CRASHED_COLOR",
     "HUMAN_COLOR",
     "hex_color",
     "mujoco_body_owners",
