@@ -16,6 +16,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
 from sb3_teampref import TeamPbrlSAC
+from sb3_teampref.algorithms import builders
 from sb3_teampref.envs import registry
 from sb3_teampref.envs.registry import make_team_env
 from sb3_teampref.experiments.cell import CELL_FILES, run_cell
@@ -207,7 +208,7 @@ def no_env_build(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("an env was built before the bad value was reported")
 
-    monkeypatch.setattr(TeamPbrlSAC, "_make_team_env", boom)
+    monkeypatch.setattr(builders, "make_team_env", boom)
     monkeypatch.setattr(registry.gym, "make", boom)
 
 

@@ -5,8 +5,9 @@ stores its settings. :func:`build_parts` checks every cheap argument first, with
 names it, then resolves the env (an id, a team env, any other Gymnasium env as a single-agent
 team, or a VecEnv of them), the :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig`, the
 query sampler and the teacher, and builds the team env last: a bad value costs no env. The
-helpers here also rebuild a model's env (:func:`make_team_env`, used by ``TeamPbrlSAC.load``)
-and its evaluation env's arguments (:func:`eval_env_kwargs`).
+helpers here also rebuild a model's env (:func:`rebuild_team_env`, used by ``TeamPbrlSAC.load``),
+build its evaluation env (:func:`make_eval_env`, :func:`eval_env_kwargs`) and its
+behaviour-cloned human (:func:`new_human_model`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch as th
 from gymnasium.envs.registration import EnvSpec
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv
@@ -47,7 +49,10 @@ __all__ = [
     "ends_on_fall",
     "env_attr",
     "eval_env_kwargs",
+    "make_eval_env",
     "make_team_env",
+    "new_human_model",
+    "rebuild_team_env",
     "team_action_split",
     "team_env_kwargs",
 ]
@@ -111,6 +116,50 @@ def make_team_env(
     if n_envs > 1:
         return make_vec_env(env_id, n_envs=n_envs, env_kwargs=kwargs)
     return gym.make(env_id, **kwargs)
+
+
+def make_eval_env(team_env_id: str | None, human_policies: HumanPolicySpec | Sequence[HumanPolicySpec] | None = None) -> gym.Env:
+    """A team's evaluation env (``TeamPbrlSAC.make_eval_env``): the same domain and human
+    policies, always with full access (a single-agent team: ``TeamEnv(gym.make(env_id))``).
+
+    :param team_env_id: the model's env id (``None``: it was built on an env instance).
+    :param human_policies: the model's human policy or policies.
+    :raises ValueError: when ``team_env_id`` is ``None``.
+    """
+    if team_env_id is None:
+        raise ValueError("This model was built on an env instance: pass your own evaluation env")
+    return make_env(team_env_id, **eval_env_kwargs(human_policies))
+
+
+def rebuild_team_env(model: Any) -> gym.Env | VecEnv:
+    """A loaded model's team env, rebuilt from its id and human settings, with as many sub-envs
+    as it had (``TeamPbrlSAC.load`` without an env).
+
+    :param model: a TeamPbrlSAC with a ``team_env_id``.
+    """
+    return make_team_env(model.team_env_id, model.human_policies, model.access_budget, model.human_after_budget, model.n_envs)
+
+
+def new_human_model(
+    obs_dim: int, human_action_space: gym.spaces.Box, device: Any, seed: int | None, human_model_kwargs: Mapping[str, Any]
+) -> HumanModel:
+    """A fresh, unfitted behaviour-cloned human (``human_after_budget="bc"``).
+
+    Its initial weights come from a torch RNG of its own (seeded with the run's seed), so SAC's
+    and the reward model's draws are those of the same seed with random actions after the
+    budget: the two conditions are the same run until the budget step (which a grid's fork at
+    the budget step relies on: :mod:`sb3_teampref.experiments.fork`).
+
+    :param obs_dim: the observation size.
+    :param human_action_space: the human's action box.
+    :param device: the model's torch device.
+    :param seed: the run's seed (``None``: torch's global stream, left as it was).
+    :param human_model_kwargs: :class:`~sb3_teampref.humans.human_model.HumanModel` arguments.
+    """
+    with th.random.fork_rng(devices=[]):
+        if seed is not None:
+            th.manual_seed(seed)
+        return HumanModel(obs_dim, human_action_space, device=device, seed=seed, **human_model_kwargs)
 
 
 def env_attr(env: gym.Env | VecEnv, name: str, default: Any) -> Any:

@@ -99,7 +99,7 @@ class _FastNetworks:
     """SB3's SAC networks seen as plain MLPs, for :meth:`FastSAC.train`.
 
     Holds SB3's own modules (no copies): built once per set of networks and rebuilt when the
-    policy's actor or critics are replaced (e.g. ``TeamPbrlSAC.reset_critic``).
+    policy's actor or critics are replaced (e.g. by :meth:`FastSAC.reset_critic`).
     """
 
     actor: Actor
@@ -249,6 +249,28 @@ class FastSAC(SAC):
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_fast_networks"]
+
+    def reset_critic(self) -> None:
+        """Re-initialise the critic, its target and its optimiser; keep the actor (PEBBLE, at the end
+        of pre-training: ``TeamPbrlSAC``).
+
+        Built as SB3's ``SACPolicy._build`` builds them: with ``share_features_extractor`` the
+        new critic uses the actor's features extractor and does not optimise it.
+        """
+        policy = self.policy
+        if policy.share_features_extractor:
+            policy.critic = policy.make_critic(features_extractor=policy.actor.features_extractor)
+            parameters = [p for name, p in policy.critic.named_parameters() if "features_extractor" not in name]
+        else:
+            policy.critic = policy.make_critic(features_extractor=None)
+            parameters = list(policy.critic.parameters())
+        policy.critic_target = policy.make_critic(features_extractor=None)
+        policy.critic_target.load_state_dict(policy.critic.state_dict())
+        policy.critic.optimizer = policy.optimizer_class(
+            parameters, lr=self.lr_schedule(self._current_progress_remaining), **policy.optimizer_kwargs
+        )
+        policy.critic_target.set_training_mode(False)
+        self._create_aliases()
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         """``gradient_steps`` SAC updates on batches of ``batch_size`` from the replay buffer.

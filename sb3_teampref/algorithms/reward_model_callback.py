@@ -63,7 +63,14 @@ if TYPE_CHECKING:
     from sb3_teampref.humans.human_model import HumanModel
     from sb3_teampref.rewards.reward_model import RewardEnsemble
 
-__all__ = ["QUERY_WINDOW_EPISODES", "SCHEDULE_VIEWS", "FeedbackSchedule", "PreferenceLearner", "RewardModelCallback"]
+__all__ = [
+    "QUERY_WINDOW_EPISODES",
+    "SCHEDULE_VIEWS",
+    "FeedbackSchedule",
+    "PreferenceLearner",
+    "RewardModelCallback",
+    "warn_if_no_session",
+]
 
 #: Default query window, in episodes (per env): B-Pref's buffer of the last 100 episodes.
 QUERY_WINDOW_EPISODES = 100
@@ -100,6 +107,27 @@ SCHEDULE_VIEWS: dict[str, str] = {
     "feedback_seconds": "seconds",
     "last_session_stats": "last_session",
 }
+
+
+def warn_if_no_session(model: Any, total_timesteps: int, reset_num_timesteps: bool = True) -> None:
+    """Warn when ``model.learn(total_timesteps)`` ends before the first feedback session (at
+    ``learning_starts + unsupervised_steps``): it would query no labels.
+
+    :param model: a TeamPbrlSAC about to learn.
+    :param total_timesteps: ``learn()``'s steps.
+    :param reset_num_timesteps: ``learn()``'s argument (``False``: the steps add to the model's).
+    """
+    end = total_timesteps + (0 if reset_num_timesteps else model.num_timesteps)
+    first_session = model.learning_starts + model.unsupervised_steps
+    if not model.feedback_started and end < first_session:
+        warnings.warn(
+            f"{type(model).__name__}.learn({total_timesteps}) ends at step {end}, before the first feedback "
+            f"session at step {first_session} (learning_starts={model.learning_starts} + "
+            f"unsupervised_steps={model.unsupervised_steps}): no labels will be queried and the reward "
+            f"model stays untrained; learn for at least {first_session} steps or lower those two",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 class PreferenceLearner(Protocol):

@@ -1,14 +1,13 @@
 """``TeamPbrlSAC``: SAC for the AI agent of a human-AI team, trained from preferences only.
 
-PEBBLE (Lee et al. 2021) adapted to human-AI teams as in the paper's Algorithm 1: the AI agent
-never sees the env reward; a reward model learned from a teacher's preferences between pairs of
-joint-behaviour segments replaces it. The constructor stores what
-:func:`~sb3_teampref.algorithms.builders.build_parts` makes of its arguments (the team env, the
-:class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig`, the sampler, the teacher); the
-feedback schedule lives in
+PEBBLE (Lee et al. 2021) for human-AI teams, the paper's Algorithm 1: the AI agent never sees the
+env reward; a reward model learned from a teacher's preferences between pairs of joint-behaviour
+segments replaces it. The constructor stores what :func:`~sb3_teampref.algorithms.builders.build_parts`
+makes of its arguments (the team env, the :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig`,
+the sampler, the teacher). The feedback schedule lives in
 :class:`~sb3_teampref.algorithms.reward_model_callback.RewardModelCallback`, the transitions and
-their relabeling in :class:`~sb3_teampref.data.buffers.TeamReplayBuffer`, the label recovery
-after a crash in :mod:`~sb3_teampref.algorithms.label_recovery`.
+their relabeling in :class:`~sb3_teampref.data.buffers.TeamReplayBuffer`, the crash recovery in
+:mod:`~sb3_teampref.algorithms.label_recovery`.
 """
 
 from __future__ import annotations
@@ -16,33 +15,25 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from contextlib import closing
 from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_teampref.algorithms import label_recovery
-from sb3_teampref.algorithms.builders import (
-    build_parts,
-    check_keywords,
-    eval_env_kwargs,
-    make_team_env,
-    team_action_split,
-    team_env_kwargs,
-)
+from sb3_teampref.algorithms import builders, label_recovery, reward_model_callback
+from sb3_teampref.algorithms.builders import eval_env_kwargs, team_env_kwargs
 from sb3_teampref.algorithms.fast_sac import FastSAC
 from sb3_teampref.algorithms.pbrl_config import ARGUMENTS, CONFIG_FIELDS, METHOD_SEGMENT_LENGTH, METHODS, PBRL_DEFAULTS
 from sb3_teampref.algorithms.reward_model_callback import SCHEDULE_VIEWS, FeedbackSchedule, RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
 from sb3_teampref.data.preferences import PreferenceDataset, SegmentPairs
-from sb3_teampref.envs.registry import make_env
 from sb3_teampref.feedback.query_samplers import QuerySampler
 from sb3_teampref.feedback.teachers import Teacher
 from sb3_teampref.humans.human_model import HumanModel
@@ -57,54 +48,48 @@ class TeamPbrlSAC(FastSAC):
 
     :param env: a team env id (``"MAHalfCheetah"`` or ``"MAHalfCheetah-v0"``), a
         :class:`~sb3_teampref.TeamEnv` (possibly wrapped) or a VecEnv of them. Any other
-        Gymnasium id with a ``Box`` action space (``"HalfCheetah-v5"``), or an env instance
-        that is no team env, is a single-agent team (``TeamEnv(env)``): no human, the AI agent
-        controls every action dimension, the same PbRL on the whole action; the human
-        arguments below do not apply and are refused. A VecEnv of single agents:
+        Gymnasium id with a ``Box`` action space (``"HalfCheetah-v5"``) or non-team env instance
+        is a single-agent team (``TeamEnv(env)``): no human, the AI agent controls the whole
+        action, and the human arguments below are refused. A VecEnv of single agents:
         ``make_vec_env(env_id, wrapper_class=TeamEnv)``.
     :param policy: SAC policy (``"MlpPolicy"``); SAC's networks keep SB3's defaults.
     :param method: ``"pebble"``, ``"surf"`` or ``"rune"`` (:data:`METHODS`): the presets of the
-        preference-learning settings. Those settings are the keyword arguments from ``method`` to
+        preference-learning settings, the keyword arguments from ``method`` to
         ``surf_unlabeled_per_query`` and from ``segment_length`` to ``reward_epochs``, with
-        ``query_window``, ``state_entropy_k``, ``reset_critic_updates``,
-        ``skip_absorbing_pairs`` and ``learned_reward_offset`` (by default 1.0 on an env whose
-        episodes end when the body falls, so that falling never pays; else 0.0): they resolve,
-        once, into ``model.config``, a
-        :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig`, which documents each (SURF's
+        ``query_window``, ``state_entropy_k``, ``reset_critic_updates``, ``skip_absorbing_pairs``
+        and ``learned_reward_offset`` (by default 1.0 where episodes end when the body falls,
+        so that falling never pays; else 0.0). They resolve once into ``model.config``, a
+        :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig` that documents each (the
         ``surf_*`` arguments set its ``surf`` field), and read as ``model.<name>``.
-    :param human_policies: only when ``env`` is a team env id (a single-agent team has no human:
-        none of the four human arguments applies): the human policy or policies (Human
-        Flexibility: one drawn per episode). Default: the domain's first shipped oracle,
-        i.e. Specified Orchestration. ``"flexible"``: the domain's three shipped oracles.
-    :param access_budget: only when ``env`` is an id: the access budget ``H_B`` in ``[0, 1]``,
-        the share of the ``learn()`` timesteps during which the human policy acts.
-    :param human_after_budget: only when ``env`` is an id (else the env's own setting is used):
-        who acts for the human once the budget is spent, ``"random"`` (uniform random actions,
-        the paper) or ``"bc"``: :attr:`human_model`, an MLP behaviour-cloned on the buffer's
-        oracle-sourced (observation, human action) pairs, refitted at every feedback session
-        while access lasts and a last time right before the first step without access.
+    :param human_policies: only when ``env`` is a team env id, as the next three: the human
+        policy or policies (Human Flexibility: one drawn per episode). Default: the domain's
+        first shipped oracle (Specified Orchestration); ``"flexible"``: its three oracles.
+    :param access_budget: the access budget ``H_B`` in ``[0, 1]``, the share of the
+        ``learn()`` timesteps during which the human policy acts.
+    :param human_after_budget: who acts for the human once the budget is spent (else the env's
+        setting): ``"random"`` (uniform random actions, the paper) or ``"bc"``:
+        :attr:`human_model`, an MLP behaviour-cloned on the buffer's oracle-sourced
+        (observation, human action) pairs, refitted at every session while access lasts and
+        once more right before the first step without access.
     :param human_model_kwargs: with ``"bc"``: :class:`~sb3_teampref.humans.human_model.HumanModel`
         arguments (``net_arch``, ``learning_rate``, ``batch_size``, ``gradient_steps``,
         ``holdout_share``).
     :param query_sampler: ``"uniform"``, ``"disagreement"``, ``"entropy"``, ``"kcenter"``,
         ``"kcenter_disagreement"``, ``"kcenter_entropy"`` or a
-        :class:`~sb3_teampref.feedback.query_samplers.QuerySampler`. The first session is
-        always uniform.
+        :class:`~sb3_teampref.feedback.query_samplers.QuerySampler`; the first session is uniform.
     :param teacher: a B-Pref teacher preset (``"oracle"``, ``"noisy"``, ``"mistake"``,
         ``"skip"``, ``"equal"``, ``"myopic"``), ``"web"`` (a person labels in the browser:
         :class:`~sb3_teampref.feedback.web.WebTeacher`), a
         :class:`~sb3_teampref.feedback.teachers.Teacher`, or a callable ``queries -> labels``.
-    :param teacher_kwargs: parameters overriding the preset's, e.g. ``{"eps_mistake": 0.2}``;
-        for ``"web"`` the WebTeacher's, e.g. ``{"timeout": 600, "labels_dir": "labels"}``. A
-        scripted preset takes the domain family's defaults first
-        (:data:`~sb3_teampref.algorithms.pbrl_config.TEACHER_DEFAULTS`: on MA Highway, exact
-        ties labelled 0.5; ``{"ties": "random"}`` is the paper's coin flip).
-    :param preferences_path: if set, the labelled dataset is written to this ``.npz`` after
-        every session, so no crash loses labels.
+    :param teacher_kwargs: the preset's (``{"eps_mistake": 0.2}``) or the WebTeacher's
+        (``{"timeout": 600, "labels_dir": "labels"}``) parameters. A scripted preset takes the
+        domain family's defaults first (:data:`~sb3_teampref.algorithms.pbrl_config.TEACHER_DEFAULTS`:
+        on MA Highway exact ties are labelled 0.5; ``{"ties": "random"}`` is the paper's coin flip).
+    :param preferences_path: if set, the labels are written to this ``.npz`` after every
+        session, so no crash loses labels.
     :param learning_starts: random seed steps (B-Pref: 1 000).
-    :param fast_update: SAC's gradient steps run as :class:`~sb3_teampref.FastSAC`'s (the same
-        update as SB3's ``SAC.train()``, computed faster, with fused Adam); ``False``: SB3's own
-        ``SAC.train()`` and optimisers.
+    :param fast_update: SAC's gradient steps run as :class:`~sb3_teampref.FastSAC`'s (SB3's
+        ``SAC.train()`` update, faster, with fused Adam); ``False``: SB3's own.
     :param kwargs: every other SB3 ``SAC`` argument.
     """
 
@@ -156,11 +141,11 @@ class TeamPbrlSAC(FastSAC):
         _init_setup_model: bool = True,
         **kwargs: Any,
     ):
-        check_keywords(type(self).__name__, TeamPbrlSAC.__init__, super().__init__, kwargs)
+        builders.check_keywords(type(self).__name__, TeamPbrlSAC.__init__, super().__init__, kwargs)
         if isinstance(env, str) and env in self.policy_aliases:
             raise TypeError(f"TeamPbrlSAC takes the env first: TeamPbrlSAC(env, policy={env!r}), got env={env!r}")
         settings = {name: value for name, value in locals().items() if name in ARGUMENTS}
-        parts = build_parts(
+        parts = builders.build_parts(
             env,
             settings,
             human_policies=human_policies,
@@ -207,13 +192,9 @@ class TeamPbrlSAC(FastSAC):
                 parts.env.close()
             raise
 
-    def _make_team_env(self, n_envs: int = 1) -> gym.Env | VecEnv:
-        """The model's team env, rebuilt from its id and human settings (``load`` without an env)."""
-        return make_team_env(self.team_env_id, self.human_policies, self.access_budget, self.human_after_budget, n_envs)
-
     def _setup_model(self) -> None:
         if self.action_split is None and self.env is not None:
-            self.action_split = team_action_split(self.env, self.stored_segment_length)
+            self.action_split = builders.team_action_split(self.env, self.stored_segment_length)
         self.replay_buffer_kwargs["action_split"] = self.action_split
         # A loaded model keeps its query and teacher random streams (SB3 re-seeds on setup).
         saved_rngs = (getattr(self, "query_rng", None), getattr(getattr(self, "teacher", None), "rng", None))
@@ -221,14 +202,12 @@ class TeamPbrlSAC(FastSAC):
         if saved_rngs[0] is not None:
             self.query_rng, self.teacher.rng = saved_rngs
         obs_dim, joint_dim = int(np.prod(self.observation_space.shape)), self.action_split.joint_dim
-        self.reward_model = RewardEnsemble(
-            obs_dim,
-            joint_dim,
-            ensemble_size=self.ensemble_size,
-            learning_rate=self.reward_learning_rate,
-            batch_size=self.reward_batch_size,
-            device=self.device,
-        )
+        reward = {
+            "ensemble_size": self.ensemble_size,
+            "learning_rate": self.reward_learning_rate,
+            "batch_size": self.reward_batch_size,
+        }
+        self.reward_model = RewardEnsemble(obs_dim, joint_dim, device=self.device, **reward)
         if self.preferences is None:
             self.preferences = PreferenceDataset(self.stored_segment_length, obs_dim, joint_dim, self.margin)
         if self.semi_supervised and self.unlabeled is None:
@@ -240,20 +219,12 @@ class TeamPbrlSAC(FastSAC):
             self.build_human_model()
 
     def build_human_model(self) -> HumanModel:
-        """Build :attr:`human_model` afresh, unfitted (``human_after_budget="bc"``).
-
-        Its initial weights come from a torch RNG of its own (seeded with the run's seed), so
-        SAC's and the reward model's draws are those of the same seed with random actions after
-        the budget: the two conditions are the same run until the budget step (which a grid's
-        fork at the budget step relies on: :mod:`sb3_teampref.experiments.fork`).
-        """
+        """Build :attr:`human_model` afresh, unfitted (``human_after_budget="bc"``), with weights
+        from a torch RNG of its own (:func:`~sb3_teampref.algorithms.builders.new_human_model`)."""
         obs_dim = int(np.prod(self.observation_space.shape))
-        with th.random.fork_rng(devices=[]):
-            if self.seed is not None:
-                th.manual_seed(self.seed)
-            self.human_model = HumanModel(
-                obs_dim, self.human_action_space, device=self.device, seed=self.seed, **self.human_model_kwargs
-            )
+        self.human_model = builders.new_human_model(
+            obs_dim, self.human_action_space, self.device, self.seed, self.human_model_kwargs
+        )
         return self.human_model
 
     def set_random_seed(self, seed: int | None = None) -> None:
@@ -263,7 +234,7 @@ class TeamPbrlSAC(FastSAC):
             if getattr(self, "teacher", None) is not None:
                 self.teacher.seed(seed)
 
-    # ------------------------------------------------------------------ PEBBLE pieces
+    # ------------------------------------------------------------------ PEBBLE pieces (reset_critic: FastSAC's)
     @property
     def margin(self) -> int:
         """Steps stored at each end of a segment beyond the labelled centre: SURF's ``w``, else 0."""
@@ -280,13 +251,9 @@ class TeamPbrlSAC(FastSAC):
         return self.max_labels - self.labels_queried
 
     def learn_reward(self) -> dict[str, Any]:
-        """Steps 3 and 4 of a feedback session: train the reward model on every label so far
-        (Bradley-Terry; with SURF, on the unlabeled pairs too), then relabel the whole buffer
-        with it (mean and std: RUNE's bonus is relabeled too).
-
-        The one place these steps run: a session
-        (:meth:`~sb3_teampref.algorithms.reward_model_callback.RewardModelCallback.feedback_session`)
-        and the label recovery (:meth:`recover_labels`, :meth:`recover_answers`) call it.
+        """Steps 3 and 4 of a feedback session, run only here (for a session and for the label
+        recovery): train the reward model on every label so far (Bradley-Terry; with SURF, on
+        the unlabeled pairs too), then relabel the whole buffer (mean and std, for RUNE's bonus).
 
         :return: the reward model's training statistics (``loss``, ``accuracy``, ``epochs``, ...),
             with the wall seconds of the training (``reward_train_seconds``) and of the
@@ -299,27 +266,6 @@ class TeamPbrlSAC(FastSAC):
         self.replay_buffer.relabel(self.reward_model.predict_mean_std)
         return {**stats, "reward_train_seconds": train_seconds, "relabel_seconds": time.perf_counter() - clock - train_seconds}
 
-    def reset_critic(self) -> None:
-        """Re-initialise the critic, its target and its optimiser; keep the actor (PEBBLE).
-
-        Built as SB3's ``SACPolicy._build`` builds them: with ``share_features_extractor`` the
-        new critic uses the actor's features extractor and does not optimise it.
-        """
-        policy = self.policy
-        if policy.share_features_extractor:
-            policy.critic = policy.make_critic(features_extractor=policy.actor.features_extractor)
-            parameters = [p for name, p in policy.critic.named_parameters() if "features_extractor" not in name]
-        else:
-            policy.critic = policy.make_critic(features_extractor=None)
-            parameters = list(policy.critic.parameters())
-        policy.critic_target = policy.make_critic(features_extractor=None)
-        policy.critic_target.load_state_dict(policy.critic.state_dict())
-        policy.critic.optimizer = policy.optimizer_class(
-            parameters, lr=self.lr_schedule(self._current_progress_remaining), **policy.optimizer_kwargs
-        )
-        policy.critic_target.set_training_mode(False)
-        self._create_aliases()
-
     def learn(
         self,
         total_timesteps: int,
@@ -329,21 +275,9 @@ class TeamPbrlSAC(FastSAC):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> TeamPbrlSAC:
-        """SAC's ``learn()`` with the reward-model callback in front of the user's callbacks.
-
-        Warns when the run ends before the first feedback session: it would query no labels.
-        """
-        end = total_timesteps + (0 if reset_num_timesteps else self.num_timesteps)
-        first_session = self.learning_starts + self.unsupervised_steps
-        if not self.feedback_started and end < first_session:
-            warnings.warn(
-                f"{type(self).__name__}.learn({total_timesteps}) ends at step {end}, before the first feedback "
-                f"session at step {first_session} (learning_starts={self.learning_starts} + "
-                f"unsupervised_steps={self.unsupervised_steps}): no labels will be queried and the reward "
-                f"model stays untrained; learn for at least {first_session} steps or lower those two",
-                UserWarning,
-                stacklevel=2,
-            )
+        """SAC's ``learn()`` with the reward-model callback in front of the user's callbacks; warns
+        when the run ends before the first feedback session (``warn_if_no_session``)."""
+        reward_model_callback.warn_if_no_session(self, total_timesteps, reset_num_timesteps)
         user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
         user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
         return super().learn(
@@ -356,37 +290,25 @@ class TeamPbrlSAC(FastSAC):
         )
 
     def recover_labels(self, path: str | Path) -> int:
-        """Take back the labels a crash left only in the label file, after a resume
-        (:func:`~sb3_teampref.algorithms.label_recovery.recover_labels`).
-
-        :param path: the label file (``preferences_path``).
-        :return: the number of queries recovered, skipped ones included.
-        """
+        """Take back the labels a crash left only in the label file ``path``, after a resume
+        (:func:`~sb3_teampref.algorithms.label_recovery.recover_labels`): the queries recovered."""
         return label_recovery.recover_labels(self, path)
 
     def recover_answers(self) -> int:
         """Take back the answers a crash left only in the teacher's journal, after a resume
-        (:func:`~sb3_teampref.algorithms.label_recovery.recover_answers`).
-
-        :return: the number of queries added now, skipped ones included.
-        """
+        (:func:`~sb3_teampref.algorithms.label_recovery.recover_answers`): the queries added."""
         return label_recovery.recover_answers(self)
 
     # ------------------------------------------------------------------ evaluation
     def make_eval_env(self) -> gym.Env:
-        """An evaluation env: the same domain and human policies, always with full access (a
-        single-agent team: ``TeamEnv(gym.make(env_id))``)."""
-        if self.team_env_id is None:
-            raise ValueError("This model was built on an env instance: pass your own evaluation env")
-        return make_env(self.team_env_id, **eval_env_kwargs(self.human_policies))
+        """An evaluation env: the same domain and human policies, always with full access
+        (:func:`~sb3_teampref.algorithms.builders.make_eval_env`)."""
+        return builders.make_eval_env(self.team_env_id, self.human_policies)
 
     def evaluate_team(self, n_eval_episodes: int = 10, deterministic: bool = True) -> tuple[float, float]:
         """Mean and std of the true team return with the real human policy (full access)."""
-        env = self.make_eval_env()
-        try:
+        with closing(self.make_eval_env()) as env:
             mean, std = evaluate_policy(self, env, n_eval_episodes=n_eval_episodes, deterministic=deterministic, warn=False)
-        finally:
-            env.close()
         return float(mean), float(std)
 
     # ------------------------------------------------------------------ save / load
@@ -406,7 +328,7 @@ class TeamPbrlSAC(FastSAC):
         if model.env is None and model.team_env_id is not None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                model.set_env(model._make_team_env(n_envs=model.n_envs), force_reset=force_reset)
+                model.set_env(builders.rebuild_team_env(model), force_reset=force_reset)
         return model
 
 
