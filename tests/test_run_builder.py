@@ -6,7 +6,15 @@ from stable_baselines3 import SAC
 from sb3_teampref import TeamPbrlSAC
 from sb3_teampref.algorithms.fast_sac import FastSAC
 from sb3_teampref.zoo.config import ZooConfigError
-from sb3_teampref.zoo.run_builder import build_run, method_overrides, profile_entry, reference_class, run_hyperparams
+from sb3_teampref.zoo.run_builder import (
+    build_run,
+    make_model,
+    method_layer,
+    method_overrides,
+    profile_entry,
+    reference_class,
+    run_hyperparams,
+)
 
 HIGHWAY = "MAHighwayRight-v0"
 
@@ -26,6 +34,30 @@ def test_profile_entry_then_method_preset_then_overrides():
     assert "method" not in hp and "max_labels" not in hp and hp["batch_size"] == 1024
     # no profile: the overrides and the method alone (the learner's defaults for the rest)
     assert run_hyperparams(HIGHWAY, "pebble", None, {"max_labels": 5}) == {"max_labels": 5, "method": "pebble"}
+
+
+def test_method_layer_is_the_one_order_the_zoo_and_the_grid_share():
+    # the preset under the overrides, the method asked for over both; no method: the overrides alone
+    assert method_layer(HIGHWAY, "surf", {"segment_length": 7, "max_labels": 5}) == {
+        "segment_length": 7,
+        "max_labels": 5,
+        "method": "surf",
+    }
+    assert method_layer(HIGHWAY, "surf", {"method": "rune"})["method"] == "surf"
+    assert method_layer(HIGHWAY, "rune") == method_overrides(HIGHWAY, "rune")
+    assert method_layer(HIGHWAY, None, {"segment_length": 7}) == {"segment_length": 7}
+    # run_hyperparams is the profile's entry with that layer on top (the RL Zoo keys left out)
+    entry = profile_entry(HIGHWAY, "cpu")
+    layered = {**entry, **method_layer(HIGHWAY, "surf", {"max_labels": 5})}
+    assert run_hyperparams(HIGHWAY, "surf", "cpu", {"max_labels": 5}) == {
+        k: v for k, v in layered.items() if k not in ("n_timesteps", "env_kwargs", "policy")
+    }
+
+
+def test_make_model_picks_the_learner_of_the_method():
+    assert type(make_model("fastsac", "MAHalfCheetah-v0", seed=2)) is FastSAC
+    model = make_model("rune", "MAHalfCheetah-v0", seed=2, method="rune", max_labels=30)
+    assert type(model) is TeamPbrlSAC and model.config.method == "rune" and model.seed == 2
 
 
 def test_bad_input_is_named_before_any_env_is_built():

@@ -206,6 +206,14 @@ def test_cli_method_key_on_highway_applies_the_method_defaults(tmp_path):
     assert model.semi_supervised and model.segment_length == 15 and model.labels_queried > 0
 
 
+def test_cli_method_key_refuses_another_method_in_params(tmp_path):
+    flags = "--algo team_surf --env MAHalfCheetah-v0 -n 200 -f logs -params method:rune"
+    result = cli("train", *flags.split(), cwd=tmp_path, check=False, timeout=120)
+    assert result.returncode != 0 and "Traceback" not in result.stderr
+    assert "-params method:'rune': --algo team_surf trains method 'surf'" in result.stderr
+    assert not (tmp_path / "logs").exists() or not any((tmp_path / "logs").rglob("*.zip"))
+
+
 def test_cli_rejects_a_bad_config_before_building_anything(tmp_path):
     (tmp_path / "bad.yml").write_text("MAHalfCheetah-v0:\n  segment_lenght: 50\n  n_timesteps: 100\n")
     command = [sys.executable, "-m", "sb3_teampref.train", "--env", "MAHalfCheetah-v0", "-conf", "bad.yml", "-f", "logs"]

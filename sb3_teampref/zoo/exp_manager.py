@@ -5,8 +5,12 @@ For the TeamPbrlSAC keys (:data:`ALGO_METHODS`), and only for them:
 * the hyperparameter file defaults to the shipped CPU profile and ``-conf cpu`` / ``-conf
   paper`` name the shipped profiles; the whole file and the merged entry (``-params``
   included) are validated before any env is built (:func:`~sb3_teampref.zoo.config.validate_zoo_config`);
-* a method key (``team_surf``, ...) applies its method and, on Highway, its segment length
-  (Tables 7 and 8) between the file and ``-params``;
+* the model is built the way every run is (:mod:`sb3_teampref.zoo.run_builder`): the file's
+  entry < the method key's preset (``team_surf``, ...: its method and, on Highway, its segment
+  length, Tables 7 and 8) < a study trial < ``-params``
+  (:func:`~sb3_teampref.zoo.run_builder.method_layer`), then
+  :func:`~sb3_teampref.zoo.run_builder.make_model`; a ``-params`` method other than the key's
+  is refused;
 * ``--trial-id 0`` loads trial 0 (rl_zoo3 tests the id for truth and skips it);
 * the evaluation env keeps the training env's human policies with full access
   (``access_budget=1``) unless ``--eval-env-kwargs`` says otherwise: evaluation, and so the
@@ -65,7 +69,7 @@ from sb3_teampref.zoo.distributed import (
     redact_url,
     storage_for_run,
 )
-from sb3_teampref.zoo.run_builder import method_overrides
+from sb3_teampref.zoo.run_builder import make_model, method_layer
 
 __all__ = ["ALGO_METHODS", "TeamExperimentManager", "accept_bare_words"]
 
@@ -103,15 +107,19 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
                 "and, as a single-agent team, on any Gymnasium id with a Box action space"
             )
         overrides: dict[str, Any] = {}
-        method = ALGO_METHODS[self.algo]
-        if method is not None:
-            overrides.update(method_overrides(env_id, method))  # the run builder's preset
         trial_id, self.trial_id = self.trial_id, None
         if self.storage and self.study_name and trial_id is not None:
             print(f"Loading trial {trial_id} from Optuna study {self.study_name}...")
             overrides.update(self.load_trial(self.storage, self.study_name, trial_id))
-        # File < method preset < study trial < -params, as rl_zoo3 orders file < trial < -params.
-        custom, self.custom_hyperparams = self.custom_hyperparams, {**overrides, **(self.custom_hyperparams or {})}
+        overrides.update(self.custom_hyperparams or {})  # rl_zoo3's order: trial < -params
+        method = ALGO_METHODS[self.algo]
+        if method is not None and overrides.get("method", method) != method:
+            raise ZooConfigError(
+                f"-params method:{overrides['method']!r}: --algo {self.algo} trains method {method!r}; "
+                "leave method out, or pick it with --algo team_pbrl_sac -params method:..."
+            )
+        # File < method preset < study trial < -params: the run builder's layer over the file.
+        custom, self.custom_hyperparams = self.custom_hyperparams, method_layer(env_id, method, overrides)
         try:
             hyperparams, saved = super().read_hyperparameters()
         finally:
@@ -155,10 +163,46 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
     def setup_experiment(self) -> tuple[BaseAlgorithm, dict[str, Any]] | None:
         self._open_storage()
         try:
-            return super().setup_experiment()
+            return self._setup_team_experiment() if self.is_team else super().setup_experiment()
         except BaseException:
             self._remove_empty_run_folder()
             raise
+
+    def _setup_team_experiment(self) -> tuple[BaseAlgorithm, dict[str, Any]] | None:
+        """rl_zoo3's ``setup_experiment`` (2.9), step for step, with a new model from the run
+        builder (:func:`~sb3_teampref.zoo.run_builder.make_model`) instead of ``ALGOS[algo](...)``."""
+        unprocessed_hyperparams, saved_hyperparams = self.read_hyperparameters()
+        hyperparams, self.env_wrapper, self.callbacks, self.vec_env_wrapper = self._preprocess_hyperparams(
+            unprocessed_hyperparams
+        )
+        if self.env_kwargs:
+            print(f"env_kwargs={self.env_kwargs}")
+        if self.eval_env_kwargs:
+            print(f"eval_env_kwargs={self.eval_env_kwargs}")
+        self.create_log_folder()
+        self.create_callbacks()
+        env = self.create_envs(1 if self.optimize_hyperparameters else self.n_envs, no_log=False)
+        self._hyperparams = self._preprocess_action_noise(hyperparams, saved_hyperparams, env)
+        if self.continue_training:
+            model = self._load_pretrained_agent(self._hyperparams, env)
+        elif self.optimize_hyperparameters:
+            env.close()
+            return None
+        else:
+            kwargs = dict(self._hyperparams)
+            policy, method = kwargs.pop("policy", "MlpPolicy"), kwargs.get("method", "pebble")
+            model = make_model(
+                method,
+                env,
+                policy,
+                self.seed,
+                tensorboard_log=self.tensorboard_log,
+                verbose=self.verbose,
+                device=self.device,
+                **kwargs,
+            )
+        self._save_config(saved_hyperparams)
+        return model, saved_hyperparams
 
     def learn(self, model: BaseAlgorithm) -> None:
         try:

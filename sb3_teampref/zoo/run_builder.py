@@ -1,9 +1,10 @@
 """One run builder: a model from (env, condition, method, seed, profile, overrides).
 
 Every entry point that starts a training builds its model here: the grid cells
-(:mod:`sb3_teampref.experiments.cell`), ``sb3-teampref train`` (whose method keys take their
-preset from :func:`method_overrides`), the quickstart and the benchmarks. The hyperparameters
-resolve in one order (:func:`run_hyperparams`):
+(:mod:`sb3_teampref.experiments.cell`), the quickstart and the benchmarks call
+:func:`build_run`; ``sb3-teampref train``, whose env, file and flags rl_zoo3 reads, takes the
+same two pieces: :func:`method_layer` over its file's entry and :func:`make_model`. The
+hyperparameters resolve in one order (:func:`run_hyperparams`):
 
     the profile's entry for the env (or its ``default`` entry) < the method's preset
     (:func:`~sb3_teampref.algorithms.pbrl_config.method_preset`: the method and, on MA Highway,
@@ -35,6 +36,8 @@ __all__ = [
     "ZOO_KEYS_USED",
     "build_run",
     "evaluate_zoo_strings",
+    "make_model",
+    "method_layer",
     "method_overrides",
     "profile_entry",
     "reference_class",
@@ -95,6 +98,23 @@ def method_overrides(env_id: str, method: str) -> dict[str, Any]:
     return method_preset(method, env_family(env_id))
 
 
+def method_layer(env_id: str, method: str | None, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """What goes over a profile's entry for a run of ``method``: the method's preset
+    (:func:`method_overrides`) where ``overrides`` do not set the key, then ``overrides``; the
+    method asked for always wins.
+
+    :param env_id: the env, whose domain family picks the preset.
+    :param method: a TeamPbrlSAC method; ``None``: no preset (the method is the entry's or the
+        overrides' own, as with the zoo's ``team_pbrl_sac`` key).
+    :param overrides: hyperparameters over the entry (a grid's ``params``, the zoo's ``-params``).
+    """
+    overrides = dict(overrides or {})
+    if method is None:
+        return overrides
+    preset = method_overrides(env_id, method)
+    return {**overrides, **{k: v for k, v in preset.items() if k == "method" or k not in overrides}}
+
+
 def run_hyperparams(
     env_id: str,
     method: str,
@@ -128,8 +148,8 @@ def run_hyperparams(
     if method in REFERENCE_LEARNERS:
         keep = _sac_arg_names()
         return {k: v for k, v in hyperparams.items() if k in keep}
-    preset = method_overrides(env_id, method)
-    hyperparams.update({k: v for k, v in preset.items() if k == "method" or k not in overrides})
+    # The method's layer: the overrides (already in, so their order stays) and the preset.
+    hyperparams.update({k: v for k, v in method_layer(env_id, method, overrides).items() if k not in ZOO_KEYS_USED})
     return hyperparams
 
 
@@ -190,8 +210,23 @@ def build_run(
     kwargs = {**evaluate_zoo_strings(hyperparams), **model_kwargs}
     policy = profile_entry(env_id, profile, overrides).get("policy", "MlpPolicy")
     if method in REFERENCE_LEARNERS:
-        return reference_class(method)(policy, make_env(env_id, **(condition or {})), seed=seed, **kwargs)
+        return make_model(method, make_env(env_id, **(condition or {})), policy, seed, **kwargs)
+    return make_model(method, env_id if condition is None else make_env(env_id, **condition), policy, seed, **kwargs)
+
+
+def make_model(method: str, env: Any, policy: str | type = "MlpPolicy", seed: int | None = 0, **kwargs: Any) -> BaseAlgorithm:
+    """The learner of ``method``, built on ``env`` with resolved constructor arguments.
+
+    :param method: a reference method (:data:`REFERENCE_LEARNERS`: its learner) or a TeamPbrlSAC
+        method (TeamPbrlSAC; the method itself is one of ``kwargs``, as :func:`run_hyperparams`
+        resolves it).
+    :param env: an env id, env or VecEnv (``sb3-teampref train``: rl_zoo3's VecEnv).
+    :param policy: the SAC policy.
+    :param seed: the run's seed.
+    :param kwargs: the constructor arguments, as objects (:func:`evaluate_zoo_strings`).
+    """
+    if method in REFERENCE_LEARNERS:
+        return reference_class(method)(policy, env, seed=seed, **kwargs)
     from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 
-    env = env_id if condition is None else make_env(env_id, **condition)
     return TeamPbrlSAC(env, policy, seed=seed, **kwargs)
