@@ -214,12 +214,12 @@ def build_run(
     return make_model(method, env_id if condition is None else make_env(env_id, **condition), policy, seed, **kwargs)
 
 
-def make_model(method: str, env: Any, policy: str | type = "MlpPolicy", seed: int | None = 0, **kwargs: Any) -> BaseAlgorithm:
+def make_model(method: str, env: Any, /, policy: str | type = "MlpPolicy", seed: int | None = 0, **kwargs: Any) -> BaseAlgorithm:
     """The learner of ``method``, built on ``env`` with resolved constructor arguments.
 
     :param method: a reference method (:data:`REFERENCE_LEARNERS`: its learner) or a TeamPbrlSAC
         method (TeamPbrlSAC; the method itself is one of ``kwargs``, as :func:`run_hyperparams`
-        resolves it).
+        resolves it: ``method`` and ``env`` are positional-only, so ``kwargs`` may hold ``method``).
     :param env: an env id, env or VecEnv (``sb3-teampref train``: rl_zoo3's VecEnv).
     :param policy: the SAC policy.
     :param seed: the run's seed.
