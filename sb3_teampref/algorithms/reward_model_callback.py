@@ -294,10 +294,10 @@ class RewardModelCallback(BaseCallback):
         recognise, with ``learned_reward_offset=0``) pays SAC to end its episodes early: no
         segment crosses an episode's end, so no label prices it.
         """
-        model, buffer = self.model, self.model.replay_buffer
+        buffer = self.model.replay_buffer
         n = buffer.n_stored
         terminations = int((buffer.dones[:n] * (1 - buffer.timeouts[:n])).sum())
-        mean_reward = float(buffer.rewards[:n].mean()) + model.replay_buffer.reward_source.offset
+        mean_reward = float(buffer.rewards[:n].mean()) + buffer.reward_source.offset
         if terminations and mean_reward < 0:
             warnings.warn(
                 f"TeamPbrlSAC: {terminations} episode(s) in the buffer ended by termination and the learned reward "
