@@ -382,3 +382,25 @@ def test_the_report_tells_a_truthful_participant_from_a_random_one_labelling_in_
         "flexible": random_["agreement"],
     }
     assert (out / "labelling_metrics.png").stat().st_size > 0 and "| P02 | flexible | 20 |" in (out / "report.md").read_text()
+
+
+def test_the_notebook_draws_the_report_from_the_shipped_example_and_tells_the_two_participants_apart(monkeypatch):
+    """notebooks/labeling_study.ipynb on notebooks/data/labelling_example/ (labelling_example.py):
+    P01 answered by the true reward, P02 at random, 20 labels each, in Chromium."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    notebook = Path(__file__).parents[1] / "notebooks" / "labeling_study.ipynb"
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(notebook, as_version=4)
+    NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(notebook.parent)}}).execute()
+    outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    assert outputs[0]["text"] == "2 simulated participants: P01, P02\nnotes: none\n"
+    assert sum("image/png" in o.get("data", {}) for o in outputs) == 1
+    html = "".join(o.get("data", {}).get("text/html", "") for o in outputs)
+    for text in ("agreement", "response_time_median", "skip_rate", "equal_rate", "consistency", "team_return_mean"):
+        assert text in html, text
+    said = outputs[-1]["data"]["text/markdown"]
+    assert "**P01** (answers by the true reward) agrees with the oracle on 1.00 of its 20 pairs (>= 0.9)" in said
+    assert "**P02** (answers at random) on 0.60 of 20, about 0.5: inside the chance band [0.15, 0.85]" in said
