@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch as th
 
@@ -60,3 +61,23 @@ def refused_before_any_server(tmp_path, capsys):
         assert not root.exists() and "open http" not in capsys.readouterr().out  # nobody enrolled, nothing served
 
     return check
+
+
+@pytest.fixture
+def sampled_and_stored():
+    """``f(model, n=512)``: a batch's rewards as SAC samples them from the model's buffer, and the
+    stored learned rewards and stds of the same transitions (the same ``np.random`` draws)."""
+
+    def sample_and_stored(model, n=512):
+        """A batch as SAC samples it, and the stored learned rewards of the same transitions."""
+        buffer = model.replay_buffer
+        np.random.seed(0)
+        batch = buffer.sample(n)
+        np.random.seed(0)
+        upper = buffer.buffer_size if buffer.full else buffer.pos
+        inds = np.random.randint(0, upper, size=n)
+        stored = buffer.rewards[inds, np.random.randint(0, buffer.n_envs, size=n)]
+        stds = buffer.reward_stds[inds, 0]
+        return batch.rewards.numpy().ravel(), stored, stds
+
+    return sample_and_stored

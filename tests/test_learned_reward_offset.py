@@ -37,25 +37,12 @@ def test_an_explicit_offset_is_kept_and_a_bad_one_is_named():
             TeamPbrlSAC("MAHopper-v0", learned_reward_offset=bad, buffer_size=100)
 
 
-def _sampled_and_stored(model, n=512):
-    """A batch as SAC samples it, and the stored learned rewards of the same transitions."""
-    buffer = model.replay_buffer
-    np.random.seed(0)
-    batch = buffer.sample(n)
-    np.random.seed(0)
-    upper = buffer.buffer_size if buffer.full else buffer.pos
-    inds = np.random.randint(0, upper, size=n)
-    stored = buffer.rewards[inds, np.random.randint(0, buffer.n_envs, size=n)]
-    stds = buffer.reward_stds[inds, 0]
-    return batch.rewards.numpy().ravel(), stored, stds
-
-
 @pytest.mark.parametrize("method", ["pebble", "rune"])
-def test_sac_trains_on_r_hat_plus_one_on_mahopper_and_the_buffer_keeps_r_hat(method, tiny_schedule):
+def test_sac_trains_on_r_hat_plus_one_on_mahopper_and_the_buffer_keeps_r_hat(method, tiny_schedule, sampled_and_stored):
     model = TeamPbrlSAC("MAHopper-v0", method=method, seed=0, **tiny_schedule)
     model.learn(700)
     assert model.schedule.started and model.replay_buffer.reward_source.has_labels
-    sampled, stored, stds = _sampled_and_stored(model)
+    sampled, stored, stds = sampled_and_stored(model)
     assert np.all(np.abs(stored) < 1), "the stored reward is the ensemble mean of tanh members"
     bonus = model.replay_buffer.reward_source.beta * stds if method == "rune" else 0.0
     np.testing.assert_allclose(sampled, stored + 1.0 + bonus, rtol=1e-6, atol=1e-6)
@@ -66,10 +53,10 @@ def test_sac_trains_on_r_hat_plus_one_on_mahopper_and_the_buffer_keeps_r_hat(met
     assert terminated.sum() > 0, "random hopping falls: the case the offset is for"
 
 
-def test_without_the_offset_sac_trains_on_r_hat_and_a_negative_r_hat_is_warned(tiny_schedule):
+def test_without_the_offset_sac_trains_on_r_hat_and_a_negative_r_hat_is_warned(tiny_schedule, sampled_and_stored):
     model = TeamPbrlSAC("MAHopper-v0", seed=0, learned_reward_offset=0.0, **tiny_schedule)
     model.learn(700)
-    sampled, stored, _ = _sampled_and_stored(model)
+    sampled, stored, _ = sampled_and_stored(model)
     np.testing.assert_array_equal(sampled, stored)
     callback = RewardModelCallback()
     callback.init_callback(model)

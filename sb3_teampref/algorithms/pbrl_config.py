@@ -183,6 +183,15 @@ class PbrlConfig:
         other (PEBBLE). The preferences fix ``r_hat`` only up to a constant and no segment
         crosses an episode's end, so where ``r_hat < 0`` SAC learns to fall on purpose
         (issue 35; docs/guide/deviations.md). Resolved with the env, when the model is built.
+    :param normalize_learned_reward: scale the reward SAC trains on (in both learned phases,
+        ``learned_reward_offset`` and RUNE's bonus included) by ``1 / std(r_hat)``, the standard
+        deviation of the stored learned reward over the replay buffer, computed at each
+        relabeling (Christiano et al. 2017 normalise ``r_hat``; imitation's
+        ``NormalizedRewardNet`` does it with running statistics). Scale only, no centring, so the
+        offset's sign is kept; the std is floored at
+        :data:`~sb3_teampref.rewards.reward_source.MIN_REWARD_STD`. The stored ``r_hat``
+        and the labels are PEBBLE's. Off by default (PEBBLE); issue 33 tries it on MA Highway,
+        where the learned reward spans a tenth of the true reward's range.
     """
 
     method: str
@@ -205,6 +214,7 @@ class PbrlConfig:
     reset_critic_updates: int = 100
     skip_absorbing_pairs: bool = False
     learned_reward_offset: float | None = None
+    normalize_learned_reward: bool = False
 
     def __post_init__(self) -> None:
         check_method(self.method)
@@ -215,8 +225,9 @@ class PbrlConfig:
         for name, low in INTEGER_FIELDS.items():
             if name != "query_window" or self.query_window is not None:
                 check_positive_int(name, getattr(self, name), allow_zero=low == 0)
-        if not isinstance(self.skip_absorbing_pairs, (bool, np.bool_)):
-            raise ValueError(f"skip_absorbing_pairs must be True or False, got {self.skip_absorbing_pairs!r}")
+        for flag in ("skip_absorbing_pairs", "normalize_learned_reward"):
+            if not isinstance(getattr(self, flag), (bool, np.bool_)):
+                raise ValueError(f"{flag} must be True or False, got {getattr(self, flag)!r}")
         offset = self.learned_reward_offset
         number = isinstance(offset, (int, float, np.integer, np.floating)) and not isinstance(offset, (bool, np.bool_))
         if offset is not None and not (number and np.isfinite(offset)):

@@ -87,6 +87,9 @@ class FeedbackSchedule:
     :param next_step: the global env step of the next session.
     :param seconds: wall seconds spent in sessions (queries, reward training, relabeling).
     :param last_session: the last session's statistics (loss, accuracy, epochs, timings, ...).
+    :param reward_scale: the factor on SAC's learned reward, set at each relabeling with
+        ``normalize_learned_reward`` (else 1.0); kept here so that a resumed run scales as the
+        uninterrupted one does.
     """
 
     started: bool = False
@@ -95,6 +98,7 @@ class FeedbackSchedule:
     next_step: int = 0
     seconds: float = 0.0
     last_session: dict[str, Any] = field(default_factory=dict)
+    reward_scale: float = 1.0
 
 
 #: The model attributes that read the schedule (``model.feedback_sessions`` is
@@ -199,7 +203,8 @@ class RewardModelCallback(BaseCallback):
             phase = "state_entropy"
         else:  # before the first label no learned reward is computed: the first session relabels
             entropy, phase = None, self._learned_phase if model.schedule.started else "before_labels"
-        buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, entropy, phase=phase, offset=offset)
+        scale = getattr(model.schedule, "reward_scale", 1.0)  # a schedule saved before the setting existed
+        buffer.reward_source = RewardSource(model.reward_model.predict_mean_std, entropy, phase=phase, offset=offset, scale=scale)
         self._oracle_steps = 0
         self._steps = 0
         spec = model.get_env().get_attr("spec")[0]
@@ -414,6 +419,8 @@ class RewardModelCallback(BaseCallback):
         if "pseudo_label_share" in stats:
             self.logger.record("pref/pseudo_label_share", stats["pseudo_label_share"])
         self.logger.record("pref/true_reward_corr", corr)
+        if config.normalize_learned_reward:
+            self.logger.record("pref/reward_scale", schedule.reward_scale)
         self.logger.record("pref/session_seconds", query_seconds + train_seconds + relabel_seconds)
         # Every session reaches the logs (progress.csv, TensorBoard), whatever learn()'s
         # log_interval: SB3 dumps only every log_interval episodes.

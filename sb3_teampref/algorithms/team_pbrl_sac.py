@@ -39,6 +39,7 @@ from sb3_teampref.feedback.teachers import Teacher
 from sb3_teampref.humans.human_model import HumanModel
 from sb3_teampref.humans.policies import HumanPolicySpec
 from sb3_teampref.rewards.reward_model import RewardEnsemble
+from sb3_teampref.rewards.reward_source import normalising_scale
 
 __all__ = ["METHODS", "METHOD_SEGMENT_LENGTH", "PBRL_DEFAULTS", "TeamPbrlSAC", "eval_env_kwargs", "team_env_kwargs"]
 
@@ -56,9 +57,9 @@ class TeamPbrlSAC(FastSAC):
     :param method: ``"pebble"``, ``"surf"`` or ``"rune"`` (:data:`METHODS`): the presets of the
         preference-learning settings, the keyword arguments from ``method`` to
         ``surf_unlabeled_per_query`` and from ``segment_length`` to ``reward_epochs``, with
-        ``query_window``, ``state_entropy_k``, ``reset_critic_updates``, ``skip_absorbing_pairs``
-        and ``learned_reward_offset`` (by default 1.0 where episodes end when the body falls,
-        so that falling never pays; else 0.0). They resolve once into ``model.config``, a
+        ``query_window``, ``state_entropy_k``, ``reset_critic_updates``, ``skip_absorbing_pairs``,
+        ``learned_reward_offset`` (by default 1.0 where episodes end when the body falls,
+        so that falling never pays; else 0.0) and ``normalize_learned_reward`` (off). They resolve once into ``model.config``, a
         :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig` that documents each (the
         ``surf_*`` arguments set its ``surf`` field), and read as ``model.<name>``.
     :param human_policies: only when ``env`` is a team env id, as the next three: the human
@@ -133,6 +134,7 @@ class TeamPbrlSAC(FastSAC):
         reset_critic_updates: int = 100,
         skip_absorbing_pairs: bool = False,
         learned_reward_offset: float | None = None,
+        normalize_learned_reward: bool = False,
         preferences_path: str | None = None,
         learning_starts: int = 1000,
         fast_update: bool = True,
@@ -263,7 +265,13 @@ class TeamPbrlSAC(FastSAC):
         surf = self.surf if self.semi_supervised else None
         stats = self.reward_model.train_on(self.preferences, max_epochs=self.reward_epochs, surf=surf, unlabeled=self.unlabeled)
         train_seconds = time.perf_counter() - clock
-        self.replay_buffer.relabel(self.reward_model.predict_mean_std)
+        buffer = self.replay_buffer
+        buffer.relabel(self.reward_model.predict_mean_std)
+        if self.config.normalize_learned_reward:
+            self.schedule.reward_scale = normalising_scale(buffer.rewards[: buffer.n_stored])
+            if buffer.reward_source is not None:
+                buffer.reward_source.set_scale(self.schedule.reward_scale)
+            stats["reward_scale"] = self.schedule.reward_scale
         return {**stats, "reward_train_seconds": train_seconds, "relabel_seconds": time.perf_counter() - clock - train_seconds}
 
     def learn(
