@@ -24,7 +24,9 @@ segments wholly in the crash state are kept, the segment length, and the query s
 * the learned reward's mean for each of Table 5's reward classes (``by_true_reward``);
 * Spearman and Pearson of the learned against the true reward, per step;
 * preference accuracy on 2 000 held-out pairs of segments whose true returns differ;
-* whether the goal class (+1) ranks above every other class.
+* whether the goal class (+1) ranks above every other class;
+* the learned reward's scale: its std over the held-out steps divided by the true reward's
+  (``scale_ratio``; Spearman and the ranking are blind to it, SAC is not).
 
 **RL-trained reward models** (``--models``): the same scores for the reward ensembles of
 finished runs (a grid cell's ``model.zip``, ``TeamPbrlSAC.load``), on the same held-out steps,
@@ -259,6 +261,7 @@ def score(model, data: dict, segment_length: int, seed: int) -> dict:
     correct = (predicted[:, 1] > predicted[:, 0]) == (returns[differ, 1] > returns[differ, 0])
     return {
         **profile,
+        "scale_ratio": float(np.std(learned) / np.std(true)),
         "class_means": means,
         "goal_ranks_first": goal is not None and all(goal > v for k, v in means.items() if k != "1"),
         "preference_accuracy": float(correct[:2000].mean()),
@@ -284,7 +287,8 @@ def score_models(paths: list[Path], data: dict) -> dict[str, dict]:
         means = scored[name]["class_means"]
         print(
             f"{name}: Spearman {scored[name]['spearman']:.2f}, Pearson {scored[name]['pearson']:.2f}, "
-            f"pref acc {scored[name]['preference_accuracy']:.2f}; order low->high {sorted(means, key=means.get)}",
+            f"pref acc {scored[name]['preference_accuracy']:.2f}, scale ratio {scored[name]['scale_ratio']:.3f}; "
+            f"order low->high {sorted(means, key=means.get)}",
             flush=True,
         )
     return scored
@@ -356,7 +360,7 @@ def main(argv: list[str] | None = None) -> None:
             runs.append({**stats, **score(model, data, candidate.segment_length, seed), "seconds": time.perf_counter() - t1})
         mean = {
             k: float(np.mean([r[k] for r in runs]))
-            for k in ("spearman", "pearson", "preference_accuracy", "tie_share", "crashed_tie_share")
+            for k in ("spearman", "pearson", "preference_accuracy", "tie_share", "crashed_tie_share", "scale_ratio")
         }
         classes = {
             c: float(np.mean([r["class_means"][c] for r in runs if c in r["class_means"]])) for c in runs[0]["class_means"]
