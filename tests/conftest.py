@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch as th
@@ -81,3 +83,24 @@ def sampled_and_stored():
         return batch.rewards.numpy().ravel(), stored, stds
 
     return sample_and_stored
+
+
+@pytest.fixture
+def run_notebook(monkeypatch):
+    """``f(name, timeout=120, in_folder=True)``: run ``notebooks/<name>`` (headless matplotlib),
+    from its own folder unless ``in_folder=False`` (then from the working directory); assert no
+    cell raised; return its code cells' outputs in order."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    def run(name: str, timeout: int = 120, in_folder: bool = True) -> list:
+        notebook = Path(__file__).parents[1] / "notebooks" / name
+        monkeypatch.setenv("MPLBACKEND", "Agg")
+        nb = nbformat.read(notebook, as_version=4)
+        resources = {"metadata": {"path": str(notebook.parent)}} if in_folder else {}
+        NotebookClient(nb, timeout=timeout, kernel_name="python3", resources=resources).execute()
+        outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.outputs]
+        assert not [o for o in outputs if o.output_type == "error"], name
+        return outputs
+
+    return run

@@ -384,18 +384,10 @@ def test_the_report_tells_a_truthful_participant_from_a_random_one_labelling_in_
     assert (out / "labelling_metrics.png").stat().st_size > 0 and "| P02 | flexible | 20 |" in (out / "report.md").read_text()
 
 
-def test_the_notebook_draws_the_report_from_the_shipped_example_and_tells_the_two_participants_apart(monkeypatch):
+def test_the_notebook_draws_the_report_from_the_shipped_example_and_tells_the_two_participants_apart(run_notebook):
     """notebooks/labeling_study.ipynb on notebooks/data/labelling_example/ (labelling_example.py):
     P01 answered by the true reward, P02 at random, 20 labels each, in Chromium."""
-    import nbformat
-    from nbclient import NotebookClient
-
-    notebook = Path(__file__).parents[1] / "notebooks" / "labeling_study.ipynb"
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    nb = nbformat.read(notebook, as_version=4)
-    NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(notebook.parent)}}).execute()
-    outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.outputs]
-    assert not [o for o in outputs if o.output_type == "error"]
+    outputs = run_notebook("labeling_study.ipynb")
     assert outputs[0]["text"] == "2 simulated participants: P01, P02\nnotes: none\n"
     assert sum("image/png" in o.get("data", {}) for o in outputs) == 1
     html = "".join(o.get("data", {}).get("text/html", "") for o in outputs)

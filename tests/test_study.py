@@ -470,16 +470,8 @@ def _gaps(journal: list[dict], game: str) -> list[float]:
     return [b - a for a, b in itertools.pairwise(times)]
 
 
-def test_the_notebook_draws_the_report_from_the_shipped_example(monkeypatch):
-    import nbformat
-    from nbclient import NotebookClient
-
-    notebook = Path(__file__).parents[1] / "notebooks" / "team_cooperation_study.ipynb"
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    nb = nbformat.read(notebook, as_version=4)
-    NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(notebook.parent)}}).execute()
-    outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.outputs]
-    assert not [o for o in outputs if o.output_type == "error"]
+def test_the_notebook_draws_the_report_from_the_shipped_example(run_notebook):
+    outputs = run_notebook("team_cooperation_study.ipynb")
     assert "6 participants: P01, P02, P03, P04, P05, P06" in outputs[0]["text"]
     assert sum("image/png" in o.get("data", {}) for o in outputs) == 3
     html = "".join(o.get("data", {}).get("text/html", "") for o in outputs)
