@@ -30,7 +30,11 @@ segments wholly in the crash state are kept, the segment length, and the query s
 
 **RL-trained reward models** (``--models``): the same scores for the reward ensembles of
 finished runs (a grid cell's ``model.zip``, ``TeamPbrlSAC.load``), on the same held-out steps,
-labelled by the cell's path (``<env>/<condition>/<method>/seed_<k>`` of a grid spec folder).
+labelled by the cell's path (``<env>/<condition>/<method>/seed_<k>`` of a grid spec folder),
+and, in the crash state, whether the AI agent could buy learned reward there by its action (the
+reward model reads the joint action): the learned reward on 500 held-out crash steps at the
+recorded actions, at the run's own policy's action, and the mean over those steps of the best of
+64 uniform random AI actions (``crash_state``).
 
 Usage::
 
@@ -269,6 +273,34 @@ def score(model, data: dict, segment_length: int, seed: int) -> dict:
     }
 
 
+def crash_state_actions(model, data: dict, steps: int = 500, actions: int = 64) -> dict[str, float]:
+    """The learned reward in the crash state by the AI agent's action: at the recorded joint
+    actions, with the AI half from ``model``'s policy (deterministic), and the best of
+    ``actions`` uniform random AI halves per step (mean over the first ``steps`` held-out crash
+    steps; the human half stays as recorded)."""
+    held = data["held"]
+    crashed = np.concatenate([h["crashed"] for h in held.values()])
+    index = np.flatnonzero(crashed)[:steps]
+    obs = np.concatenate([h["observations"] for h in held.values()])[index]
+    recorded = np.concatenate([h["joint_actions"] for h in held.values()])[index]
+    ai = np.asarray(model.action_split.agent_dims)
+    rng = np.random.default_rng(0)
+
+    def with_ai(ai_actions: np.ndarray) -> np.ndarray:
+        joint = recorded.copy()
+        joint[:, ai] = ai_actions
+        return model.reward_model.predict(obs, joint)
+
+    policy = with_ai(model.policy.predict(obs, deterministic=True)[0])
+    best = np.max([with_ai(rng.uniform(-1, 1, size=(len(index), len(ai)))) for _ in range(actions)], axis=0)
+    return {
+        "steps": len(index),
+        "recorded": float(model.reward_model.predict(obs, recorded).mean()),
+        "policy": float(policy.mean()),
+        "best_of_random": float(best.mean()),
+    }
+
+
 def score_models(paths: list[Path], data: dict) -> dict[str, dict]:
     """:func:`score` for the reward ensembles of finished runs, keyed by the run's cell path.
 
@@ -282,13 +314,16 @@ def score_models(paths: list[Path], data: dict) -> dict[str, dict]:
     scored = {}
     for path in paths:
         model = TeamPbrlSAC.load(path, device="cpu")
+        if model.team_env_id != ENV_ID:
+            raise SystemExit(f"--models: {path} was trained on {model.team_env_id}; the probe's data are {ENV_ID}'s")
         name = "/".join(path.parent.parts[-4:])
         scored[name] = {"model": str(path), **score(model.reward_model, data, model.segment_length, 0)}
+        scored[name]["crash_state"] = crash_state_actions(model, data)
         means = scored[name]["class_means"]
         print(
             f"{name}: Spearman {scored[name]['spearman']:.2f}, Pearson {scored[name]['pearson']:.2f}, "
             f"pref acc {scored[name]['preference_accuracy']:.2f}, scale ratio {scored[name]['scale_ratio']:.3f}; "
-            f"order low->high {sorted(means, key=means.get)}",
+            f"order low->high {sorted(means, key=means.get)}; crash state {scored[name]['crash_state']}",
             flush=True,
         )
     return scored
