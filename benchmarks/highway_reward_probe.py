@@ -30,7 +30,7 @@ segments wholly in the crash state are kept, the segment length, and the query s
 
 **RL-trained reward models** (``--models``): the same scores for the reward ensembles of
 finished runs (a grid cell's ``model.zip``, ``TeamPbrlSAC.load``), on the same held-out steps,
-labelled by the cell's path (``<env>/<condition>/<method>/seed_<k>`` of a grid spec folder),
+labelled by the cell's path (``<spec>/<env>/<condition>/<method>/seed_<k>``, the grid folder first),
 and, in the crash state, whether the AI agent could buy learned reward there by its action (the
 reward model reads the joint action): the learned reward on 500 held-out crash steps at the
 recorded actions, at the run's own policy's action, and the mean over those steps of the best of
@@ -316,7 +316,7 @@ def score_models(paths: list[Path], data: dict) -> dict[str, dict]:
         model = TeamPbrlSAC.load(path, device="cpu")
         if model.team_env_id != ENV_ID:
             raise SystemExit(f"--models: {path} was trained on {model.team_env_id}; the probe's data are {ENV_ID}'s")
-        name = "/".join(path.parent.parts[-4:])
+        name = "/".join(path.parent.parts[-5:])
         scored[name] = {"model": str(path), **score(model.reward_model, data, model.segment_length, 0)}
         scored[name]["crash_state"] = crash_state_actions(model, data)
         means = scored[name]["class_means"]
