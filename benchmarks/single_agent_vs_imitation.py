@@ -86,7 +86,8 @@ Usage::
     # once: imitation's venv (CPU torch), then the same-MDP check of HalfCheetah v4 and v5
     python benchmarks/single_agent_vs_imitation.py --setup-imitation /work/imitation_venv
     python benchmarks/single_agent_vs_imitation.py --check-dynamics --imitation-venv /work/imitation_venv
-    # the benchmark, all at once (9 runs) or arm by arm, seed by seed
+    # the benchmark, all at once (9 runs) or arm by arm, seed by seed; about 30, 60 and 35 minutes
+    # per 100k run of pebble, imitation and sac on an idle core (the smoke's steps per CPU second)
     python benchmarks/single_agent_vs_imitation.py --imitation-venv /work/imitation_venv --jobs 2
     python benchmarks/single_agent_vs_imitation.py --arms imitation --seeds 0 --imitation-venv /work/imitation_venv
     # merge the finished runs into the JSON and PNG only
@@ -638,8 +639,10 @@ def merge(runs: list[dict[str, Any]], settings: dict[str, Any] | None) -> dict[s
             ("imitation", "training_steps_per_second_vs_imitation", "training_steps_per_second_mean"),
         ):
             if other in arms:
-                value = pebble[field] / arms[other][field]
-                ratios[key] = {"value": value, "target": TARGETS[key], "met": value >= TARGETS[key]}
+                ours, theirs = pebble[field], arms[other][field]
+                # a ratio of returns means nothing below zero (a short run's); the target still reads
+                value = ours / theirs if theirs > 0 else None
+                ratios[key] = {"value": value, "target": TARGETS[key], "met": bool(ours >= TARGETS[key] * theirs)}
     return {
         "settings": settings,
         "arms": arms,
@@ -704,7 +707,8 @@ def _print_table(record: dict[str, Any]) -> None:
             f"{row['training_steps_per_second_mean']:.1f} | {row['steps_per_cpu_second_mean']:.1f} | {row['labels']} |"
         )
     for key, ratio in record["ratios"].items():
-        print(f"{key}: {ratio['value']:.2f} (target >= {ratio['target']}, {'met' if ratio['met'] else 'not met'})")
+        value = "n/a (the other arm's is not positive)" if ratio["value"] is None else f"{ratio['value']:.2f}"
+        print(f"{key}: {value} (target >= {ratio['target']}, {'met' if ratio['met'] else 'not met'})")
 
 
 def _launch(arm: str, seed: int, settings: dict[str, Any], path: Path, imitation_python: Path | None) -> subprocess.Popen:
