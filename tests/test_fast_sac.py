@@ -22,18 +22,22 @@ def real_buffer():
     return collector.replay_buffer
 
 
-def _model(cls, ent_coef, n_critics, buffer):
-    model = cls("MlpPolicy", ENV_ID, ent_coef=ent_coef, policy_kwargs=dict(n_critics=n_critics), buffer_size=1000, seed=0)
+def _model(cls, ent_coef, n_critics, buffer, manual_backward=False, **kwargs):
+    policy_kwargs = dict(n_critics=n_critics, **kwargs.pop("policy_kwargs", {}))
+    model = cls("MlpPolicy", ENV_ID, ent_coef=ent_coef, policy_kwargs=policy_kwargs, buffer_size=1000, seed=0, **kwargs)
+    if manual_backward:
+        model.manual_backward = True
     model.set_logger(configure(None, []))
     model.replay_buffer = copy.deepcopy(buffer)
     return model
 
 
+@pytest.mark.parametrize("manual_backward", [False, True], ids=["autograd", "manual_backward"])
 @pytest.mark.parametrize("n_critics", [2, 3])
 @pytest.mark.parametrize("ent_coef", ["auto", 0.1])
-def test_one_gradient_step_matches_sb3_sac(real_buffer, ent_coef, n_critics):
+def test_one_gradient_step_matches_sb3_sac(real_buffer, ent_coef, n_critics, manual_backward):
     sac = _model(SAC, ent_coef, n_critics, real_buffer)
-    fast = _model(FastSAC, ent_coef, n_critics, real_buffer)
+    fast = _model(FastSAC, ent_coef, n_critics, real_buffer, manual_backward)
     fast.policy.load_state_dict(sac.policy.state_dict())
     if sac.log_ent_coef is not None:
         with th.no_grad():
@@ -46,6 +50,7 @@ def test_one_gradient_step_matches_sb3_sac(real_buffer, ent_coef, n_critics):
         logged[model] = dict(model.logger.name_to_value)
 
     assert fast._fast_view() is not None  # the fast path ran, not SB3's fallback
+    assert (fast._manual_pass is not None) == manual_backward  # and the hand-written backward when asked
     keys = ["train/actor_loss", "train/critic_loss", "train/ent_coef"] + (["train/ent_coef_loss"] if ent_coef == "auto" else [])
     for key in keys:
         assert logged[fast][key] == pytest.approx(logged[sac][key], abs=1e-5, rel=1e-5), key
@@ -56,6 +61,24 @@ def test_one_gradient_step_matches_sb3_sac(real_buffer, ent_coef, n_critics):
     if ent_coef == "auto":
         th.testing.assert_close(fast.log_ent_coef, sac.log_ent_coef, atol=1e-5, rtol=1e-5)
         assert fast.log_ent_coef.item() != 0.0  # it was updated
+
+
+@pytest.mark.parametrize("manual_backward", [False, True], ids=["autograd", "manual_backward"])
+def test_one_sgd_step_matches_sb3_sac(real_buffer, manual_backward):
+    # Adam's steps do not change when a gradient is scaled; SGD at lr 1 moves each parameter by
+    # its gradient, so this checks the gradients' values themselves.
+    kwargs = dict(learning_rate=1.0, policy_kwargs=dict(optimizer_class=th.optim.SGD))
+    sac = _model(SAC, 0.1, 2, real_buffer, **kwargs)
+    fast = _model(FastSAC, 0.1, 2, real_buffer, manual_backward, **kwargs)
+    fast.policy.load_state_dict(sac.policy.state_dict())
+    for model in (sac, fast):
+        np.random.seed(1)
+        th.manual_seed(2)
+        model.train(gradient_steps=1, batch_size=64)
+    assert (fast._manual_pass is not None) == manual_backward
+    sac_state, fast_state = sac.policy.state_dict(), fast.policy.state_dict()
+    for name, value in sac_state.items():
+        th.testing.assert_close(fast_state[name], value, atol=1e-5, rtol=1e-5, msg=name)
 
 
 def test_zip_loads_with_plain_sb3_sac_and_predicts_the_same(tmp_path):
@@ -72,6 +95,14 @@ def test_zip_loads_with_plain_sb3_sac_and_predicts_the_same(tmp_path):
     np.testing.assert_array_equal(reloaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
 
 
+def test_manual_backward_rejects_an_unknown_value():
+    model = FastSAC("MlpPolicy", ENV_ID, buffer_size=100, seed=0)
+    for bad in ("fast", 1.0, None):
+        with pytest.raises(ValueError, match=repr(bad)):
+            model.manual_backward = bad
+    assert model.manual_backward is False
+
+
 def test_unsupported_policy_falls_back_to_sb3_train():
     model = FastSAC("MlpPolicy", ENV_ID, use_sde=True, learning_starts=50, batch_size=32, buffer_size=500, seed=0)
     model.learn(80)
@@ -79,13 +110,20 @@ def test_unsupported_policy_falls_back_to_sb3_train():
     assert model._n_updates > 0
 
 
-@pytest.mark.parametrize(("method", "fast_update"), [("pebble", True), ("pebble", False), ("rune", True)])
-def test_team_pbrl_sac_trains_with_and_without_fast_update(tiny_schedule, method, fast_update):
+@pytest.mark.parametrize(
+    ("method", "fast_update", "manual_backward"),
+    [("pebble", True, False), ("pebble", False, False), ("rune", True, False), ("pebble", True, True)],
+)
+def test_team_pbrl_sac_trains_with_and_without_fast_update(tiny_schedule, method, fast_update, manual_backward):
     # Through PEBBLE's pre-training (state-entropy rewards), the first session's critic reset
     # and, for RUNE, the bonus on sampled rewards.
     model = TeamPbrlSAC("MAHalfCheetah-v0", method=method, fast_update=fast_update, seed=0, **tiny_schedule)
+    model.manual_backward = manual_backward
     model.learn(400)
     assert model.feedback_sessions >= 1 and model._n_updates > 0
+    if manual_backward:  # rebuilt on the reset critic, not the first one
+        assert model._manual_pass is not None and model._manual_pass.is_current(model._fast_networks)
+        assert model._manual_pass.critics[0][0][0] is model.critic.q_networks[0][0].weight
     if fast_update:
         assert model._fast_networks is not None and model._fast_networks.is_current(model.policy)  # rebuilt after the reset
         assert model.critic.optimizer.defaults["fused"]

@@ -41,6 +41,8 @@ from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor, SACP
 from torch import nn
 from torch.nn import functional as F
 
+from sb3_teampref.algorithms.manual_backward import ManualBackward
+
 __all__ = ["FastSAC"]
 
 #: ``log(sqrt(2 pi))``, as in ``torch.distributions.Normal.log_prob``.
@@ -216,9 +218,11 @@ class FastSAC(SAC):
 
     #: ``False``: ``train()`` is SB3's ``SAC.train()`` and Adam keeps SB3's default kernels.
     fast_update: bool = True
+    _manual_backward: bool | str = False
 
     policy_aliases: ClassVar = SAC.policy_aliases
     _fast_networks: _FastNetworks | None = None
+    _manual_pass: ManualBackward | None = None
 
     def _setup_model(self) -> None:
         fused = self.fast_update and self.device.type in _FUSED_ADAM_DEVICES
@@ -229,6 +233,7 @@ class FastSAC(SAC):
             # SB3's optimiser of the entropy coefficient, with the fused kernel.
             self.ent_coef_optimizer = th.optim.Adam([self.log_ent_coef], lr=self.lr_schedule(1), fused=True)
         self._fast_networks = None
+        self._manual_pass = None
 
     def _default_to_fused_adam(self) -> None:
         """Ask for fused Adam in ``policy_kwargs``, unless the user chose the optimiser or its kernels."""
@@ -247,8 +252,35 @@ class FastSAC(SAC):
             self._fast_networks = view
         return view
 
+    @property
+    def manual_backward(self) -> bool | str:
+        """``True``: each gradient step runs :class:`~sb3_teampref.algorithms.manual_backward.ManualBackward`
+        (hand-written gradients, no autograd graph) where the networks allow it; ``"compile"``: the
+        same through ``torch.compile`` (compiled at the first step); ``False`` (the default):
+        autograd. Set it on the model; it is saved with it."""
+        return self._manual_backward
+
+    @manual_backward.setter
+    def manual_backward(self, value: bool | str) -> None:
+        if value not in (False, True, "compile") or not isinstance(value, bool | str):
+            raise ValueError(f"manual_backward must be False, True or 'compile', got {value!r}")
+        self._manual_backward = value
+
+    def _manual_view(self, nets: _FastNetworks) -> ManualBackward | None:
+        """The hand-written pass on ``nets`` (rebuilt when they were rebuilt), or ``None`` when
+        ``manual_backward`` is off or the networks do not allow it."""
+        if not self.manual_backward:
+            return None
+        manual = self._manual_pass
+        if manual is None or not manual.is_current(nets):
+            compile_ = self.manual_backward == "compile"
+            supported = ManualBackward.supports(nets)
+            manual = ManualBackward(nets, float(self.target_entropy), compile=compile_) if supported else None
+            self._manual_pass = manual
+        return manual
+
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_fast_networks"]
+        return [*super()._excluded_save_params(), "_fast_networks", "_manual_pass"]
 
     def reset_critic(self) -> None:
         """Re-initialise the critic, its target and its optimiser; keep the actor (PEBBLE, at the end
@@ -294,11 +326,25 @@ class FastSAC(SAC):
         ent_coefs: list[th.Tensor] = []
         actor_losses: list[th.Tensor] = []
         critic_losses: list[th.Tensor] = []
+        manual = self._manual_view(nets)
         for gradient_step in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
             obs = nets.features(replay_data.observations)
             next_obs = nets.features(replay_data.next_observations)
+            if manual is not None:  # the same step, its gradients written out (ManualBackward)
+                ent_coef_loss, ent_coef, critic_loss, actor_loss = manual.step(
+                    self, obs, next_obs, replay_data.actions, replay_data.rewards, replay_data.dones, discounts
+                )
+                ent_coef_losses += [] if ent_coef_loss is None else [ent_coef_loss]
+                ent_coefs.append(ent_coef)
+                critic_losses.append(critic_loss)
+                actor_losses.append(actor_loss)
+                if gradient_step % self.target_update_interval == 0:
+                    with th.no_grad():
+                        th._foreach_mul_(nets.target_params, 1 - self.tau)
+                        th._foreach_add_(nets.target_params, nets.critic_params, alpha=self.tau)
+                continue
 
             actions_pi, log_prob = nets.action_log_prob(obs)
             log_prob = log_prob.reshape(-1, 1)
