@@ -19,12 +19,20 @@ Table 6 schedule: 1 000 seed and 1 000 pre-training steps, then 25 queries every
 ``--profile`` adds, per run, where the time went: wall clocks around the SAC update, feedback
 sessions, env steps, action selection and replay-buffer writes, and the rest.
 
+Two more contenders (issue 36, item 2), FastSAC with ``manual_backward``: ``manual`` (hand-written
+gradients, no autograd graph) and ``compiled`` (the same through ``torch.compile``, compiled at
+the first update, in-process with one compile thread, its compile time counted in the run and
+reported as ``compile_seconds``). Every run and update also records CPU seconds (this process's
+``time.process_time``), whose ratios hold on loaded cores where wall clocks do not.
+
 Usage::
 
     python benchmarks/sac_speed.py                 # about 5 minutes on 2 busy cores
     python benchmarks/sac_speed.py --steps 8000    # through TeamPbrlSAC's first feedback session
     python benchmarks/sac_speed.py --envs MAHighwayRight-v0 --algos sac pbrl --steps 3000 \
         --profile --skip-update --name highway_train_speed
+    python benchmarks/sac_speed.py --envs MAHalfCheetah-v0 --algos fastsac manual compiled \
+        --steps 3000 --name sac_speed_manual_idle      # issue 36's targets, on idle cores
 
 Writes ``benchmarks/results/<name>.json`` and ``.png`` (``--name`` defaults to ``sac_speed``).
 """
@@ -45,18 +53,30 @@ from pathlib import Path
 import numpy as np
 
 RESULTS = Path(__file__).parent / "results"
+# torch.compile in this process, on one thread: its compile time is this process's CPU time.
+os.environ.setdefault("TORCHINDUCTOR_COMPILE_THREADS", "1")
 LEARNING_STARTS = 1000
 #: TeamPbrlSAC's cpu PEBBLE schedule on MuJoCo (the cpu profile's: zoo_configs/team_pbrl_sac.yml).
 PBRL_KWARGS = dict(feedback_freq=5000, queries_per_session=50, max_labels=1000, unsupervised_steps=5000)
 RUNS = {
-    "HalfCheetah-v5": ["sac", "fastsac"],
-    "MAHalfCheetah-v0": ["sac", "fastsac", "pbrl"],
+    "HalfCheetah-v5": ["sac", "fastsac", "manual", "compiled"],
+    "MAHalfCheetah-v0": ["sac", "fastsac", "manual", "compiled", "pbrl"],
     "MAHighwayRight-v0": ["sac", "fastsac", "pbrl"],
 }
 DEFAULT_ENVS = ["HalfCheetah-v5", "MAHalfCheetah-v0"]
 #: TeamPbrlSAC's schedule per env: the cpu PEBBLE schedule on MuJoCo, Table 6's on MA Highway.
 PBRL_SCHEDULES = {"MAHighwayRight-v0": {}}
-LABELS = {"sac": "SB3 SAC", "fastsac": "FastSAC", "pbrl": "TeamPbrlSAC (PEBBLE)"}
+LABELS = {
+    "sac": "SB3 SAC",
+    "fastsac": "FastSAC",
+    "manual": "FastSAC, manual_backward",
+    "compiled": "FastSAC, manual_backward compiled",
+    "pbrl": "TeamPbrlSAC (PEBBLE)",
+}
+#: FastSAC's ``manual_backward`` per contender.
+MANUAL = {"fastsac": False, "manual": True, "compiled": "compile"}
+#: Default contenders (``compiled`` is asked for by name: its compile takes minutes on a busy CPU).
+DEFAULT_ALGOS = ["sac", "fastsac", "manual", "pbrl"]
 #: Update-alone profiles: (net width, depth, batch size).
 PROFILES = {"2 x 256, batch 256": (256, 2, 256), "paper: 2 x 1024, batch 1024": (1024, 2, 1024)}
 #: ``--profile``: where a run's time went, timed around these methods (module, class, method).
@@ -113,24 +133,28 @@ def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
         def __init__(self):
             super().__init__()
             self.start = self.train_start = time.perf_counter()
+            self.cpu_start = self.train_cpu_start = time.process_time()
 
         def _on_step(self) -> bool:
             if self.num_timesteps == LEARNING_STARTS:
-                self.train_start = time.perf_counter()
+                self.train_start, self.train_cpu_start = time.perf_counter(), time.process_time()
             return True
 
     if algo == "pbrl":
         schedule = {"learning_starts": LEARNING_STARTS, **PBRL_SCHEDULES.get(env_id, PBRL_KWARGS)}
         model = build_run(env_id, None, "pebble", 0, profile=None, overrides=schedule)  # TeamPbrlSAC, its defaults
     else:  # SB3 SAC and FastSAC on the plain Gymnasium env (no TeamEnv around HalfCheetah-v5)
-        cls = FastSAC if algo == "fastsac" else SAC
+        cls = SAC if algo == "sac" else FastSAC
         model = cls("MlpPolicy", gym.make(env_id), seed=0, learning_starts=LEARNING_STARTS)
+        if algo != "sac":
+            model.manual_backward = MANUAL[algo]
+    compile_seconds = _time_first_update(model) if algo == "compiled" else None
     clock = Clock()
     with warnings.catch_warnings():
         # Short runs end in TeamPbrlSAC's pre-training, on purpose: no feedback session yet.
         warnings.filterwarnings("ignore", message=".*before the first feedback session", category=UserWarning)
         model.learn(steps, callback=clock)
-    end = time.perf_counter()
+    end, cpu_end = time.perf_counter(), time.process_time()
     result = {
         "env": env_id,
         "algo": algo,
@@ -138,6 +162,9 @@ def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
         "seconds": end - clock.start,
         "steps_per_second": steps / (end - clock.start),
         "training_steps_per_second": (steps - LEARNING_STARTS) / (end - clock.train_start),
+        "cpu_seconds": cpu_end - clock.cpu_start,
+        "training_steps_per_cpu_second": (steps - LEARNING_STARTS) / (cpu_end - clock.train_cpu_start),
+        "compile_seconds": compile_seconds,
         "gradient_steps": int(model._n_updates),
         "torch_threads": th.get_num_threads(),
     }
@@ -148,6 +175,34 @@ def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
     if parts is not None:
         result["profile"] = {"seconds_by_part": {**parts, "the rest": max(0.0, end - clock.start - sum(parts.values()))}}
     return result
+
+
+def _children_cpu() -> float:
+    """CPU seconds of this process's finished children (the C++ compiler ``torch.compile`` runs)."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _time_first_update(model) -> dict[str, float]:
+    """Time ``model``'s first ``train()`` call (where ``torch.compile`` compiles) when it comes;
+    return the dict its wall and CPU seconds go into."""
+    seconds: dict[str, float] = {}
+    train = model.train
+
+    def first_train(*args, **kwargs):
+        wall, cpu, children = time.perf_counter(), time.process_time(), _children_cpu()
+        try:
+            return train(*args, **kwargs)
+        finally:
+            seconds.update(
+                wall=time.perf_counter() - wall, cpu=time.process_time() - cpu, compiler_cpu=_children_cpu() - children
+            )
+            model.train = train  # the later calls untimed
+
+    model.train = first_train
+    return seconds
 
 
 def learn_side_by_side(
@@ -219,8 +274,11 @@ def gemm_seconds(m: int, k: int, n: int, reps: int = 5) -> float:
     return best
 
 
-def update_alone(rounds_small: int, rounds_paper: int) -> dict:
-    """SB3 SAC vs FastSAC, one gradient step, interleaved in rounds; FLOPs and matmul bound."""
+def update_alone(
+    rounds_small: int, rounds_paper: int, extras: list[str] | None = None, profiles: list[str] | None = None
+) -> dict:
+    """SB3 SAC vs FastSAC (and ``extras``: ``manual``, ``compiled``), one gradient step,
+    interleaved in rounds; wall and CPU milliseconds, FLOPs and matmul bound."""
     import gymnasium as gym
     import torch as th
     from stable_baselines3 import SAC
@@ -232,10 +290,17 @@ def update_alone(rounds_small: int, rounds_paper: int) -> dict:
     env = gym.make("HalfCheetah-v5")
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     table = {}
+    contenders = ["sac", "fastsac", *(extras or [])]
     for name, (width, depth, batch) in PROFILES.items():
+        if profiles is not None and name not in profiles:
+            continue
         models = {}
-        for algo, cls in (("sac", SAC), ("fastsac", FastSAC)):
+        compile_seconds = {}
+        for algo in contenders:
+            cls = SAC if algo == "sac" else FastSAC
             model = cls("MlpPolicy", env, seed=0, buffer_size=5000, policy_kwargs=dict(net_arch=[width] * depth))
+            if algo != "sac":
+                model.manual_backward = MANUAL[algo]
             model.set_logger(configure(None, []))
             rng, buf, n = np.random.default_rng(0), model.replay_buffer, 4000
             buf.observations[:n] = rng.normal(size=(n, 1, obs_dim))
@@ -243,22 +308,33 @@ def update_alone(rounds_small: int, rounds_paper: int) -> dict:
             buf.actions[:n] = rng.uniform(-1, 1, size=(n, 1, act_dim))
             buf.rewards[:n] = rng.normal(size=(n, 1))
             buf.pos = n
-            model.train(1, batch)  # warm-up
+            wall, cpu, children = time.perf_counter(), time.process_time(), _children_cpu()
+            model.train(1, batch)  # warm-up (and compile)
+            compile_seconds[algo] = {
+                "wall": time.perf_counter() - wall,
+                "cpu": time.process_time() - cpu,
+                "compiler_cpu": _children_cpu() - children,
+            }
             models[algo] = model
         rounds = rounds_small if width <= 256 else rounds_paper
         iters = 5 if width <= 256 else 1
         times: dict[str, list[float]] = {algo: [] for algo in models}
+        cpu_times: dict[str, list[float]] = {algo: [] for algo in models}
         for _ in range(rounds):
             for algo, model in models.items():
-                times[algo].append(_repeat(model, batch, iters))
+                wall, cpu = _repeat(model, batch, iters)
+                times[algo].append(wall)
+                cpu_times[algo].append(cpu)
         row = {"width": width, "depth": depth, "batch": batch, "rounds": rounds}
         for algo in models:
-            gemms = update_gemms(obs_dim, act_dim, width, depth, batch, fast=algo == "fastsac")
+            gemms = update_gemms(obs_dim, act_dim, width, depth, batch, fast=algo != "sac")
             flops = sum(2 * m * k * n for m, k, n in gemms)
             bound = sum(gemm_seconds(m, k, n) for m, k, n in gemms)
             ms = 1e3 * statistics.median(times[algo])
             row[algo] = {
                 "ms_per_update": ms,
+                "cpu_ms_per_update": 1e3 * statistics.median(cpu_times[algo]),
+                "first_update_seconds": compile_seconds[algo],
                 "gflop_per_update": flops / 1e9,
                 "achieved_gflops": flops / 1e6 / ms,
                 "matmul_bound_ms": 1e3 * bound,
@@ -266,18 +342,26 @@ def update_alone(rounds_small: int, rounds_paper: int) -> dict:
                 "share_of_matmul_bound": 1e3 * bound / ms,
             }
         row["speedup"] = row["sac"]["ms_per_update"] / row["fastsac"]["ms_per_update"]
+        for algo in models:
+            row[algo]["speedup"] = row["sac"]["ms_per_update"] / row[algo]["ms_per_update"]
+            row[algo]["cpu_speedup"] = row["sac"]["cpu_ms_per_update"] / row[algo]["cpu_ms_per_update"]
         # SB3's FLOPs over FastSAC's time: the rate at which FastSAC gets SB3's update done.
         row["fastsac"]["sb3_equivalent_gflops"] = row["sac"]["gflop_per_update"] * 1e3 / row["fastsac"]["ms_per_update"]
         table[name] = row
-        print(f"{name}: SB3 {row['sac']['ms_per_update']:.1f} ms, FastSAC {row['fastsac']['ms_per_update']:.1f} ms", flush=True)
+        print(
+            f"{name}: "
+            + ", ".join(f"{LABELS[a]} {row[a]['ms_per_update']:.1f} ms ({row[a]['cpu_ms_per_update']:.1f} CPU)" for a in models),
+            flush=True,
+        )
     return table
 
 
-def _repeat(model, batch: int, iters: int) -> float:
-    start = time.perf_counter()
+def _repeat(model, batch: int, iters: int) -> tuple[float, float]:
+    """Wall and CPU seconds of one update, over ``iters`` updates."""
+    start, cpu = time.perf_counter(), time.process_time()
     for _ in range(iters):
         model.train(1, batch)
-    return (time.perf_counter() - start) / iters
+    return (time.perf_counter() - start) / iters, (time.process_time() - cpu) / iters
 
 
 # ---------------------------------------------------------------------- report
@@ -290,18 +374,18 @@ def plot(result: dict, name: str = "sac_speed") -> None:
     second = "update_alone" if result["update_alone"] else "profile" if result["profiled"] else None
     fig, axes = plt.subplots(1, 2 if second else 1, figsize=(11 if second else 5.5, 4), squeeze=False)
     ax1 = axes[0][0]
-    colors = {"sac": "tab:orange", "fastsac": "tab:green", "pbrl": "tab:blue"}
+    colors = {"sac": "tab:orange", "fastsac": "tab:green", "manual": "tab:purple", "compiled": "tab:red", "pbrl": "tab:blue"}
     envs = list(result["learning"])
-    for j, algo in enumerate(LABELS):
-        if not any(algo in result["learning"][env_id] for env_id in envs):
-            continue
+    present = [algo for algo in LABELS if any(algo in result["learning"][env_id] for env_id in envs)]
+    width = 0.8 / max(1, len(present))
+    for j, algo in enumerate(present):
         xs, ys = [], []
         for i, env_id in enumerate(envs):
             row = result["learning"][env_id].get(algo)
             if row is not None:
-                xs.append(i + (j - 1) * 0.27)
+                xs.append(i + (j - (len(present) - 1) / 2) * width)
                 ys.append(row["training_steps_per_second"])
-        ax1.bar(xs, ys, width=0.27, color=colors[algo], label=LABELS[algo])
+        ax1.bar(xs, ys, width=width, color=colors[algo], label=LABELS[algo])
     ax1.set_xticks(range(len(envs)), envs)
     ax1.set_ylabel("env steps / s after the seed steps (1 thread)")
     ax1.set_title(f"learn(), side by side, {result['steps']} steps")
@@ -329,9 +413,10 @@ def plot(result: dict, name: str = "sac_speed") -> None:
         return
     ax2 = axes[0][1]
     names = list(result["update_alone"])
-    for j, (key, label, color) in enumerate(
-        [("sac", "SB3 SAC", "tab:orange"), ("fastsac", "FastSAC", "tab:green"), ("bound", "FastSAC's matmuls alone", "gray")]
-    ):
+    keys = [a for a in LABELS if a in result["update_alone"][names[0]]]
+    bars = [(a, LABELS[a], colors[a]) for a in keys] + [("bound", "FastSAC's matmuls alone", "gray")]
+    width = 0.8 / len(bars)
+    for j, (key, label, color) in enumerate(bars):
         vals = [
             result["update_alone"][n]["fastsac"]["matmul_bound_ms"]
             if key == "bound"
@@ -339,7 +424,8 @@ def plot(result: dict, name: str = "sac_speed") -> None:
             for n in names
         ]
         base = [result["update_alone"][n]["sac"]["ms_per_update"] for n in names]
-        ax2.bar(np.arange(len(names)) + (j - 1) * 0.27, np.array(vals) / np.array(base), width=0.27, color=color, label=label)
+        offset = (j - (len(bars) - 1) / 2) * width
+        ax2.bar(np.arange(len(names)) + offset, np.array(vals) / np.array(base), width=width, color=color, label=label)
     ax2.set_xticks(range(len(names)), names)
     ax2.set_ylabel("time per gradient step / SB3 SAC's")
     ax2.set_title("the update alone (1 thread)")
@@ -356,10 +442,15 @@ def main() -> None:
     parser.add_argument("--paper-rounds", type=int, default=5, help="rounds of the 2 x 1024 update timing")
     parser.add_argument("--envs", nargs="+", default=DEFAULT_ENVS, choices=list(RUNS), help="rows of the learning part")
     parser.add_argument(
-        "--algos", nargs="+", default=None, choices=list(LABELS), help="contenders (default: all; sac always runs)"
+        "--algos",
+        nargs="+",
+        default=None,
+        choices=list(LABELS),
+        help="contenders (default: sac fastsac manual pbrl; sac always runs)",
     )
     parser.add_argument("--profile", action="store_true", help="time where each run's time goes (update, feedback, env, ...)")
     parser.add_argument("--skip-update", action="store_true", help="skip part 2, the update alone")
+    parser.add_argument("--skip-paper", action="store_true", help="part 2 at 2 x 256 only (not the 2 x 1024 paper profile)")
     parser.add_argument("--name", default="sac_speed", help="file stem under benchmarks/results")
     parser.add_argument("--run", nargs=2, metavar=("ENV", "ALGO"), help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
@@ -371,21 +462,22 @@ def main() -> None:
         return
 
     load_before = os.getloadavg()
-    algos = None if args.algos is None else sorted({"sac", *args.algos}, key=list(LABELS).index)
+    algos = sorted({"sac", *(args.algos or DEFAULT_ALGOS)}, key=list(LABELS).index)
     runs = learn_side_by_side(args.steps, args.envs, args.profile, args.name, algos)
     learning: dict[str, dict] = {env_id: {} for env_id in args.envs}
     for run in runs:
         learning[run["env"]][run["algo"]] = run
     ratios = {}
     for env_id, rows in learning.items():
-        for algo in ("fastsac", "pbrl"):
+        for algo in ("fastsac", "manual", "compiled", "pbrl"):
             if algo in rows:
                 ratios[f"{env_id}: {algo} / sac"] = {
-                    "steps_per_second": rows[algo]["steps_per_second"] / rows["sac"]["steps_per_second"],
-                    "training_steps_per_second": rows[algo]["training_steps_per_second"]
-                    / rows["sac"]["training_steps_per_second"],
+                    key: rows[algo][key] / rows["sac"][key]
+                    for key in ("steps_per_second", "training_steps_per_second", "training_steps_per_cpu_second")
                 }
-    update = {} if args.skip_update else update_alone(args.rounds, args.paper_rounds)
+    extras = [algo for algo in algos if algo in ("manual", "compiled")]
+    profiles = [next(iter(PROFILES))] if args.skip_paper else None
+    update = {} if args.skip_update else update_alone(args.rounds, args.paper_rounds, extras, profiles)
     result = {
         "steps": args.steps,
         "learning_starts": LEARNING_STARTS,
@@ -396,7 +488,8 @@ def main() -> None:
         "load_average_after": os.getloadavg(),
         "note": (
             "Contenders ran side by side, one torch thread each; other processes may share the machine "
-            "(see the load averages), which lowers every absolute number alike, not the ratios."
+            "(see the load averages), which lowers every absolute number alike, not the ratios. On a "
+            "loaded machine, compare the CPU-second ratios (training_steps_per_cpu_second, cpu_ms_per_update)."
         ),
         "learning": learning,
         "ratios_vs_sb3_sac": ratios,
@@ -406,12 +499,17 @@ def main() -> None:
     (RESULTS / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     plot(result, args.name)
     print(f"load average before {load_before[0]:.1f}, after {result['load_average_after'][0]:.1f} on {os.cpu_count()} cores")
-    print("| env | contender | steps/s | training steps/s | ratio vs SB3 SAC (training) |\n|---|---|---|---|---|")
+    print(
+        "| env | contender | steps/s | training steps/s | ratio vs SB3 SAC (training) | training steps / CPU s | ratio (CPU) |"
+        "\n|---|---|---|---|---|---|---|"
+    )
     for env_id, rows in learning.items():
         for algo, row in rows.items():
             ratio = row["training_steps_per_second"] / rows["sac"]["training_steps_per_second"]
+            cpu_ratio = row["training_steps_per_cpu_second"] / rows["sac"]["training_steps_per_cpu_second"]
             rates = f"{row['steps_per_second']:.1f} | {row['training_steps_per_second']:.1f}"
-            print(f"| {env_id} | {LABELS[algo]} | {rates} | {ratio:.2f}x |")
+            cpu = f"{row['training_steps_per_cpu_second']:.1f} | {cpu_ratio:.2f}x"
+            print(f"| {env_id} | {LABELS[algo]} | {rates} | {ratio:.2f}x | {cpu} |")
     if args.profile:
         print("\n| env | contender | " + " | ".join([*PROFILE_PARTS, "the rest"]) + " |")
         print("|---|---|" + "---|" * (len(PROFILE_PARTS) + 1))
@@ -426,13 +524,15 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|")
     for name, row in update.items():
-        for algo in ("sac", "fastsac"):
+        for algo in [a for a in LABELS if a in row]:
             r = row[algo]
             print(
                 f"| {name} | {LABELS[algo]} | {r['ms_per_update']:.1f} | {r['gflop_per_update']:.2f} | "
                 f"{r['achieved_gflops']:.0f} | {r['machine_matmul_gflops']:.0f} | {r['share_of_matmul_bound']:.0%} |"
             )
-        print(f"| {name} | FastSAC speed-up | {row['speedup']:.2f}x | | | | |")
+        for algo in [a for a in LABELS if a in row and a != "sac"]:
+            speedups = f"{row[algo]['speedup']:.2f}x / {row[algo]['cpu_speedup']:.2f}x"
+            print(f"| {name} | {LABELS[algo]} speed-up, wall / CPU | {speedups} | | | | |")
 
 
 if __name__ == "__main__":
