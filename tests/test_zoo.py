@@ -12,9 +12,12 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import optuna
 import pytest
+import torch as th
 import yaml
+from stable_baselines3.common.save_util import load_from_zip_file
 
 from sb3_teampref import DOMAINS, TeamPbrlSAC
 from sb3_teampref.zoo import PROFILES, ZOO_KEYS, ZooConfigError, validate_zoo_config, zoo_config_path
@@ -228,17 +231,13 @@ def test_cli_rejects_a_bad_config_before_building_anything(tmp_path):
 
 # ---------------------------------------------------------------------- Optuna search
 def test_optimize_two_trials_then_train_from_trial_zero(tmp_path):
+    """A trial's model is the one ``train --trial-id`` builds: its hyperparameters, its seed, its
+    training and its evaluation (the trial's value) to the last digit."""
     search = "-optimize --n-trials 2 --n-startup-trials 2 --n-evaluations 1 --eval-episodes 1 --no-optim-plots"
     study_flags = "--storage study.log --study-name cheetah"
-    cli(
-        "train",
-        *"--env MAHalfCheetah-v0 -n 200 -f logs --seed 2".split(),
-        *search.split(),
-        *study_flags.split(),
-        "-params",
-        *TINY,
-        cwd=tmp_path,
-    )
+    run = "--env MAHalfCheetah-v0 -n 200 -f logs --seed 2".split()
+    tiny = ["-params", "learning_starts:100", "unsupervised_steps:50", "max_labels:100"]  # none of them searched
+    cli("train", *run, *search.split(), *study_flags.split(), "--optimization-log-path", "trials", *tiny, cwd=tmp_path)
     study = optuna.load_study(study_name="cheetah", storage=journal(tmp_path / "study.log"))
     trials = study.get_trials(states=[optuna.trial.TrialState.COMPLETE])
     assert len(study.trials) == 2 and len(trials) == 2
@@ -249,12 +248,21 @@ def test_optimize_two_trials_then_train_from_trial_zero(tmp_path):
         assert trial.user_attrs["family"] == "mujoco"
         assert trial.value > 0  # the true team return (a random AI alone scores ~1700 with the oracle human)
 
-    # --trial-id 0 (rl_zoo3 itself skips a falsy id) trains with trial 0's values.
-    flags = "--env MAHalfCheetah-v0 -n 150 -f logs --eval-freq -1 --trial-id 0 -params learning_starts:100 max_labels:100"
-    cli("train", *flags.split(), *study_flags.split(), cwd=tmp_path)
-    config = dict(yaml.load(next((tmp_path / "logs").rglob("config.yml")).read_text(), Loader=yaml.UnsafeLoader))
-    first = study.trials[0].params
-    assert config["segment_length"] == first["segment_length"] and config["query_sampler"] == first["query_sampler"]
+    # --trial-id 0 (rl_zoo3 itself skips a falsy id) trains with trial 0's values, and with the
+    # same flags it is trial 0's run: the model evaluated (and saved) at step 200 and its return.
+    cli("train", *run, "--eval-freq", "200", "--eval-episodes", "1", "--trial-id", "0", *study_flags.split(), *tiny, cwd=tmp_path)
+    folder = next((tmp_path / "logs").rglob("best_model.zip")).parent  # after the folder -optimize left
+    config = dict(yaml.load((folder / "MAHalfCheetah-v0" / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    first = study.trials[0]
+    assert config["segment_length"] == first.params["segment_length"] and config["query_sampler"] == first.params["query_sampler"]
+    evaluations = np.load(folder / "evaluations.npz")
+    assert evaluations["timesteps"].tolist() == [200] and evaluations["results"].mean() == first.value
+    _, trained, _ = load_from_zip_file(folder / "best_model.zip")
+    _, in_trial, _ = load_from_zip_file(tmp_path / "trials" / "trial_0" / "best_model.zip")
+    assert trained.keys() == in_trial.keys() and "reward_model" in trained
+    for name in (name for name in trained if not name.endswith("optimizer")):  # the networks
+        for key, tensor in trained[name].items():
+            assert th.equal(tensor, in_trial[name][key]), f"{name}.{key}"
 
 
 def test_two_workers_share_one_journal_study(tmp_path):

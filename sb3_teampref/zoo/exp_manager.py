@@ -11,6 +11,11 @@ For the TeamPbrlSAC keys (:data:`ALGO_METHODS`), and only for them:
   (:func:`~sb3_teampref.zoo.run_builder.method_layer`), then
   :func:`~sb3_teampref.zoo.run_builder.make_model`; a ``-params`` method other than the key's
   is refused;
+* ``-optimize`` builds each trial's model the same way, with the trial's hyperparameters over
+  the entry and the run's ``--seed`` (rl_zoo3 leaves a trial's model unseeded), the evaluation
+  env made before the model as ``train`` makes it: a trial's model, its training and its
+  evaluations are those of ``train --trial-id N`` with the same flags (``-n``, ``--seed``,
+  ``-params``, ``--eval-freq`` at ``-n / --n-evaluations``);
 * ``--trial-id 0`` loads trial 0 (rl_zoo3 tests the id for truth and skips it);
 * the evaluation env keeps the training env's human policies with full access
   (``access_budget=1``) unless ``--eval-env-kwargs`` says otherwise: evaluation, and so the
@@ -44,8 +49,11 @@ from pathlib import Path
 from typing import Any
 
 import optuna
+from rl_zoo3.callbacks import TrialEvalCallback
 from rl_zoo3.exp_manager import ExperimentManager
-from rl_zoo3.utils import StoreDict
+from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
+from rl_zoo3.utils import StoreDict, get_callback_list
+from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -189,20 +197,24 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
             env.close()
             return None
         else:
-            kwargs = dict(self._hyperparams)
-            policy, method = kwargs.pop("policy", "MlpPolicy"), kwargs.get("method", "pebble")
-            model = make_model(
-                method,
-                env,
-                policy,
-                self.seed,
-                tensorboard_log=self.tensorboard_log,
-                verbose=self.verbose,
-                device=self.device,
-                **kwargs,
-            )
+            model = self._team_model(env, self._hyperparams, tensorboard_log=self.tensorboard_log, verbose=self.verbose)
         self._save_config(saved_hyperparams)
         return model, saved_hyperparams
+
+    def _team_model(self, env: VecEnv, hyperparams: dict[str, Any], tensorboard_log: str | None, verbose: int) -> BaseAlgorithm:
+        """A new model from the run builder (:func:`~sb3_teampref.zoo.run_builder.make_model`),
+        seeded with the run's ``--seed``: a run's and a trial's.
+
+        :param env: the training env (rl_zoo3's VecEnv).
+        :param hyperparams: the resolved entry (``policy`` and the method included).
+        :param tensorboard_log: the model's TensorBoard folder (``None`` for a trial).
+        :param verbose: the model's verbosity.
+        """
+        kwargs = dict(hyperparams)
+        policy, method = kwargs.pop("policy", "MlpPolicy"), kwargs.get("method", "pebble")
+        return make_model(
+            method, env, policy, self.seed, tensorboard_log=tensorboard_log, verbose=verbose, device=self.device, **kwargs
+        )
 
     def learn(self, model: BaseAlgorithm) -> None:
         try:
@@ -264,7 +276,57 @@ class TeamExperimentManager(CheckpointedRuns, ExperimentManager):
             for switch, default in METHODS[method].items():
                 value = self._hyperparams.get(switch)
                 trial.set_user_attr(switch, bool(default if value is None else value))
+            return self._team_objective(trial)
         return super().objective(trial)
+
+    def _team_objective(self, trial: optuna.Trial) -> float:
+        """rl_zoo3's ``objective`` (2.9), step for step, with the trial's model from the run
+        builder (:meth:`_team_model`, seeded with ``--seed``) instead of ``ALGOS[algo](..., seed=None)``,
+        and the evaluation env made before the model, as ``train`` makes them."""
+        kwargs = self._hyperparams.copy()
+        additional_args = {
+            "using_her_replay_buffer": kwargs.get("replay_buffer_class") == HerReplayBuffer,
+            "her_kwargs": kwargs.get("replay_buffer_kwargs", {}),
+        }
+        sampled_hyperparams = HYPERPARAMS_SAMPLER[self.algo](trial, self.n_actions, self.n_envs, additional_args)
+        kwargs.update(sampled_hyperparams)
+        eval_env = self.create_envs(n_envs=self.n_eval_envs, eval_env=True)
+        env = self.create_envs(self.n_envs, no_log=True)
+        trial_verbosity = self.verbose if self.verbose >= 2 else 0  # rl_zoo3: a quiet trial, unless debugging
+        try:
+            model = self._team_model(env, kwargs, tensorboard_log=None, verbose=trial_verbosity)
+        except BaseException:
+            env.close()
+            eval_env.close()
+            raise
+        optuna_eval_freq = max(int(self.n_timesteps / self.n_evaluations) // self.n_envs, 1)
+        path = None
+        if self.optimization_log_path is not None:
+            path = os.path.join(self.optimization_log_path, f"trial_{trial.number!s}")
+        callbacks = get_callback_list({"callback": self.specified_callbacks})
+        eval_callback = TrialEvalCallback(
+            eval_env,
+            trial,
+            best_model_save_path=path,
+            log_path=path,
+            n_eval_episodes=self.n_eval_episodes,
+            eval_freq=optuna_eval_freq,
+            deterministic=self.deterministic_eval,
+        )
+        callbacks.append(eval_callback)
+        try:
+            model.learn(self.n_timesteps, callback=callbacks)
+        except (AssertionError, ValueError) as error:  # rl_zoo3: hyperparameters that give NaNs are pruned
+            print(error)
+            print("============")
+            print(f"Sampled hyperparams: {sampled_hyperparams}")
+            raise optuna.exceptions.TrialPruned() from error
+        finally:
+            model.env.close()
+            eval_env.close()
+        if eval_callback.is_pruned:
+            raise optuna.exceptions.TrialPruned()
+        return eval_callback.last_mean_reward
 
 
 def _single_agent_wrapper(env_wrapper: Callable[[Any], Any] | None) -> Callable[[Any], Any]:
