@@ -25,6 +25,13 @@ goes on with the same schedule: no session repeated or skipped, the label budget
 ``sb3-teampref train --save-freq N`` and ``-i CHECKPOINT`` do this (see
 :mod:`sb3_teampref.zoo.exp_manager`). The env is built anew and restarts its episodes from its
 seed, so a resumed run is not bit-identical to one never stopped.
+
+A reference learner (SB3's SAC, :class:`~sb3_teampref.algorithms.fast_sac.FastSAC`) resumes the
+same way, with ``learner=`` its class and the env to train on; it has no labels to take back.
+The cut changes none of its updates: SB3's buffer samples an episode end marked as a time-out
+as no terminal (``dones * (1 - timeouts)``), so the last transition before the cut still
+bootstraps, as it did unmarked; what the mark adds is a buffer whose episodes end where the
+resumed env reset.
 """
 
 from __future__ import annotations
@@ -33,22 +40,25 @@ import os
 import random
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 from sb3_teampref.data.atomic import atomic_save
 
 __all__ = ["TeamCheckpointCallback", "checkpoint_files", "latest_checkpoint", "load_checkpoint"]
 
+#: The learner class :func:`load_checkpoint` loads: TeamPbrlSAC or a reference learner.
+_Learner = TypeVar("_Learner", bound=OffPolicyAlgorithm)
 #: The model attribute that carries the random streams inside a checkpoint's zip.
 _RNG_ATTR = "_checkpoint_rng_state"
 
 
-def _rng_state(model: TeamPbrlSAC) -> dict[str, Any]:
+def _rng_state(model: OffPolicyAlgorithm) -> dict[str, Any]:
     """The random streams a checkpoint keeps besides the model's own (query, teacher)."""
     return {
         "python": random.getstate(),
@@ -58,7 +68,7 @@ def _rng_state(model: TeamPbrlSAC) -> dict[str, Any]:
     }
 
 
-def _set_rng_state(model: TeamPbrlSAC, state: dict[str, Any]) -> None:
+def _set_rng_state(model: OffPolicyAlgorithm, state: dict[str, Any]) -> None:
     random.setstate(state["python"])
     np.random.set_state(state["numpy"])
     th.set_rng_state(state["torch"])
@@ -174,10 +184,10 @@ class TeamCheckpointCallback(CheckpointCallback):
         return Path(path)
 
 
-def _end_episodes_at_the_cut(model: TeamPbrlSAC) -> None:
+def _end_episodes_at_the_cut(model: OffPolicyAlgorithm) -> None:
     """Mark the buffer's last transitions as truncated episode ends (the resumed env resets)."""
     buffer = model.replay_buffer
-    if buffer.n_stored == 0:
+    if buffer.size() == 0:  # SB3 buffer: stored steps per env
         return
     last = (buffer.pos - 1) % buffer.buffer_size
     buffer.timeouts[last] = np.where(buffer.dones[last], buffer.timeouts[last], 1.0)
@@ -189,36 +199,61 @@ def load_checkpoint(
     env: Any = None,
     preferences_path: str | Path | None = None,
     recover_from: str | Path | None = None,
+    *,
+    learner: type[_Learner] = TeamPbrlSAC,  # type: ignore[assignment]
     **kwargs: Any,
-) -> TeamPbrlSAC:
+) -> _Learner:
     """Load a checkpoint to resume its training: model, buffer, random streams, late labels.
 
     The one resume path of the package: ``sb3-teampref train -i`` and the grid cells
-    (:mod:`sb3_teampref.experiments.cell`) both resume through it.
+    (:mod:`sb3_teampref.experiments.cell`: the PbRL cells and the reference cells) resume
+    through it.
 
     :param path: the checkpoint's model zip (:func:`checkpoint_files`); its replay buffer must
         be beside it.
-    :param env: the env to train on (default: the model's own, rebuilt from its id).
+    :param env: the env to train on (default: a TeamPbrlSAC's own, rebuilt from its id; another
+        learner needs one).
     :param preferences_path: where the resumed run writes its labels (default: the run's own
-        label file). The labels are written there at once.
+        label file). The labels are written there at once. A TeamPbrlSAC's only.
     :param recover_from: the label file to take the labels given after the checkpoint from
-        (default: the run's own label file, as saved in the checkpoint).
-    :param kwargs: passed on to :meth:`TeamPbrlSAC.load` (``device``, ``seed``, ...).
+        (default: the run's own label file, as saved in the checkpoint). A TeamPbrlSAC's only.
+    :param learner: the checkpoint's learner class: :class:`~sb3_teampref.TeamPbrlSAC` (or a
+        subclass), or a reference learner (SB3's ``SAC``,
+        :class:`~sb3_teampref.algorithms.fast_sac.FastSAC`), which has no labels.
+    :param kwargs: passed on to the learner's ``load`` (``device``, ``seed``, ...).
     :return: the model, ready for ``learn(..., reset_num_timesteps=False)``.
     :raises FileNotFoundError: when the zip or its replay buffer is missing.
+    :raises ValueError: when a learner without labels is given label files, or no env.
     """
+    if not isinstance(learner, type) or not issubclass(learner, OffPolicyAlgorithm):
+        raise ValueError(f"learner={learner!r}: expected an off-policy learner class such as TeamPbrlSAC or SAC")
+    team = issubclass(learner, TeamPbrlSAC)
+    if not team:
+        given = {"preferences_path": preferences_path, "recover_from": recover_from}
+        label_files = {name: value for name, value in given.items() if value is not None}
+        if label_files:
+            raise ValueError(f"{label_files}: a {learner.__name__} checkpoint has no labels; leave these out")
+        if env is None:
+            raise ValueError(f"env=None: a {learner.__name__} checkpoint resumes on an env given here")
     files = checkpoint_files(path)
     for name in ("model", "replay_buffer"):
         if not files[name].is_file():
             raise FileNotFoundError(f"checkpoint {path}: its {name.replace('_', ' ')} file {files[name]} does not exist")
-    model = TeamPbrlSAC.load(files["model"], env=env, **kwargs)
-    if not isinstance(model, TeamPbrlSAC):
-        raise TypeError(f"checkpoint {path} holds a {type(model).__name__}, expected a TeamPbrlSAC")
+    model = learner.load(files["model"], env=env, **kwargs)
+    if not isinstance(model, learner):
+        raise TypeError(f"checkpoint {path} holds a {type(model).__name__}, expected a {learner.__name__}")
     model.load_replay_buffer(files["replay_buffer"])
     _end_episodes_at_the_cut(model)
     state = model.__dict__.pop(_RNG_ATTR, None)
     if state is not None:
         _set_rng_state(model, state)
+    if team:
+        _take_back_labels(model, preferences_path, recover_from)
+    return model
+
+
+def _take_back_labels(model: TeamPbrlSAC, preferences_path: str | Path | None, recover_from: str | Path | None) -> None:
+    """The labels given after the checkpoint, a web teacher's journaled answers, the label file."""
     labels_file = model.preferences_path if recover_from is None else str(recover_from)
     if labels_file is not None and os.path.exists(labels_file):
         recovered = model.recover_labels(labels_file)
@@ -231,4 +266,3 @@ def load_checkpoint(
         model.preferences_path = str(preferences_path)
     if model.preferences_path is not None and len(model.preferences):
         model.preferences.save(model.preferences_path)
-    return model

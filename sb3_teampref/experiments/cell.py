@@ -34,8 +34,9 @@ package versions, git commit, CPU), ``evaluations.json``, ``progress.json``, ``c
 ``model.zip``, ``policy.zip`` (the final policy alone) and ``result.json`` once finished, or ``error.txt`` with the traceback of a
 failure; ``reevaluations.json`` once its policy is evaluated again
 (:mod:`sb3_teampref.experiments.evaluate`). A finished cell never runs again; an unfinished one resumes from its checkpoint
-(SB3's ``load`` + ``learn(..., reset_num_timesteps=False)``; the random streams restart, so a
-resumed cell is not bit-identical to an uninterrupted one).
+(:func:`~sb3_teampref.algorithms.checkpoint.load_checkpoint`, a reference cell's too, then
+``learn(..., reset_num_timesteps=False)``; the random streams restart, so a resumed cell is not
+bit-identical to an uninterrupted one).
 """
 
 from __future__ import annotations
@@ -450,19 +451,18 @@ def _build_model(spec: ExperimentSpec, cell: Cell, hyperparams: dict[str, Any], 
 def _load_model(cell: Cell, folder: Path) -> Any:
     """The cell's model from its checkpoint, ready to resume.
 
-    A PbRL cell resumes through :func:`~sb3_teampref.algorithms.checkpoint.load_checkpoint`, as
+    Every cell resumes through :func:`~sb3_teampref.algorithms.checkpoint.load_checkpoint`, as
     ``sb3-teampref train -i`` does: the buffer's unfinished episodes end at the cut (the resumed
-    env resets, so no queried segment spans it) and the labels given after the checkpoint (a kill
-    between a session and its checkpoint) come back from the cell's label file.
+    env resets, so no queried segment spans it; a reference learner's updates are unchanged, the
+    cut being a time-out). A PbRL cell also takes back the labels given after the checkpoint (a
+    kill between a session and its checkpoint) from the cell's label file.
     """
-    checkpoint = folder / CELL_FILES["checkpoint"]
-    if cell.is_reference:
-        model = _reference_class(cell).load(checkpoint / "model.zip", env=make_env(cell.env_id))
-        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
-        return model
-    labels = folder / CELL_FILES["labels"]
     # ``model.zip`` with ``replay_buffer.pkl`` beside it (checkpoint_files' non-step naming)
-    return load_checkpoint(checkpoint / "model.zip", preferences_path=labels, recover_from=labels)
+    checkpoint = folder / CELL_FILES["checkpoint"] / "model.zip"
+    if cell.is_reference:
+        return load_checkpoint(checkpoint, env=make_env(cell.env_id), learner=_reference_class(cell))
+    labels = folder / CELL_FILES["labels"]
+    return load_checkpoint(checkpoint, preferences_path=labels, recover_from=labels)
 
 
 def _fork_from_snapshot(
