@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from stable_baselines3 import SAC
 
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
 from sb3_teampref.algorithms.checkpoint import TeamCheckpointCallback, load_checkpoint
@@ -277,6 +278,20 @@ CASES = [
         lambda tmp: load_checkpoint(tmp / "rl_model_0_steps.zip"),
         FileNotFoundError,
         r"replay buffer file .*rl_model_replay_buffer_0_steps\.pkl does not exist",
+    ),
+    (
+        "checkpoint of SAC with labels",
+        nothing,
+        lambda tmp: load_checkpoint(tmp / "model.zip", env=CHEETAH, preferences_path=tmp / "l.npz", learner=SAC),
+        ValueError,
+        r"\{'preferences_path': .*l\.npz'\)\}: a SAC checkpoint has no labels",
+    ),
+    (
+        "checkpoint of SAC without env",
+        nothing,
+        lambda tmp: load_checkpoint(tmp / "model.zip", learner=SAC),
+        ValueError,
+        "env=None: a SAC checkpoint resumes on an env given here",
     ),
     (
         "checkpoint every 0 steps",

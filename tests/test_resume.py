@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import TINY_GRID_PARAMS
-from stable_baselines3.common.save_util import load_from_zip_file
+from stable_baselines3.common.save_util import load_from_pkl, load_from_zip_file
 
 import sb3_teampref.experiments.cell as cell_module
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
@@ -244,6 +244,54 @@ def test_a_grid_cell_resumed_mid_episode_queries_no_segment_across_the_cut(tmp_p
         assert not np.any(offset < length - 1), f"a segment spans the cut at step {step} (buffer position {cut})"
 
 
+def test_a_reference_cell_resumes_through_load_checkpoint_and_its_updates_still_bootstrap(tmp_path, monkeypatch):
+    # SAC's cell dies after its checkpoint at step 100, inside MAHalfCheetah's first 1000-step
+    # episode; it resumes through load_checkpoint, whose cut ends that episode as a time-out.
+    spec_file = tmp_path / "reference.yml"
+    spec_file.write_text(
+        yaml.safe_dump(
+            dict(
+                envs=["MAHalfCheetah-v0"],
+                conditions=[],
+                methods=[],
+                seeds=[0],
+                n_timesteps=200,
+                eval_freq=100,
+                eval_episodes=1,
+                profile="cpu",
+                params=dict(policy_kwargs="dict(net_arch=[32, 32])", learning_starts=50, batch_size=32),
+                references=["sac"],
+            )
+        )
+    )
+    spec = load_spec(spec_file)
+    (cell,) = spec.cells()
+    out, save, load = tmp_path / "out", cell_module.save_checkpoint, cell_module._load_model
+    saved = {}
+
+    def save_then_die(model, folder, state):
+        save(model, folder, state)
+        saved["dones"] = model.replay_buffer.dones.copy()
+        raise RuntimeError("killed after a checkpoint")
+
+    monkeypatch.setattr(cell_module, "save_checkpoint", save_then_die)
+    assert run_cell(spec, cell, out) == "failed"
+    monkeypatch.setattr(cell_module, "save_checkpoint", save)
+    resumed = []
+    monkeypatch.setattr(cell_module, "_load_model", lambda *args: resumed.append(load(*args)) or resumed[-1])
+    assert run_cell(spec, cell, out) == "done"
+    (model,) = resumed
+    assert type(model).__name__ == "SAC" and model.num_timesteps == 200
+    cut = 98  # the checkpoint of step 100 comes before SB3 stores that step
+    assert not saved["dones"][cut].any() and not saved["dones"][cut + 1].any()  # mid-episode when it died
+    buffer = model.replay_buffer
+    assert buffer.dones[cut].all() and buffer.timeouts[cut].all()  # the cut: an episode end, a time-out
+    assert not buffer.timeouts[:cut].any() and not buffer.timeouts[cut + 1 : buffer.pos].any()
+    assert buffer._get_samples(np.array([cut])).dones.item() == 0.0  # SAC's target still bootstraps there
+    result = yaml.safe_load((out / cell.key / CELL_FILES["result"]).read_text())
+    assert result["timestep"] == 200 and result["final"]["timestep"] == 200
+
+
 # ---------------------------------------------------------------------- the zoo CLI
 def zoo_train(cwd: Path, *flags: str) -> subprocess.Popen:
     command = [CLI, "train", "--env", "MAHalfCheetah-v0", "-f", "logs", "--eval-freq", "-1", "--num-threads", "1", *flags]
@@ -297,6 +345,10 @@ def test_zoo_cli_same_seed_same_run_and_resume_with_i(tmp_path):
     assert "Resumed at step 300 of 900: 3 sessions, 12 labels, 12 left" in resumed_output
     run_2 = run_b.with_name("MAHalfCheetah-v0_2")
     assert (run_2 / "rl_model_300_steps.zip").exists() and (run_2 / "rl_model_900_steps.zip").exists()
+    # -i goes through load_checkpoint: the episode in progress at step 300 ends at the cut
+    before, after = (load_from_pkl(run / "rl_model_replay_buffer_300_steps.pkl") for run in (run_b, run_2))
+    assert before.pos == after.pos == 299 and not before.dones[298].any()  # inside a 1000-step episode
+    assert after.dones[298].all() and after.timeouts[298].all()
     resumed_labels = PreferenceDataset.load(run_2 / "preferences.npz")
     np.testing.assert_array_equal(resumed_labels.labels[:12], labels["b"].labels)
     np.testing.assert_array_equal(resumed_labels.observations[:12], labels["b"].observations)
