@@ -188,28 +188,28 @@ def test_a_checkpoint_holds_the_whole_run_and_resumes_the_schedule(tmp_path):
 
 
 # ---------------------------------------------------------------------- a grid cell
+def _one_cell_spec(tmp_path: Path, **fields):
+    """A spec of one cell (seed 0, one evaluation episode, the cpu profile) and that cell."""
+    spec_file = tmp_path / "spec.yml"
+    spec_file.write_text(yaml.safe_dump(dict(seeds=[0], eval_episodes=1, profile="cpu", **fields)))
+    spec = load_spec(spec_file)
+    (cell,) = spec.cells()
+    return spec, cell
+
+
 def test_a_grid_cell_resumed_mid_episode_queries_no_segment_across_the_cut(tmp_path, monkeypatch):
     # MAHopper's teams fall within tens of steps; the cell dies right after the checkpoint of its
     # first session that lies inside an episode, then resumes through load_checkpoint.
-    spec_file = tmp_path / "tiny.yml"
-    spec_file.write_text(
-        yaml.safe_dump(
-            dict(
-                envs=["MAHopper-v0"],
-                conditions=["specified"],
-                methods=["pebble"],
-                seeds=[0],
-                n_timesteps=500,
-                eval_freq=500,
-                eval_episodes=1,
-                profile="cpu",
-                params=TINY_GRID_PARAMS,
-                references=[],
-            )
-        )
+    spec, cell = _one_cell_spec(
+        tmp_path,
+        envs=["MAHopper-v0"],
+        conditions=["specified"],
+        methods=["pebble"],
+        n_timesteps=500,
+        eval_freq=500,
+        params=TINY_GRID_PARAMS,
+        references=[],
     )
-    spec = load_spec(spec_file)
-    (cell,) = spec.cells()
     out, save = tmp_path / "out", cell_module.save_checkpoint
     cuts = []
 
@@ -247,25 +247,16 @@ def test_a_grid_cell_resumed_mid_episode_queries_no_segment_across_the_cut(tmp_p
 def test_a_reference_cell_resumes_through_load_checkpoint_and_its_updates_still_bootstrap(tmp_path, monkeypatch):
     # SAC's cell dies after its checkpoint at step 100, inside MAHalfCheetah's first 1000-step
     # episode; it resumes through load_checkpoint, whose cut ends that episode as a time-out.
-    spec_file = tmp_path / "reference.yml"
-    spec_file.write_text(
-        yaml.safe_dump(
-            dict(
-                envs=["MAHalfCheetah-v0"],
-                conditions=[],
-                methods=[],
-                seeds=[0],
-                n_timesteps=200,
-                eval_freq=100,
-                eval_episodes=1,
-                profile="cpu",
-                params=dict(policy_kwargs="dict(net_arch=[32, 32])", learning_starts=50, batch_size=32),
-                references=["sac"],
-            )
-        )
+    spec, cell = _one_cell_spec(
+        tmp_path,
+        envs=["MAHalfCheetah-v0"],
+        conditions=[],
+        methods=[],
+        n_timesteps=200,
+        eval_freq=100,
+        params=dict(policy_kwargs="dict(net_arch=[32, 32])", learning_starts=50, batch_size=32),
+        references=["sac"],
     )
-    spec = load_spec(spec_file)
-    (cell,) = spec.cells()
     out, save, load = tmp_path / "out", cell_module.save_checkpoint, cell_module._load_model
     saved = {}
 
