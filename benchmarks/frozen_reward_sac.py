@@ -50,9 +50,10 @@ def train(args: argparse.Namespace, out: Path) -> dict[str, Any]:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    from sb3_teampref.algorithms.checkpoint import load_learned_reward
     from sb3_teampref.envs.registry import make_env
     from sb3_teampref.experiments.cell import EVAL_SEED_OFFSET
-    from sb3_teampref.rewards.learned_reward_env import LearnedRewardWrapper, load_learned_reward
+    from sb3_teampref.rewards.learned_reward_env import LearnedRewardWrapper
     from sb3_teampref.zoo.run_builder import evaluate_zoo_strings, make_model, run_hyperparams
 
     th.set_num_threads(1)

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from sb3_teampref import TeamPbrlSAC
+from sb3_teampref.algorithms.checkpoint import load_learned_reward
 from sb3_teampref.envs.registry import make_env
-from sb3_teampref.rewards.learned_reward_env import LearnedRewardWrapper, load_learned_reward
+from sb3_teampref.rewards.learned_reward_env import LearnedRewardWrapper
 
 
 def test_the_wrapper_pays_the_buffers_r_hat_plus_the_offset_and_keeps_the_true_reward(tiny_schedule, tmp_path):

@@ -49,8 +49,9 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 from sb3_teampref.data.atomic import atomic_save
+from sb3_teampref.rewards.reward_model import RewardEnsemble
 
-__all__ = ["TeamCheckpointCallback", "checkpoint_files", "latest_checkpoint", "load_checkpoint"]
+__all__ = ["TeamCheckpointCallback", "checkpoint_files", "latest_checkpoint", "load_checkpoint", "load_learned_reward"]
 
 #: The learner class :func:`load_checkpoint` loads: TeamPbrlSAC or a reference learner.
 _Learner = TypeVar("_Learner", bound=OffPolicyAlgorithm)
@@ -266,3 +267,23 @@ def _take_back_labels(model: TeamPbrlSAC, preferences_path: str | Path | None, r
         model.preferences_path = str(preferences_path)
     if model.preferences_path is not None and len(model.preferences):
         model.preferences.save(model.preferences_path)
+
+
+def load_learned_reward(path: str | Path, device: str = "cpu") -> tuple[RewardEnsemble, float]:
+    """The reward SAC saw at the end of a saved :class:`~sb3_teampref.TeamPbrlSAC` run
+    (``model.zip``): its reward ensemble and its resolved ``learned_reward_offset``.
+
+    :param path: the saved model (a grid cell's ``model.zip``; a ``policy.zip`` holds no reward
+        model and is refused).
+    :param device: where the ensemble runs.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no saved TeamPbrlSAC at {str(path)!r}")
+    try:
+        model = TeamPbrlSAC.load(path, device=device)
+    except Exception as error:  # a policy.zip or another learner's save
+        raise ValueError(f"{str(path)!r} is not a saved TeamPbrlSAC (a policy.zip holds no reward model): {error}") from error
+    if model.reward_model is None:
+        raise ValueError(f"{str(path)!r} has no reward model")
+    return model.reward_model, float(model.learned_reward_offset or 0.0)

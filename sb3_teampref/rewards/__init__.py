@@ -1,3 +1,4 @@
+from sb3_teampref.rewards.learned_reward_env import LearnedRewardWrapper
 from sb3_teampref.rewards.reward_model import EnsembleLinear, RewardEnsemble
 from sb3_teampref.rewards.reward_source import REWARD_PHASES, RewardSource
 from sb3_teampref.rewards.state_entropy import RunningMeanStd, StateEntropyReward, knn_state_entropy
@@ -7,6 +8,7 @@ from sb3_teampref.rewards.trainer import bradley_terry_loss, train_reward_model
 __all__ = [
     "REWARD_PHASES",
     "EnsembleLinear",
+    "LearnedRewardWrapper",
     "RewardEnsemble",
     "RewardSource",
     "RunningMeanStd",

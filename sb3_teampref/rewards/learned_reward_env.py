@@ -8,12 +8,12 @@ keeps the env's reward in ``info["true_reward"]``. It is imitation's ``RewardVec
 one env: the reward model is never refitted, so SAC sees a stationary reward. The use it was
 built for: telling a reward model's shape apart from PbRL's online loop (labels asked while the
 policy changes, 32 relabelings), by training SAC from scratch on a finished run's final reward
-model (``benchmarks/frozen_reward_sac.py``).
+model (``benchmarks/frozen_reward_sac.py``;
+:func:`~sb3_teampref.algorithms.checkpoint.load_learned_reward` reads it from a saved run).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -21,29 +21,7 @@ import numpy as np
 
 from sb3_teampref.rewards.reward_model import RewardEnsemble
 
-__all__ = ["LearnedRewardWrapper", "load_learned_reward"]
-
-
-def load_learned_reward(path: str | Path, device: str = "cpu") -> tuple[RewardEnsemble, float]:
-    """The reward SAC saw at the end of a saved :class:`~sb3_teampref.TeamPbrlSAC` run
-    (``model.zip``): its reward ensemble and its resolved ``learned_reward_offset``.
-
-    :param path: the saved model (a grid cell's ``model.zip``; a ``policy.zip`` holds no reward
-        model and is refused).
-    :param device: where the ensemble runs.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no saved TeamPbrlSAC at {str(path)!r}")
-    from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
-
-    try:
-        model = TeamPbrlSAC.load(path, device=device)
-    except Exception as error:  # a policy.zip or another learner's save
-        raise ValueError(f"{str(path)!r} is not a saved TeamPbrlSAC (a policy.zip holds no reward model): {error}") from error
-    if model.reward_model is None:
-        raise ValueError(f"{str(path)!r} has no reward model")
-    return model.reward_model, float(model.learned_reward_offset or 0.0)
+__all__ = ["LearnedRewardWrapper"]
 
 
 class LearnedRewardWrapper(gym.Wrapper):
