@@ -14,8 +14,9 @@ for a dry run (:mod:`~sb3_teampref.study.simulate`). The command line is
 A labelling study (``kind: labelling``) runs on the same core: its protocol
 (:mod:`~sb3_teampref.study.labelling_protocol`), its consent and instruction pages
 (:mod:`~sb3_teampref.study.labelling_session`), each participant's training run on their
-labels (:mod:`~sb3_teampref.study.labelling_run`), and the report of their labelling
-(:mod:`~sb3_teampref.study.labelling_metrics`, :mod:`~sb3_teampref.study.labelling_report`).
+labels (:mod:`~sb3_teampref.study.labelling_run`), the report of their labelling
+(:mod:`~sb3_teampref.study.labelling_metrics`, :mod:`~sb3_teampref.study.labelling_report`), and
+simulated participants who label in a browser (:mod:`~sb3_teampref.study.labelling_simulate`).
 """
 
 from sb3_teampref.study.labelling_metrics import LabellingMetrics, labelling_metrics
@@ -23,6 +24,7 @@ from sb3_teampref.study.labelling_protocol import LabellingProtocol
 from sb3_teampref.study.labelling_report import labelling_report
 from sb3_teampref.study.labelling_run import run_participant
 from sb3_teampref.study.labelling_session import LabellingSession
+from sb3_teampref.study.labelling_simulate import LabellingBrowser, free_port, shown_pair, simulate_labelling
 from sb3_teampref.study.metrics import TIME_METRICS, GameMetrics, participant_metrics, questionnaire_answers
 from sb3_teampref.study.participants import Participant, ParticipantError, enroll, enrolled
 from sb3_teampref.study.protocol import ProtocolError, StudyProtocol, load_protocol, shipped_protocols
@@ -36,6 +38,7 @@ __all__ = [
     "PAGES",
     "TIME_METRICS",
     "GameMetrics",
+    "LabellingBrowser",
     "LabellingMetrics",
     "LabellingProtocol",
     "LabellingSession",
@@ -49,6 +52,7 @@ __all__ = [
     "StudySession",
     "enroll",
     "enrolled",
+    "free_port",
     "labelling_metrics",
     "labelling_report",
     "load_protocol",
@@ -58,6 +62,8 @@ __all__ = [
     "questionnaire_answers",
     "run_participant",
     "shipped_protocols",
+    "shown_pair",
+    "simulate_labelling",
     "simulate_study",
     "study_report",
 ]
