@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import socket
-import threading
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -17,10 +15,10 @@ import yaml
 from test_web_teacher import _chromium
 
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
-from sb3_teampref.data.preferences import SegmentPairs
 from sb3_teampref.feedback import OracleTeacher, read_journal
 from sb3_teampref.study import ParticipantError, enroll, load_protocol
 from sb3_teampref.study.labelling_session import LabellingSession
+from sb3_teampref.study.labelling_simulate import free_port, simulate_labelling
 from sb3_teampref.study.protocol import protocol_path
 from sb3_teampref.study.session import SessionError
 from sb3_teampref.zoo.cli import main as cli_main
@@ -126,103 +124,16 @@ def test_the_labelling_link_comes_only_after_consent_and_the_instructions(tmp_pa
 
 
 # ---------------------------------------------------------------------- a participant in Chromium
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
-def _listening(port: int) -> bool:
-    try:
-        with socket.create_connection(("127.0.0.1", port), timeout=0.5):
-            return True
-    except OSError:
-        return False
-
-
-def _session_records(labels_dir: Path) -> dict[int, dict]:
-    return {r["session"]: r for r in read_journal(labels_dir) if r["event"] == "session"}
-
-
-def _pair(labels_dir: Path, session: int, query: int) -> SegmentPairs:
-    """Query ``query`` of ``session`` as shown on the page: its own, or the earlier pair a repeat asks again."""
-    record = _session_records(labels_dir)[session]
-    if query >= record["queries"]:
-        repeat = record["repeats"][query - record["queries"]]
-        return _pair(labels_dir, repeat["session"], repeat["of_query"])
-    with np.load(labels_dir / record["segments"]) as data:
-        keys = ("observations", "joint_actions", "true_rewards", "buffer_indices")
-        return SegmentPairs(*(data[k][[query]] for k in keys))
-
-
-_BUTTONS = {0.0: "btn-left", 1.0: "btn-right", 0.5: "btn-equal"}
-
-
-def _take_part(browser, argv: list[str], folder: Path, port: int, answer) -> dict[tuple[int, int], float]:
-    """One participant's ``study run`` (``argv``) in a thread, driven in ``browser`` through the
-    consent, the instructions and every query, each answered ``answer(pair)`` (0, 1 or 0.5);
-    returns when the run is over: the labels clicked by (session, query)."""
-    errors: list[BaseException] = []
-
-    def run() -> None:
-        try:
-            cli_main(argv)
-        except BaseException as error:  # re-raised in the test's thread
-            errors.append(error)
-
-    server = threading.Thread(target=run, daemon=True)
-    server.start()
-    clicked: dict[tuple[int, int], float] = {}
-    deadline = time.monotonic() + 120
-    while not _listening(port):
-        assert server.is_alive() and time.monotonic() < deadline, errors
-        time.sleep(0.05)
-    token = json.loads((folder / "participant.json").read_text())["token"]
-    browser.open(f"http://127.0.0.1:{port}/?token={token}")
-    page = lambda: browser.body().get_attribute("data-page")  # noqa: E731
-    browser.until(lambda: page() == "welcome" and "robot" in browser.text("welcome-text"), "the welcome page")
-    assert not browser.element("btn-welcome").is_enabled()  # no consent, no study
-    browser.element("consent").click()
-    browser.element("btn-welcome").click()
-    browser.until(lambda: page() == "instructions", "the instructions")
-    assert "Left or Right" in browser.text("instructions-text")
-    browser.element("btn-instructions").click()
-    browser.until(lambda: page() == "labelling" and "token=" in browser.element("label-link").get_attribute("href"), "link")
-    browser.open(browser.element("label-link").get_attribute("href"))
-    labels_dir = folder / "labels"
-
-    def shown():
-        query = browser.body().get_attribute("data-query")
-        if query is None or not browser.element("btn-left").is_enabled():
-            return None
-        shown_at = (int(browser.text("session").strip("()").split()[1]), int(query))
-        return shown_at if shown_at not in clicked else None
-
-    while server.is_alive():
-        try:
-            at = shown()
-        except browser.errors:  # the page between two loads, or its server gone at the end
-            at = None
-        if at is None:
-            time.sleep(0.05)
-            continue
-        label = float(answer(_pair(labels_dir, *at)))
-        browser.element(_BUTTONS[label]).click()
-        clicked[at] = label
-    server.join(120)
-    assert not errors and not server.is_alive(), errors
-    return clicked
-
-
 def test_a_participant_labels_by_the_true_reward_in_chromium_and_cannot_run_twice(tmp_path, capsys):
     protocol = load_protocol("labelling_example")
-    root, port = tmp_path / "studies", _free_port()
+    root, port = tmp_path / "studies", free_port()
     folder = root / protocol.name / "P01"
     argv = ["study", "run", "labelling_example", "--participant", "P01", "--root", str(root), "--port", str(port)]
     oracle = OracleTeacher()
     browsers = _chromium()
     try:
-        clicked = _take_part(next(browsers), argv, folder, port, lambda pair: oracle.label(pair)[0])  # by the true reward
+        by_the_true_reward = lambda pair: oracle.label(pair)[0]  # noqa: E731
+        clicked = simulate_labelling(next(browsers), "labelling_example", "P01", root, by_the_true_reward, port=port)
     finally:
         browsers.close()
     labels_dir = folder / "labels"
@@ -230,7 +141,7 @@ def test_a_participant_labels_by_the_true_reward_in_chromium_and_cannot_run_twic
     assert "Participant P01 (specified): open http://127.0.0.1:" in out and "Participant P01 finished: team return" in out
 
     # the WebTeacher's journal: two sessions of 3, the second with one pair of the first again
-    sessions = _session_records(labels_dir)
+    sessions = {r["session"]: r for r in read_journal(labels_dir) if r["event"] == "session"}
     assert sorted(sessions) == [0, 1] and [sessions[s]["queries"] for s in (0, 1)] == [3, 3]
     assert "repeats" not in sessions[0] and len(sessions[1]["repeats"]) == 1
     repeat = sessions[1]["repeats"][0]
@@ -350,9 +261,7 @@ def test_the_report_tells_a_truthful_participant_from_a_random_one_labelling_in_
     try:
         browser = next(browsers)
         for pid, answer in answers.items():
-            port = _free_port()
-            argv = ["study", "run", str(path), "--participant", pid, "--root", str(root), "--port", str(port)]
-            clicked[pid] = _take_part(browser, argv, root / "labelling_ci" / pid, port, answer)
+            clicked[pid] = simulate_labelling(browser, path, pid, root, answer)
     finally:
         browsers.close()
     labelling_seconds = time.monotonic() - started

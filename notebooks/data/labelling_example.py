@@ -5,9 +5,10 @@
 The shipped protocol ``labelling_example`` with 20 labels a participant (two sessions of 10, one
 pair of the first asked again in the second) is run with ``sb3-teampref study run`` for P01
 (specified) and P02 (flexible), one after the other. Each is driven through the consent, the
-instructions and every query in headless Chromium by the test suite's participant
-(``_take_part`` of ``tests/test_labelling_study.py``): P01 answers by the true reward (the
-oracle teacher's label), P02 Left or Right at random (seeded). The folder keeps what
+instructions and every query in headless Chromium by
+:func:`sb3_teampref.study.labelling_simulate.simulate_labelling`, as in
+``tests/test_labelling_study.py``: P01 answers by the true reward (the oracle teacher's label),
+P02 Left or Right at random (seeded). The folder keeps what
 ``sb3-teampref study report`` reads (each participant's ``participant.json``, ``protocol.yml``,
 ``journal.jsonl``, ``evaluation.json`` and ``labels/``) and leaves out the models, checkpoints
 and replay buffers. It is an example of what ``study run`` writes, not data about people.
@@ -31,10 +32,11 @@ KEPT = ("participant.json", "protocol.yml", "journal.jsonl", "evaluation.json", 
 
 def main() -> None:
     sys.path.insert(0, str(TESTS))
-    from test_labelling_study import _free_port, _take_part, write_protocol
+    from test_labelling_study import write_protocol
     from test_web_teacher import _chromium
 
     from sb3_teampref.feedback import OracleTeacher
+    from sb3_teampref.study import simulate_labelling
 
     if OUT.exists():
         shutil.rmtree(OUT)
@@ -49,9 +51,7 @@ def main() -> None:
     try:
         browser = next(browsers)
         for pid, answer in answers.items():
-            port = _free_port()
-            argv = ["study", "run", str(path), "--participant", pid, "--root", str(runs), "--port", str(port)]
-            _take_part(browser, argv, runs / "labelling_example" / pid, port, answer)
+            simulate_labelling(browser, path, pid, runs, answer)
     finally:
         browsers.close()
     study = OUT / "labelling_example"
