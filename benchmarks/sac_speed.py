@@ -7,7 +7,10 @@ FastSAC; MAHalfCheetah-v0: SB3 SAC and FastSAC on the true team reward, and Team
 labels, 5 000 pre-training steps after 1 000 seed steps). Steps per second are reported over the
 whole run and over the training phase (after the 1 000 random seed steps). With the default
 2 000 steps TeamPbrlSAC is in PEBBLE's state-entropy pre-training throughout; ``--steps 8000``
-reaches its first feedback session.
+reaches its first feedback session. Every model, here and in part 2, comes from the run builder
+that grid cells, ``sb3-teampref train`` and the quickstart use (:func:`contender_model`), so a
+contender is what a user's run of it is: SB3 SAC and FastSAC are the reference methods ``sac``
+and ``fastsac``, on HalfCheetah-v5 the single-agent team (no human; the base env's steps).
 
 Part 2, the update alone (in this process): SB3's ``SAC.train(1)`` and ``FastSAC.train(1)``
 interleaved in rounds on the same replay data, at HalfCheetah's sizes (2 x 256 networks, batch
@@ -114,17 +117,40 @@ def time_parts() -> dict[str, float]:
     return seconds
 
 
+def contender_model(env_id: str, algo: str, overrides: dict | None = None):
+    """A contender's model, built as a user's run is: by the run builder
+    (:func:`~sb3_teampref.zoo.run_builder.build_run`), with no profile (the learner's own defaults:
+    SB3 SAC's 2 x 256 networks and batch 256) and seed 0. SB3 SAC and FastSAC are the reference
+    methods ``sac`` and ``fastsac`` on the true team reward: on ``HalfCheetah-v5`` the
+    single-agent team (``TeamEnv`` with no human, the base env's steps unchanged), as a grid's
+    reference cell or ``sb3-teampref train`` gets it. ``manual`` and ``compiled`` are FastSAC with
+    :attr:`~sb3_teampref.algorithms.fast_sac.FastSAC.manual_backward` set on the model, as its docs
+    say; ``pbrl`` is TeamPbrlSAC (PEBBLE) with :data:`PBRL_SCHEDULES`' schedule for the env.
+
+    :param env_id: the env's id (a key of :data:`RUNS`).
+    :param algo: the contender (a key of :data:`LABELS`).
+    :param overrides: hyperparameters over ``learning_starts`` (and the PEBBLE schedule).
+    """
+    from sb3_teampref.zoo.run_builder import build_run
+
+    if algo not in LABELS:
+        raise ValueError(f"contender {algo!r} is none of {list(LABELS)}")
+    if algo == "pbrl":
+        schedule = {"learning_starts": LEARNING_STARTS, **PBRL_SCHEDULES.get(env_id, PBRL_KWARGS), **(overrides or {})}
+        return build_run(env_id, None, "pebble", 0, profile=None, overrides=schedule)
+    method = "sac" if algo == "sac" else "fastsac"
+    model = build_run(env_id, None, method, 0, profile=None, overrides={"learning_starts": LEARNING_STARTS, **(overrides or {})})
+    if method == "fastsac":
+        model.manual_backward = MANUAL[algo]
+    return model
+
+
 def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
     """Train one contender for ``steps`` env steps; return its timing (and, with ``profile``,
     where the time went)."""
 
-    import gymnasium as gym
     import torch as th
-    from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
-
-    from sb3_teampref import FastSAC
-    from sb3_teampref.zoo.run_builder import build_run
 
     th.set_num_threads(1)
     parts = time_parts() if profile else None
@@ -140,14 +166,7 @@ def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
                 self.train_start, self.train_cpu_start = time.perf_counter(), time.process_time()
             return True
 
-    if algo == "pbrl":
-        schedule = {"learning_starts": LEARNING_STARTS, **PBRL_SCHEDULES.get(env_id, PBRL_KWARGS)}
-        model = build_run(env_id, None, "pebble", 0, profile=None, overrides=schedule)  # TeamPbrlSAC, its defaults
-    else:  # SB3 SAC and FastSAC on the plain Gymnasium env (no TeamEnv around HalfCheetah-v5)
-        cls = SAC if algo == "sac" else FastSAC
-        model = cls("MlpPolicy", gym.make(env_id), seed=0, learning_starts=LEARNING_STARTS)
-        if algo != "sac":
-            model.manual_backward = MANUAL[algo]
+    model = contender_model(env_id, algo)
     compile_seconds = _time_first_update(model) if algo == "compiled" else None
     clock = Clock()
     with warnings.catch_warnings():
@@ -279,16 +298,11 @@ def update_alone(
 ) -> dict:
     """SB3 SAC vs FastSAC (and ``extras``: ``manual``, ``compiled``), one gradient step,
     interleaved in rounds; wall and CPU milliseconds, FLOPs and matmul bound."""
-    import gymnasium as gym
     import torch as th
-    from stable_baselines3 import SAC
     from stable_baselines3.common.logger import configure
 
-    from sb3_teampref import FastSAC
-
     th.set_num_threads(1)
-    env = gym.make("HalfCheetah-v5")
-    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    obs_dim = act_dim = 0
     table = {}
     contenders = ["sac", "fastsac", *(extras or [])]
     for name, (width, depth, batch) in PROFILES.items():
@@ -297,10 +311,9 @@ def update_alone(
         models = {}
         compile_seconds = {}
         for algo in contenders:
-            cls = SAC if algo == "sac" else FastSAC
-            model = cls("MlpPolicy", env, seed=0, buffer_size=5000, policy_kwargs=dict(net_arch=[width] * depth))
-            if algo != "sac":
-                model.manual_backward = MANUAL[algo]
+            net = {"buffer_size": 5000, "policy_kwargs": {"net_arch": [width] * depth}}
+            model = contender_model("HalfCheetah-v5", algo, net)
+            obs_dim, act_dim = model.observation_space.shape[0], model.action_space.shape[0]
             model.set_logger(configure(None, []))
             rng, buf, n = np.random.default_rng(0), model.replay_buffer, 4000
             buf.observations[:n] = rng.normal(size=(n, 1, obs_dim))
