@@ -168,7 +168,7 @@ def claims_markdown(
     :param spec: the grid.
     :param df: its results table (:func:`~sb3_teampref.experiments.results.collect_results`).
     :param bands: the team sanity band per env (:func:`~sb3_teampref.experiments.results.sanity_bands`).
-    :param claims: the claims (:func:`~sb3_teampref.experiments.claims.load_claims`'s, or a claims
+    :param claims: the claims (:func:`~sb3_teampref.experiments.claim_set.load_claims`'s, or a claims
         file); default the paper's.
     """
     measured = evaluate_claims(spec, df, bands, claims)
