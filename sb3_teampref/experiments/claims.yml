@@ -1,10 +1,11 @@
 # The paper's claims (sections 6.3 and 6.4), as data: what each says and what it compares.
 #
-# sb3_teampref.experiments.claims reads this file (load_claims) and measures every claim on a
-# grid's finished cells (evaluate_claims); claims.md lists them in this order. How a comparison
+# sb3_teampref.experiments.claim_set reads this file (load_claims); sb3_teampref.experiments.claims
+# measures every claim on a grid's finished cells (evaluate_claims); claims.md lists them in this order. How a comparison
 # is measured and decided (the normalised score, the readings, the two protocols, the t-intervals
 # and exact permutation p, the verdict rule, the combination over comparisons) is the code's; the
 # file says only which groups a claim compares, on which envs, against which threshold.
+# A grid spec's `claims:` key names another file of this layout, whose claims its report measures.
 #
 # Top-level keys:
 #   paper_methods: the paper's methods. A claim with `scoped: true` is about all of them: where a

@@ -7,7 +7,7 @@
 * ``figure4.png/.pdf``, ``figure5.png/.pdf``, ``references.png/.pdf`` and ``aggregate.png/.pdf``:
   the paper's figures, the reference learners and the normalised score of each method and
   condition (:mod:`~sb3_teampref.experiments.figures`);
-* ``claims.md``: per claim of the paper, its rule, two verdicts (with the real human, the
+* ``claims.md``: per claim of the paper (or of the spec's ``claims`` file), its rule, two verdicts (with the real human, the
   evaluation; as the team trained, the paper's curves), each on one pre-registered reading (each
   cell's mean over its last :data:`LATE_EVALUATIONS` evaluations) with the final evaluation and
   the area under the curve beside it (:mod:`~sb3_teampref.experiments.markdown`); and the
@@ -26,7 +26,7 @@ The report's parts are one module each:
 * :mod:`~sb3_teampref.experiments.statistics`: the effects over seeds (:func:`compare_runs`),
   their t-intervals and exact permutation p-values, and the verdict rule (:func:`decide`);
 * :mod:`~sb3_teampref.experiments.claims`: the paper's claims, read from data
-  (``claims.yml``, :func:`~sb3_teampref.experiments.claims.load_claims`), and measured
+  (``claims.yml``, :func:`~sb3_teampref.experiments.claim_set.load_claims`), and measured
   (:func:`evaluate_claims`);
 * :mod:`~sb3_teampref.experiments.comparisons`, :mod:`~sb3_teampref.experiments.markdown` and
   :mod:`~sb3_teampref.experiments.figures`: the comparisons beyond the paper, ``claims.md`` and
@@ -149,6 +149,8 @@ def _strict_json(obj: Any) -> str:
 def render_report(spec: ExperimentSpec, df: pd.DataFrame, bands: dict[str, dict[str, Any]], report_dir: str | Path) -> list[Path]:
     """Write ``results.csv``, the figures and ``claims.md`` from a results table; return the paths.
 
+    ``claims.md`` measures the spec's claims: its ``claims`` file, or the paper's where it names none.
+
     :param spec: the grid.
     :param df: its results (:func:`collect_results`, or :func:`load_results` of a shipped table).
     :param bands: the team sanity band per env (:func:`sanity_bands`).
@@ -164,7 +166,7 @@ def render_report(spec: ExperimentSpec, df: pd.DataFrame, bands: dict[str, dict[
     written += plot_aggregate(spec, df, bands, report_dir / "aggregate")
     written += plot_references(spec, df, bands, report_dir / "references")
     claims = report_dir / "claims.md"
-    claims.write_text(claims_markdown(spec, df, bands))
+    claims.write_text(claims_markdown(spec, df, bands, spec.claims))
     written.append(claims)
     methods = method_comparison(spec, df)
     if methods:

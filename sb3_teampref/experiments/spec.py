@@ -15,6 +15,8 @@ A spec (``zoo_configs/experiments/*.yml``) names the grid's axes and its scale::
                              # (fastsac: the package's FastSAC, the same way)
     fork: true               # partial-access cells fork from `specified` at the budget step
                              # (the default; :mod:`sb3_teampref.experiments.fork`)
+    claims: my_claims.yml    # the claims the report measures (a file beside the spec);
+                             # default the paper's (claims.yml, package data)
 
 A *cell* is one training: one env x condition x method x seed (:class:`Cell`). The paper's
 experimental conditions have names (:data:`CONDITIONS`); a condition may also be a mapping of
@@ -24,7 +26,8 @@ and the closest valid one. The rules are their owners': a method is checked by
 :func:`~sb3_teampref.algorithms.pbrl_config.check_method`, a condition's env kwargs by
 :func:`~sb3_teampref.envs.conditions.check_condition_kwargs` (TeamEnv's checks), the
 hyperparameters (the profile's entry with ``params`` on top) by the zoo's
-:func:`~sb3_teampref.zoo.config.check_entry`, which reads PbrlConfig's.
+:func:`~sb3_teampref.zoo.config.check_entry`, which reads PbrlConfig's, and a ``claims`` file by
+:func:`~sb3_teampref.experiments.claim_set.load_claims`.
 
 An env may also be any other Gymnasium id with a ``Box`` action space (``HalfCheetah-v5``): a
 single-agent team, with no human (:func:`~sb3_teampref.envs.registry.make_env`). Its only
@@ -42,10 +45,11 @@ from typing import Any
 import yaml
 
 from sb3_teampref.algorithms.pbrl_config import check_method
-from sb3_teampref.common.validation import choices_hint, shipped_names, shipped_yaml
+from sb3_teampref.common.validation import choices_hint, did_you_mean, shipped_names, shipped_yaml
 from sb3_teampref.envs.conditions import CONDITION_KWARGS, CONDITIONS, check_condition_kwargs
 from sb3_teampref.envs.registry import DOMAINS, domain_human_policies, env_family, is_single_agent_id
 from sb3_teampref.envs.team_env import check_no_human_settings
+from sb3_teampref.experiments.claim_set import ClaimsFileError, load_claims
 from sb3_teampref.zoo.config import PROFILES, ZooConfigError, check_entry, validate_zoo_config, zoo_config_path
 
 __all__ = [
@@ -80,6 +84,7 @@ _SPEC_KEYS = {
     "params": dict,
     "references": list,
     "fork": bool,
+    "claims": str,
 }
 _REQUIRED = ("envs", "conditions", "methods", "seeds", "n_timesteps")
 
@@ -154,6 +159,9 @@ class ExperimentSpec:
     :param fork: partial-access cells start from the ``specified`` cell's exact state at their
         budget step instead of training the shared prefix again
         (:mod:`sb3_teampref.experiments.fork`); ``False``: every cell trains from step 0.
+    :param claims: the claims file the report measures (an absolute path, checked by
+        :func:`~sb3_teampref.experiments.claim_set.load_claims`); ``None``: the paper's
+        (:data:`~sb3_teampref.experiments.claim_set.CLAIMS_FILE`).
     """
 
     name: str
@@ -169,6 +177,7 @@ class ExperimentSpec:
     references: list[str] = field(default_factory=list)
     description: str = ""
     fork: bool = True
+    claims: str | None = None
 
     def cells(self) -> list[Cell]:
         """Every cell, in the order they start: per env and seed, the methods then the references."""
@@ -191,7 +200,9 @@ class ExperimentSpec:
         return validate_zoo_config(self.profile if self.profile in PROFILES else Path(self.profile))
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        """The spec as the runner records it (``spec.json``); ``claims`` only where the spec names a
+        file, so the record of a spec without one stays as it was."""
+        recorded = {
             "name": self.name,
             "envs": self.envs,
             "conditions": self.conditions,
@@ -205,6 +216,9 @@ class ExperimentSpec:
             "references": self.references,
             "fork": self.fork,
         }
+        if self.claims is not None:
+            recorded["claims"] = self.claims
+        return recorded
 
 
 def _check_type(key: str, value: Any, where: str) -> None:
@@ -247,6 +261,31 @@ def _check_condition(condition: Any, env_ids: Sequence[str], where: str) -> None
             domain_human_policies(env_id, kwargs.get("human_policies"))
         except ValueError as error:
             raise ExperimentSpecError(f"{where}: condition {_condition_name(condition)!r}: {error}") from None
+
+
+def _claims_file(claims: str, spec: str | Path | Mapping[str, Any], where: str) -> str:
+    """The absolute path of a spec's ``claims`` file, read and checked whole
+    (:func:`~sb3_teampref.experiments.claim_set.load_claims`).
+
+    :param claims: the spec's value: a path, relative to the spec's folder (to the working
+        directory for a loaded mapping).
+    :param spec: what :func:`load_spec` was given.
+    :param where: what the error messages name (the spec).
+    :raises ExperimentSpecError: naming ``claims`` when no file is there (with the closest YAML
+        file in that folder) or when the file is no claims file.
+    """
+    path = Path(claims)
+    if not path.is_absolute() and not isinstance(spec, Mapping):
+        path = Path(where).parent / path
+    if not path.is_file():
+        folder = path.parent
+        near = [p.name for p in folder.iterdir() if p.suffix in (".yml", ".yaml")] if folder.is_dir() else []
+        raise ExperimentSpecError(f"{where}: claims {claims!r}: no claims file at {str(path)!r}{did_you_mean(path.name, near)}")
+    try:
+        load_claims(path)
+    except ClaimsFileError as error:
+        raise ExperimentSpecError(f"{where}: claims {claims!r}: {error}") from None
+    return str(path.resolve())
 
 
 def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> ExperimentSpec:
@@ -320,6 +359,7 @@ def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> 
         if not candidate.is_file():
             raise ExperimentSpecError(f"{where}: profile {profile!r} is neither {sorted(PROFILES)} nor a file")
         profile = str(candidate.resolve())
+    claims = _claims_file(data["claims"], spec, where) if "claims" in data else None
     result = ExperimentSpec(
         name=name or "experiment",
         envs=envs,
@@ -334,6 +374,7 @@ def load_spec(spec: str | Path | Mapping[str, Any], name: str | None = None) -> 
         references=list(data.get("references", [])),
         description=str(data.get("description", "")),
         fork=bool(data.get("fork", True)),
+        claims=claims,
     )
     try:
         entries = result.profile_entries()
