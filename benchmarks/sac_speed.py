@@ -123,7 +123,7 @@ def contender_model(env_id: str, algo: str, overrides: dict | None = None):
     SB3 SAC's 2 x 256 networks and batch 256) and seed 0. SB3 SAC and FastSAC are the reference
     methods ``sac`` and ``fastsac`` on the true team reward: on ``HalfCheetah-v5`` the
     single-agent team (``TeamEnv`` with no human, the base env's steps unchanged), as a grid's
-    reference cell or ``sb3-teampref train`` gets it. ``manual`` and ``compiled`` are FastSAC with
+    reference cell gets it. ``manual`` and ``compiled`` are FastSAC with
     :attr:`~sb3_teampref.algorithms.fast_sac.FastSAC.manual_backward` set on the model, as its docs
     say; ``pbrl`` is TeamPbrlSAC (PEBBLE) with :data:`PBRL_SCHEDULES`' schedule for the env.
 
