@@ -25,14 +25,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sb3_teampref.experiments.claim_set import (
-    CLAIMS_FILE,
-    ClaimDefinition,
-    ClaimSet,
-    ClaimsFileError,
-    Comparison,
-    load_claims,
-)
+# The claims file's names are also read from here (the redundant aliases re-export them); the API
+# reference documents them once, in claim_set, so they stay out of __all__.
+from sb3_teampref.experiments.claim_set import CLAIMS_FILE as CLAIMS_FILE
+from sb3_teampref.experiments.claim_set import ClaimDefinition as ClaimDefinition
+from sb3_teampref.experiments.claim_set import ClaimSet as ClaimSet
+from sb3_teampref.experiments.claim_set import ClaimsFileError as ClaimsFileError
+from sb3_teampref.experiments.claim_set import Comparison as Comparison
+from sb3_teampref.experiments.claim_set import load_claims as load_claims
 from sb3_teampref.experiments.results import (
     PROTOCOLS,
     READINGS,
@@ -55,18 +55,7 @@ from sb3_teampref.experiments.statistics import (
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = [
-    "CLAIMS_FILE",
-    "NEAR_OPTIMAL",
-    "Claim",
-    "ClaimDefinition",
-    "ClaimRow",
-    "ClaimSet",
-    "ClaimsFileError",
-    "Comparison",
-    "evaluate_claims",
-    "load_claims",
-]
+__all__ = ["NEAR_OPTIMAL", "Claim", "ClaimRow", "evaluate_claims"]
 
 #: The readings that decide a claim's verdict: the late reading, and a drop at the budget step.
 _VERDICT_READINGS = ("late", "drop")
