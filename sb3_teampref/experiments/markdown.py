@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sb3_teampref.experiments.claims import ClaimRow, ClaimSet, evaluate_claims
+from sb3_teampref.experiments.claim_set import ClaimSet
+from sb3_teampref.experiments.claims import ClaimRow, evaluate_claims
 from sb3_teampref.experiments.comparisons import BC_GAP_TARGET, bc_gap_closed, method_comparison, reference_agreement
 from sb3_teampref.experiments.results import LATE_EVALUATIONS, PROTOCOLS, SANITY_BANDS, _final, _group, cell_readings
 from sb3_teampref.experiments.spec import ExperimentSpec
