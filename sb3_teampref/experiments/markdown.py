@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sb3_teampref.experiments.claims import ClaimRow, ClaimSet, evaluate_claims
+from sb3_teampref.experiments.claim_set import ClaimSet
+from sb3_teampref.experiments.claims import ClaimRow, evaluate_claims
 from sb3_teampref.experiments.comparisons import BC_GAP_TARGET, bc_gap_closed, method_comparison, reference_agreement
 from sb3_teampref.experiments.results import LATE_EVALUATIONS, PROTOCOLS, SANITY_BANDS, _final, _group, cell_readings
 from sb3_teampref.experiments.spec import ExperimentSpec
@@ -168,7 +169,7 @@ def claims_markdown(
     :param spec: the grid.
     :param df: its results table (:func:`~sb3_teampref.experiments.results.collect_results`).
     :param bands: the team sanity band per env (:func:`~sb3_teampref.experiments.results.sanity_bands`).
-    :param claims: the claims (:func:`~sb3_teampref.experiments.claims.load_claims`'s, or a claims
+    :param claims: the claims (:func:`~sb3_teampref.experiments.claim_set.load_claims`'s, or a claims
         file); default the paper's.
     """
     measured = evaluate_claims(spec, df, bands, claims)
