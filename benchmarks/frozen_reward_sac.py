@@ -12,13 +12,22 @@ team reward exactly as a grid cell does (``evaluate_policy``, deterministic, res
 the same seed. If SAC on a reward model that ranks the classes right reaches the SAC
 reference's success, the shape suffices and the gap is the online loop's; if not, the shape.
 
+``--class-means PROBE_JSON`` takes the learned reward's error within each of Table 5's reward
+classes away as well: SAC is paid, for each step, the run's learned-reward mean over the probe's
+held-out steps of that step's true reward class (``class_means`` of
+``benchmarks/highway_reward_probe.py --models``' JSON), i.e. the true reward passed through
+``r_hat``'s class means. If SAC learns on that and not on ``r_hat`` itself, the error within a
+class (``r_hat``'s spread over states of one class, which a policy can seek out) is what stops it.
+
 Usage::
 
     python benchmarks/frozen_reward_sac.py \
         --model runs/highway_rune_cpu/MAHighwayRight-v0/specified/rune/seed_0/model.zip --seed 0
+    python benchmarks/frozen_reward_sac.py --model ... --class-means benchmarks/results/highway_reward_probe_rl_rune_seed0.json
 
 Writes ``benchmarks/results/frozen_reward_sac_<name>.json`` and ``.png`` (``--name``; default
-the run's spec and seed), the JSON after every evaluation, so a killed run keeps its curve.
+the run's spec and seed), the JSON after every evaluation, so a killed run keeps its curve, and
+the final SAC policy as ``runs/frozen_reward_sac_<name>_policy.zip`` (``SACPolicy.load``).
 """
 
 from __future__ import annotations
@@ -32,6 +41,32 @@ from typing import Any
 import numpy as np
 
 RESULTS = Path(__file__).parent / "results"
+
+
+def class_means_of(probe_json: Path, model_path: Path) -> dict[float, float]:
+    """The learned reward's mean per true reward class for the run of ``model_path``, from the
+    probe's ``--models`` JSON (its candidate whose ``model`` is that run)."""
+    candidates = json.loads(probe_json.read_text())["candidates"]
+    for scored in candidates.values():
+        if Path(scored.get("model", "")).resolve() == model_path.resolve():
+            return {float(k): float(v) for k, v in scored["class_means"].items()}
+    raise ValueError(f"{str(probe_json)!r} scores no run at {str(model_path)!r}; it scores {sorted(candidates)}")
+
+
+def class_mean_reward(env: Any, means: dict[float, float]) -> Any:
+    """``env`` paid ``means[r]`` for a step whose true reward is ``r`` (an error for a reward
+    outside the classes)."""
+    import gymnasium as gym
+
+    classes = np.array(sorted(means))
+
+    def to_class_mean(reward: float) -> float:
+        nearest = classes[np.argmin(np.abs(classes - reward))]
+        if abs(nearest - reward) > 1e-6:
+            raise ValueError(f"true reward {reward} is in no class of {classes.tolist()}")
+        return means[float(nearest)]
+
+    return gym.wrappers.TransformReward(env, to_class_mean)
 
 
 def cell_of(model_path: Path) -> dict[str, Any]:
@@ -60,13 +95,19 @@ def train(args: argparse.Namespace, out: Path) -> dict[str, Any]:
     cell = cell_of(args.model)
     env_id = cell["env_id"]
     reward_model, offset = load_learned_reward(args.model)
-    env = Monitor(LearnedRewardWrapper(make_env(env_id, **cell["env_kwargs"]), reward_model, offset=offset))
+    if args.class_means is not None:
+        means = class_means_of(args.class_means, args.model)
+        env = Monitor(class_mean_reward(make_env(env_id, **cell["env_kwargs"]), means))
+    else:
+        env = Monitor(LearnedRewardWrapper(make_env(env_id, **cell["env_kwargs"]), reward_model, offset=offset))
     hyperparams = evaluate_zoo_strings(run_hyperparams(env_id, "sac", "cpu", n_timesteps=args.steps))
     model = make_model("sac", env, "MlpPolicy", args.seed, **hyperparams)
     eval_env = DummyVecEnv([lambda: make_env(env_id)])
     result: dict[str, Any] = {
         "reward_model_of": {**cell, "model": str(args.model), "learned_reward_offset": offset},
         "learner": "sac (the grid's reference learner and profile), on the frozen learned reward",
+        "reward": "class means of r_hat" if args.class_means is not None else "r_hat + offset",
+        "class_means": None if args.class_means is None else {str(k): v for k, v in means.items()},
         "seed": args.seed,
         "steps": args.steps,
         "eval_freq": args.eval_freq,
@@ -105,6 +146,10 @@ def train(args: argparse.Namespace, out: Path) -> dict[str, Any]:
 
     model.learn(args.steps, callback=Evaluate(), progress_bar=False)
     result["wall_seconds"] = time.perf_counter() - started
+    policy_path = Path("runs") / f"{out.name}_policy.zip"
+    policy_path.parent.mkdir(parents=True, exist_ok=True)
+    model.policy.save(policy_path)
+    result["policy"] = str(policy_path)
     out.with_suffix(".json").write_text(json.dumps(result, indent=1))
     return result
 
@@ -116,7 +161,8 @@ def plot(result: dict[str, Any], out: Path, compare: list[Path]) -> None:
     import matplotlib.pyplot as plt
 
     fig, (ax_return, ax_success) = plt.subplots(1, 2, figsize=(10, 3.6))
-    curves = [("SAC on the frozen learned reward", result["evaluations"])]
+    name = "its class means" if result["class_means"] else "the frozen learned reward"
+    curves = [(f"SAC on {name}", result["evaluations"])]
     for path in compare:
         curves.append((f"{path.parent.parent.name}/{path.parent.name} ({path.parts[-6]})", json.loads(path.read_text())))
     for label, evaluations in curves:
@@ -138,6 +184,7 @@ def main() -> None:
     parser.add_argument("--eval-freq", type=int, default=5_000)
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--compare", type=Path, nargs="*", default=[], help="grid cells' evaluations.json to draw beside")
+    parser.add_argument("--class-means", type=Path, default=None, help="the probe's --models JSON: pay r_hat's class means")
     parser.add_argument("--name", default=None)
     args = parser.parse_args()
     for name, value in (("--steps", args.steps), ("--eval-freq", args.eval_freq), ("--eval-episodes", args.eval_episodes)):
@@ -145,11 +192,14 @@ def main() -> None:
             parser.error(f"{name} must be positive, got {value}")
     if not args.model.is_file():
         parser.error(f"--model {str(args.model)!r} is no file")
+    if args.class_means is not None and not args.class_means.is_file():
+        parser.error(f"--class-means {str(args.class_means)!r} is no file")
     for path in args.compare:
         if not path.is_file():
             parser.error(f"--compare {str(path)!r} is no file")
     cell = cell_of(args.model)
-    name = args.name or f"{cell['spec']}_{cell['method']}_seed{cell['seed']}_sac_seed{args.seed}"
+    means = "_class_means" if args.class_means is not None else ""
+    name = args.name or f"{cell['spec']}_{cell['method']}_seed{cell['seed']}{means}_sac_seed{args.seed}"
     out = RESULTS / f"frozen_reward_sac_{name}"
     result = train(args, out)
     plot(result, out, args.compare)
