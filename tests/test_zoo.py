@@ -331,23 +331,67 @@ def test_sampler_and_evaluation_env_inside_rl_zoo3(tmp_path):
 
 
 # ---------------------------------------------------------------------- a first-time user's flags
-@pytest.mark.parametrize(
-    "flags, message",
-    [
-        (["-params", "method:'pebbel'"], "unknown method 'pebbel'; did you mean 'pebble'"),
-        (["-params", "method:pebbel"], "unknown method 'pebbel'; did you mean 'pebble'"),  # a bare word is a string
-        (["--env-kwargs", "human_policies:'missing.npz'"], "Human policy file 'missing.npz' does not exist"),
-        (["--env-kwargs", "acess_budget:0.5"], "unknown env keyword argument 'acess_budget'; did you mean 'access_budget'"),
-        (["--eval-env-kwargs", "human_policies:halfcheetah_sed1"], "did you mean 'halfcheetah_seed1'"),
-        (["--env-kwargs", "access_budget:0.5.0"], "'0.5.0' is not a Python value; quote a string as access_budget:\"'0.5.0'\""),
-    ],
-)
-def test_cli_checks_flags_before_any_work(tmp_path, flags, message):
-    result = cli("train", "--env", "MAHalfCheetah-v0", "-n", "100", "-f", "logs", *flags, cwd=tmp_path, check=False, timeout=120)
-    assert result.returncode != 0
-    assert message in result.stderr
-    assert "Traceback" not in result.stderr
-    assert not list(tmp_path.glob("logs/team_pbrl_sac/MAHalfCheetah-v0_*"))
+#: Flags refused before any work, each with the message it must get.
+FLAG_REFUSALS = [
+    (["-params", "method:'pebbel'"], "unknown method 'pebbel'; did you mean 'pebble'"),
+    (["-params", "method:pebbel"], "unknown method 'pebbel'; did you mean 'pebble'"),  # a bare word is a string
+    (["--env-kwargs", "human_policies:'missing.npz'"], "Human policy file 'missing.npz' does not exist"),
+    (["--env-kwargs", "acess_budget:0.5"], "unknown env keyword argument 'acess_budget'; did you mean 'access_budget'"),
+    (["--eval-env-kwargs", "human_policies:halfcheetah_sed1"], "did you mean 'halfcheetah_seed1'"),
+    (["--env-kwargs", "access_budget:0.5.0"], "'0.5.0' is not a Python value; quote a string as access_budget:\"'0.5.0'\""),
+]
+
+#: ``sb3-teampref``'s entry point on each ``[folder, argv]`` of ``sys.argv[1]`` (JSON), one after
+#: another in one interpreter, each from its folder; prints each one's exit status, stdout and
+#: stderr as the interpreter would end the command (a ``SystemExit`` message or an uncaught
+#: traceback on stderr), as one JSON line.
+CLI_IN_ONE_PROCESS = """
+import contextlib, io, json, os, sys, traceback
+from sb3_teampref.cli import main
+results = []
+for folder, argv in json.loads(sys.argv[1]):
+    os.chdir(folder)
+    out, err, code = io.StringIO(), io.StringIO(), 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main(argv)
+        except SystemExit as exit_:
+            code = exit_.code
+            if code is not None and not isinstance(code, int):
+                print(code, file=sys.stderr)
+                code = 1
+            code = code or 0
+        except BaseException:
+            traceback.print_exc()
+            code = 1
+    results.append(dict(returncode=code, stdout=out.getvalue(), stderr=err.getvalue()))
+print(json.dumps(results))
+"""
+
+
+@pytest.fixture(scope="module")
+def flag_refusals(tmp_path_factory):
+    """Each of :data:`FLAG_REFUSALS` given to ``sb3-teampref train``, from a folder of its own:
+    ``[(folder, result)]``. One interpreter for all of them (rl_zoo3 stays out of the test's
+    process): a CLI process each paid Python's, torch's and rl_zoo3's imports six times."""
+    folders = [tmp_path_factory.mktemp("refused") for _ in FLAG_REFUSALS]
+    calls = [
+        [str(folder), ["train", "--env", "MAHalfCheetah-v0", "-n", "100", "-f", "logs", *flags, "--num-threads", "1"]]
+        for folder, (flags, _) in zip(folders, FLAG_REFUSALS, strict=True)
+    ]
+    command = [sys.executable, "-c", CLI_IN_ONE_PROCESS, json.dumps(calls)]
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return list(zip(folders, json.loads(done.stdout.strip().splitlines()[-1]), strict=True))
+
+
+@pytest.mark.parametrize("flags, message", FLAG_REFUSALS)
+def test_cli_checks_flags_before_any_work(flag_refusals, flags, message):
+    folder, result = flag_refusals[FLAG_REFUSALS.index((flags, message))]
+    assert result["returncode"] != 0
+    assert message in result["stderr"]
+    assert "Traceback" not in result["stderr"]
+    assert not list(folder.glob("logs/team_pbrl_sac/MAHalfCheetah-v0_*"))
 
 
 def test_cli_failed_run_prints_the_eval_env_used_and_leaves_no_run_folder(tmp_path):
