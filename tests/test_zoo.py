@@ -53,6 +53,85 @@ def python_json(code, cwd):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+# ---------------------------------------------------------------------- commands refused, in one interpreter
+#: Flags refused before any work, each with the message it must get.
+FLAG_REFUSALS = [
+    (["-params", "method:'pebbel'"], "unknown method 'pebbel'; did you mean 'pebble'"),
+    (["-params", "method:pebbel"], "unknown method 'pebbel'; did you mean 'pebble'"),  # a bare word is a string
+    (["--env-kwargs", "human_policies:'missing.npz'"], "Human policy file 'missing.npz' does not exist"),
+    (["--env-kwargs", "acess_budget:0.5"], "unknown env keyword argument 'acess_budget'; did you mean 'access_budget'"),
+    (["--eval-env-kwargs", "human_policies:halfcheetah_sed1"], "did you mean 'halfcheetah_seed1'"),
+    (["--env-kwargs", "access_budget:0.5.0"], "'0.5.0' is not a Python value; quote a string as access_budget:\"'0.5.0'\""),
+]
+THREAD = ["--num-threads", "1"]  # what ``cli`` adds to train and enjoy
+#: Flags that build the env (unquoted ``flexible``), then a model that refuses its segment length.
+FAILING_RUN = ["--env-kwargs", "human_policies:flexible", "access_budget:0.0", "-params", "segment_length:2000"]
+#: The ``sb3-teampref`` commands that fail (all but ``failed_run`` before any work), each from a
+#: folder of its own: name -> (folder, argv). The ``refused`` fixture runs them.
+REFUSED = {
+    **{
+        f"flags{i}": (f"flags{i}", ["train", "--env", "MAHalfCheetah-v0", "-n", "100", "-f", "logs", *flags, *THREAD])
+        for i, (flags, _) in enumerate(FLAG_REFUSALS)
+    },
+    "enjoy": ("enjoy", ["enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--no-render", *THREAD]),
+    "enjoy --exp-id": ("enjoy", ["enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--exp-id", "1", *THREAD]),
+    "method key": (
+        "method",
+        [*"train --algo team_surf --env MAHalfCheetah-v0 -n 200 -f logs -params method:rune".split(), *THREAD],
+    ),
+    "max_labels": ("max_labels", ["train", "--env", "MAHalfCheetah-v0", "-params", "max_labels:'many'", *THREAD]),
+    "failed run": (
+        "failed_run",
+        [*"train --env MAHalfCheetah-v0 -n 100 -f logs".split(), *FAILING_RUN, *THREAD],
+    ),
+}
+
+#: ``sb3-teampref``'s entry point on each ``[folder, argv]`` of ``sys.argv[1]`` (JSON), one after
+#: another in one interpreter, each from its folder; prints each one's exit status, stdout and
+#: stderr as the interpreter would end the command (a ``SystemExit`` message or an uncaught
+#: traceback on stderr), as one JSON line.
+CLI_IN_ONE_PROCESS = """
+import contextlib, io, json, os, sys, traceback
+from sb3_teampref.cli import main
+results = []
+for folder, argv in json.loads(sys.argv[1]):
+    os.chdir(folder)
+    out, err, code = io.StringIO(), io.StringIO(), 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main(argv)
+        except SystemExit as exit_:
+            code = exit_.code
+            if code is not None and not isinstance(code, int):
+                print(code, file=sys.stderr)
+                code = 1
+            code = code or 0
+        except BaseException:
+            traceback.print_exc()
+            code = 1
+    results.append(dict(returncode=code, stdout=out.getvalue(), stderr=err.getvalue()))
+print(json.dumps(results))
+"""
+
+
+@pytest.fixture(scope="module")
+def refused(tmp_path_factory):
+    """Each of :data:`REFUSED`, in its order: name -> (folder, result), the result's
+    ``returncode``, ``stdout`` and ``stderr`` as of a process. One interpreter for all of them
+    (rl_zoo3 stays out of the test's process): a CLI process each paid Python's, torch's and
+    rl_zoo3's imports eleven times."""
+    root = tmp_path_factory.mktemp("refused")
+    (root / "enjoy" / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_1").mkdir(parents=True)  # a run without a model
+    for folder, _ in REFUSED.values():
+        (root / folder).mkdir(exist_ok=True)
+    calls = [[str(root / folder), argv] for folder, argv in REFUSED.values()]
+    command = [sys.executable, "-c", CLI_IN_ONE_PROCESS, json.dumps(calls)]
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    results = json.loads(done.stdout.strip().splitlines()[-1])
+    return {name: (root / folder, result) for (name, (folder, _)), result in zip(REFUSED.items(), results, strict=True)}
+
+
 # ---------------------------------------------------------------------- zoo_configs/
 @pytest.mark.parametrize("profile", sorted(PROFILES))
 def test_every_zoo_config_entry_validates_and_builds_a_model(profile):
@@ -166,13 +245,12 @@ def test_cli_train_enjoy_and_load_on_mujoco(tmp_path):
     assert "The team plays with the real human (access_budget=1.0" in shown.stdout  # trained with 0.5
 
 
-def test_cli_enjoy_without_any_model_says_so_in_one_line(tmp_path):
-    (tmp_path / "logs" / "team_pbrl_sac" / "MAHalfCheetah-v0_1").mkdir(parents=True)
-    result = cli("enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--no-render", cwd=tmp_path, check=False, timeout=120)
-    assert result.returncode != 0 and "Traceback" not in result.stderr
-    assert "none of the run folders under logs/team_pbrl_sac (MAHalfCheetah-v0_1) holds a model" in result.stderr
-    explicit = cli("enjoy", "--env", "MAHalfCheetah-v0", "-f", "logs", "--exp-id", "1", cwd=tmp_path, check=False, timeout=120)
-    assert "No model found" in explicit.stderr  # an --exp-id given is rl_zoo3's to check
+def test_cli_enjoy_without_any_model_says_so_in_one_line(refused):
+    _, result = refused["enjoy"]  # from a folder with logs/team_pbrl_sac/MAHalfCheetah-v0_1 and no model
+    assert result["returncode"] != 0 and "Traceback" not in result["stderr"]
+    assert "none of the run folders under logs/team_pbrl_sac (MAHalfCheetah-v0_1) holds a model" in result["stderr"]
+    _, explicit = refused["enjoy --exp-id"]
+    assert "No model found" in explicit["stderr"]  # an --exp-id given is rl_zoo3's to check
 
 
 def test_plot_runs_draws_a_line_per_condition(tmp_path, monkeypatch):
@@ -209,15 +287,14 @@ def test_cli_method_key_on_highway_applies_the_method_defaults(tmp_path):
     assert model.semi_supervised and model.segment_length == 15 and model.labels_queried > 0
 
 
-def test_cli_method_key_refuses_another_method_in_params(tmp_path):
-    flags = "--algo team_surf --env MAHalfCheetah-v0 -n 200 -f logs -params method:rune"
-    result = cli("train", *flags.split(), cwd=tmp_path, check=False, timeout=120)
-    assert result.returncode != 0 and "Traceback" not in result.stderr
-    assert "-params method:'rune': --algo team_surf trains method 'surf'" in result.stderr
-    assert not (tmp_path / "logs").exists() or not any((tmp_path / "logs").rglob("*.zip"))
+def test_cli_method_key_refuses_another_method_in_params(refused):
+    folder, result = refused["method key"]  # --algo team_surf ... -params method:rune
+    assert result["returncode"] != 0 and "Traceback" not in result["stderr"]
+    assert "-params method:'rune': --algo team_surf trains method 'surf'" in result["stderr"]
+    assert not (folder / "logs").exists() or not any((folder / "logs").rglob("*.zip"))
 
 
-def test_cli_rejects_a_bad_config_before_building_anything(tmp_path):
+def test_cli_rejects_a_bad_config_before_building_anything(tmp_path, refused):
     (tmp_path / "bad.yml").write_text("MAHalfCheetah-v0:\n  segment_lenght: 50\n  n_timesteps: 100\n")
     command = [sys.executable, "-m", "sb3_teampref.train", "--env", "MAHalfCheetah-v0", "-conf", "bad.yml", "-f", "logs"]
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
@@ -225,8 +302,8 @@ def test_cli_rejects_a_bad_config_before_building_anything(tmp_path):
     assert "unknown hyperparameter 'segment_lenght'; did you mean 'segment_length'" in result.stderr
     assert "Traceback" not in result.stderr
     assert not (tmp_path / "logs" / "team_pbrl_sac").exists() or not any((tmp_path / "logs" / "team_pbrl_sac").iterdir())
-    result = cli("train", "--env", "MAHalfCheetah-v0", "-params", "max_labels:'many'", cwd=tmp_path, check=False)
-    assert "max_labels='many' (str) must be int" in result.stderr
+    _, result = refused["max_labels"]  # -params max_labels:'many'
+    assert "max_labels='many' (str) must be int" in result["stderr"]
 
 
 # ---------------------------------------------------------------------- Optuna search
@@ -331,77 +408,21 @@ def test_sampler_and_evaluation_env_inside_rl_zoo3(tmp_path):
 
 
 # ---------------------------------------------------------------------- a first-time user's flags
-#: Flags refused before any work, each with the message it must get.
-FLAG_REFUSALS = [
-    (["-params", "method:'pebbel'"], "unknown method 'pebbel'; did you mean 'pebble'"),
-    (["-params", "method:pebbel"], "unknown method 'pebbel'; did you mean 'pebble'"),  # a bare word is a string
-    (["--env-kwargs", "human_policies:'missing.npz'"], "Human policy file 'missing.npz' does not exist"),
-    (["--env-kwargs", "acess_budget:0.5"], "unknown env keyword argument 'acess_budget'; did you mean 'access_budget'"),
-    (["--eval-env-kwargs", "human_policies:halfcheetah_sed1"], "did you mean 'halfcheetah_seed1'"),
-    (["--env-kwargs", "access_budget:0.5.0"], "'0.5.0' is not a Python value; quote a string as access_budget:\"'0.5.0'\""),
-]
-
-#: ``sb3-teampref``'s entry point on each ``[folder, argv]`` of ``sys.argv[1]`` (JSON), one after
-#: another in one interpreter, each from its folder; prints each one's exit status, stdout and
-#: stderr as the interpreter would end the command (a ``SystemExit`` message or an uncaught
-#: traceback on stderr), as one JSON line.
-CLI_IN_ONE_PROCESS = """
-import contextlib, io, json, os, sys, traceback
-from sb3_teampref.cli import main
-results = []
-for folder, argv in json.loads(sys.argv[1]):
-    os.chdir(folder)
-    out, err, code = io.StringIO(), io.StringIO(), 0
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main(argv)
-        except SystemExit as exit_:
-            code = exit_.code
-            if code is not None and not isinstance(code, int):
-                print(code, file=sys.stderr)
-                code = 1
-            code = code or 0
-        except BaseException:
-            traceback.print_exc()
-            code = 1
-    results.append(dict(returncode=code, stdout=out.getvalue(), stderr=err.getvalue()))
-print(json.dumps(results))
-"""
-
-
-@pytest.fixture(scope="module")
-def flag_refusals(tmp_path_factory):
-    """Each of :data:`FLAG_REFUSALS` given to ``sb3-teampref train``, from a folder of its own:
-    ``[(folder, result)]``. One interpreter for all of them (rl_zoo3 stays out of the test's
-    process): a CLI process each paid Python's, torch's and rl_zoo3's imports six times."""
-    folders = [tmp_path_factory.mktemp("refused") for _ in FLAG_REFUSALS]
-    calls = [
-        [str(folder), ["train", "--env", "MAHalfCheetah-v0", "-n", "100", "-f", "logs", *flags, "--num-threads", "1"]]
-        for folder, (flags, _) in zip(folders, FLAG_REFUSALS, strict=True)
-    ]
-    command = [sys.executable, "-c", CLI_IN_ONE_PROCESS, json.dumps(calls)]
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return list(zip(folders, json.loads(done.stdout.strip().splitlines()[-1]), strict=True))
-
-
 @pytest.mark.parametrize("flags, message", FLAG_REFUSALS)
-def test_cli_checks_flags_before_any_work(flag_refusals, flags, message):
-    folder, result = flag_refusals[FLAG_REFUSALS.index((flags, message))]
+def test_cli_checks_flags_before_any_work(refused, flags, message):
+    folder, result = refused[f"flags{FLAG_REFUSALS.index((flags, message))}"]
     assert result["returncode"] != 0
     assert message in result["stderr"]
     assert "Traceback" not in result["stderr"]
     assert not list(folder.glob("logs/team_pbrl_sac/MAHalfCheetah-v0_*"))
 
 
-def test_cli_failed_run_prints_the_eval_env_used_and_leaves_no_run_folder(tmp_path):
+def test_cli_failed_run_prints_the_eval_env_used_and_leaves_no_run_folder(refused):
     """Unquoted ``human_policies:flexible`` builds the env; a run failing later leaves no empty folder."""
-    team = ["--env-kwargs", "human_policies:flexible", "access_budget:0.0"]
-    flags = ["--env", "MAHalfCheetah-v0", "-n", "100", "-f", "logs", *team, "-params", "segment_length:2000"]
-    result = cli("train", *flags, cwd=tmp_path, check=False, timeout=120)
-    assert result.returncode != 0
-    assert "segment_length=2000 is longer than the episode limit of 1000 steps" in result.stderr  # the model's check
-    assert "env_kwargs={'human_policies': 'flexible', 'access_budget': 0.0}" in result.stdout
-    assert "eval_env_kwargs={'human_policies': 'flexible', 'access_budget': 1.0}" in result.stdout  # what evaluation uses
-    assert "Removed logs/team_pbrl_sac/MAHalfCheetah-v0_1" in result.stdout
-    assert (tmp_path / "logs" / "team_pbrl_sac").is_dir() and not list(tmp_path.glob("logs/team_pbrl_sac/MAHalfCheetah-v0_*"))
+    folder, result = refused["failed run"]  # --env-kwargs human_policies:flexible access_budget:0.0 -params segment_length:2000
+    assert result["returncode"] != 0
+    assert "segment_length=2000 is longer than the episode limit of 1000 steps" in result["stderr"]  # the model's check
+    assert "env_kwargs={'human_policies': 'flexible', 'access_budget': 0.0}" in result["stdout"]
+    assert "eval_env_kwargs={'human_policies': 'flexible', 'access_budget': 1.0}" in result["stdout"]  # what evaluation uses
+    assert "Removed logs/team_pbrl_sac/MAHalfCheetah-v0_1" in result["stdout"]
+    assert (folder / "logs" / "team_pbrl_sac").is_dir() and not list(folder.glob("logs/team_pbrl_sac/MAHalfCheetah-v0_*"))
