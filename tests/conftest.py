@@ -9,6 +9,57 @@ import sb3_teampref  # noqa: F401  (registers the team envs)
 # Tiny networks: one thread is faster and keeps parallel test runs from oversubscribing.
 th.set_num_threads(1)
 
+#: Seconds of the slowest files' tests in a fresh-clone CI (``--durations``, 2 cores): only their
+#: order matters. ``--dist loadfile`` hands these out first, heaviest first, so the run does not
+#: end with one worker on a 150 s file and the other idle; xdist's own order (most tests first)
+#: put the few-test heavy files (``test_resume.py``, ``test_fork.py``, ``test_notebook.py``) last.
+#: A file not named here comes after them, in xdist's order.
+HEAVY_FILES = {
+    "test_zoo.py": 270,
+    "test_experiments.py": 230,
+    "test_resume.py": 175,
+    "test_fork.py": 160,
+    "test_labelling_study.py": 80,
+    "test_notebook.py": 75,
+    "test_human_model.py": 60,
+    "test_zoo_postgres.py": 60,
+    "test_team_pbrl_sac.py": 60,
+    "test_web_teacher.py": 55,
+    "test_label_recovery.py": 50,
+    "test_study.py": 45,
+    "test_single_agent.py": 40,
+}
+
+
+def heaviest_files_first(workqueue: dict[str, dict]) -> dict[str, dict]:
+    """``workqueue`` (xdist's test file -> its tests, in xdist's order) with :data:`HEAVY_FILES`
+    first, heaviest first; the other files after them, in their order.
+
+    :param workqueue: xdist's work units, keyed by the test file's node id.
+    :return: the same work units, reordered.
+    """
+    ranked = sorted(workqueue.items(), key=lambda unit: -HEAVY_FILES.get(Path(unit[0]).name, 0))  # stable
+    return dict(ranked)
+
+
+@pytest.hookimpl(tryfirst=True, optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadfile`` with :func:`heaviest_files_first`; other modes: xdist's own."""
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    class HeaviestFilesFirst(LoadFileScheduling):
+        def _assign_work_unit(self, node):
+            if not getattr(self, "_reordered", False):  # the first call: xdist has just filled the queue
+                ordered = heaviest_files_first(self.workqueue)
+                self.workqueue.clear()
+                self.workqueue.update(ordered)
+                self._reordered = True
+            super()._assign_work_unit(node)
+
+    return HeaviestFilesFirst(config, log)
+
 
 @pytest.fixture
 def tiny_schedule():
