@@ -9,11 +9,11 @@ import sb3_teampref  # noqa: F401  (registers the team envs)
 # Tiny networks: one thread is faster and keeps parallel test runs from oversubscribing.
 th.set_num_threads(1)
 
-#: Seconds of the slowest files' tests in a fresh-clone CI (``--durations``, 2 cores): only their
-#: order matters. ``--dist loadfile`` hands these out first, heaviest first, so the run does not
-#: end with one worker on a 150 s file and the other idle; xdist's own order (most tests first)
-#: put the few-test heavy files (``test_resume.py``, ``test_fork.py``, ``test_notebook.py``) last.
-#: A file not named here comes after them, in xdist's order.
+#: About the seconds of the heaviest test files in a fresh-clone CI on 2 cores (their slowest
+#: tests' ``--durations``, the rest estimated): only their order matters. ``--dist loadfile`` hands
+#: these out first, heaviest first, so that both workers end on small files; xdist's own order
+#: (most tests first) left the few-test heavy files (``test_resume.py``, ``test_fork.py``,
+#: ``test_notebook.py``) for the end. A file not named here comes after them, in xdist's order.
 HEAVY_FILES = {
     "test_zoo.py": 270,
     "test_experiments.py": 230,
