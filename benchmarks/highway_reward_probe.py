@@ -26,7 +26,10 @@ segments wholly in the crash state are kept, the segment length, and the query s
 * preference accuracy on 2 000 held-out pairs of segments whose true returns differ;
 * whether the goal class (+1) ranks above every other class;
 * the learned reward's scale: its std over the held-out steps divided by the true reward's
-  (``scale_ratio``; Spearman and the ranking are blind to it, SAC is not).
+  (``scale_ratio``; Spearman and the ranking are blind to it, SAC is not);
+* how much the learned reward moves with the AI's action at a fixed state outside the crash
+  (``action_spread``: max minus min over 64 random AI actions, mean over 400 held-out steps;
+  Table 5's reward is a function of the state, so its own spread is 0).
 
 **RL-trained reward models** (``--models``): the same scores for the reward ensembles of
 finished runs (a grid cell's ``model.zip``, ``TeamPbrlSAC.load``), on the same held-out steps,
@@ -78,6 +81,7 @@ class Candidate:
     :param labels: the label budget.
     :param queries_per_session: labels per session (100, not Table 6's 25: a quarter of the
         refits keeps the probe to minutes; each refit trains up to 50 epochs on every label).
+    :param state_only: the reward model reads the observation only (``state_only_reward``).
     """
 
     data: str = "early"
@@ -87,6 +91,7 @@ class Candidate:
     query_sampler: str = "disagreement"
     labels: int = 800
     queries_per_session: int = 100
+    state_only: bool = False
 
 
 CANDIDATES: dict[str, Candidate] = {
@@ -99,6 +104,7 @@ CANDIDATES: dict[str, Candidate] = {
     "spread_equal_no_crashed_pairs": Candidate(data="spread", ties="equal", drop_crashed_pairs=True),
     "spread_equal_segment15": Candidate(data="spread", ties="equal", segment_length=15),
     "spread_equal_uniform": Candidate(data="spread", ties="equal", query_sampler="uniform"),
+    "spread_equal_state_only": Candidate(data="spread", ties="equal", state_only=True),
 }
 
 
@@ -215,7 +221,7 @@ def fit(candidate: Candidate, data: dict, seed: int) -> tuple[object, dict]:
     sampler = make_query_sampler(candidate.query_sampler)
     first = data["train"][str(LEVELS[0])]
     obs_dim, act_dim = first["observations"].shape[-1], first["joint_actions"].shape[-1]
-    model = RewardEnsemble(obs_dim, act_dim)
+    model = RewardEnsemble(obs_dim, act_dim, reads_actions=not candidate.state_only)
     dataset = PreferenceDataset(L, obs_dim, act_dim)
     sessions = -(-candidate.labels // candidate.queries_per_session)
     ties = crashed_ties = asked = 0
@@ -265,12 +271,32 @@ def score(model, data: dict, segment_length: int, seed: int) -> dict:
     correct = (predicted[:, 1] > predicted[:, 0]) == (returns[differ, 1] > returns[differ, 0])
     return {
         **profile,
+        "action_spread": action_spread(model, data),
         "scale_ratio": float(np.std(learned) / np.std(true)),
         "class_means": means,
         "goal_ranks_first": goal is not None and all(goal > v for k, v in means.items() if k != "1"),
         "preference_accuracy": float(correct[:2000].mean()),
         "preference_pairs": int(min(2000, differ.sum())),
     }
+
+
+def action_spread(model, data: dict, steps: int = 400, actions: int = 64) -> float:
+    """How much the learned reward moves with the AI agent's action at a fixed state: the mean,
+    over ``steps`` held-out steps outside the crash state (the first of each level), of the
+    max minus the min of ``r_hat`` over ``actions`` uniform random AI halves (the human half as
+    recorded). Table 5's reward is a function of the state; 0 for a state-only model."""
+    from sb3_teampref.envs.registry import DOMAINS
+
+    ai = list(DOMAINS[ENV_ID].agent_dims)
+    rng = np.random.default_rng(0)
+    held = data["held"]
+    obs = np.concatenate([h["observations"] for h in held.values()])
+    joint = np.concatenate([h["joint_actions"] for h in held.values()])
+    index = rng.permutation(np.flatnonzero(~np.concatenate([h["crashed"] for h in held.values()])))[:steps]
+    repeated = np.repeat(joint[index][:, None], actions, axis=1)
+    repeated[..., ai] = rng.uniform(-1, 1, size=(len(index), actions, len(ai)))
+    rewards = model.predict(np.repeat(obs[index][:, None], actions, axis=1), repeated)
+    return float((rewards.max(axis=1) - rewards.min(axis=1)).mean())
 
 
 def crash_state_actions(model, data: dict, steps: int = 500, actions: int = 64) -> dict[str, float]:
@@ -322,7 +348,8 @@ def score_models(paths: list[Path], data: dict) -> dict[str, dict]:
         means = scored[name]["class_means"]
         print(
             f"{name}: Spearman {scored[name]['spearman']:.2f}, Pearson {scored[name]['pearson']:.2f}, "
-            f"pref acc {scored[name]['preference_accuracy']:.2f}, scale ratio {scored[name]['scale_ratio']:.3f}; "
+            f"pref acc {scored[name]['preference_accuracy']:.2f}, scale ratio {scored[name]['scale_ratio']:.3f}, "
+            f"action spread {scored[name]['action_spread']:.3f}; "
             f"order low->high {sorted(means, key=means.get)}; crash state {scored[name]['crash_state']}",
             flush=True,
         )
@@ -395,7 +422,15 @@ def main(argv: list[str] | None = None) -> None:
             runs.append({**stats, **score(model, data, candidate.segment_length, seed), "seconds": time.perf_counter() - t1})
         mean = {
             k: float(np.mean([r[k] for r in runs]))
-            for k in ("spearman", "pearson", "preference_accuracy", "tie_share", "crashed_tie_share", "scale_ratio")
+            for k in (
+                "spearman",
+                "pearson",
+                "preference_accuracy",
+                "tie_share",
+                "crashed_tie_share",
+                "scale_ratio",
+                "action_spread",
+            )
         }
         classes = {
             c: float(np.mean([r["class_means"][c] for r in runs if c in r["class_means"]])) for c in runs[0]["class_means"]
@@ -410,7 +445,8 @@ def main(argv: list[str] | None = None) -> None:
         order = sorted(classes, key=classes.get)
         print(
             f"{name}: ties {mean['tie_share']:.2f} (crashed {mean['crashed_tie_share']:.2f}); Spearman {mean['spearman']:.2f}, "
-            f"Pearson {mean['pearson']:.2f}, pref acc {mean['preference_accuracy']:.2f}; order low->high {order}",
+            f"Pearson {mean['pearson']:.2f}, pref acc {mean['preference_accuracy']:.2f}, action spread "
+            f"{mean['action_spread']:.3f}; order low->high {order}",
             flush=True,
         )
     args.out.parent.mkdir(parents=True, exist_ok=True)

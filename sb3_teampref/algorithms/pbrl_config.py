@@ -192,6 +192,10 @@ class PbrlConfig:
         :data:`~sb3_teampref.rewards.reward_source.MIN_REWARD_STD`. The stored ``r_hat``
         and the labels are PEBBLE's. Off by default (PEBBLE); issue 33 tries it on MA Highway,
         where the learned reward spans a tenth of the true reward's range.
+    :param state_only_reward: the reward model reads the observation only, ``r_hat(s)``, not
+        ``r_hat(s, a_joint)`` (PEBBLE, B-Pref). Off by default. For a reward that is a function
+        of the state (MA Highway's Table 5), an action input lets ``r_hat`` vary with the action
+        at a fixed state, which SAC's actor can chase; issue 33 measured that spread.
     """
 
     method: str
@@ -215,6 +219,7 @@ class PbrlConfig:
     skip_absorbing_pairs: bool = False
     learned_reward_offset: float | None = None
     normalize_learned_reward: bool = False
+    state_only_reward: bool = False
 
     def __post_init__(self) -> None:
         check_method(self.method)
@@ -225,7 +230,7 @@ class PbrlConfig:
         for name, low in INTEGER_FIELDS.items():
             if name != "query_window" or self.query_window is not None:
                 check_positive_int(name, getattr(self, name), allow_zero=low == 0)
-        for flag in ("skip_absorbing_pairs", "normalize_learned_reward"):
+        for flag in ("skip_absorbing_pairs", "normalize_learned_reward", "state_only_reward"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ValueError(f"{flag} must be True or False, got {getattr(self, flag)!r}")
         offset = self.learned_reward_offset

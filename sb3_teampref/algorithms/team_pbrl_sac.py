@@ -59,7 +59,8 @@ class TeamPbrlSAC(FastSAC):
         ``surf_unlabeled_per_query`` and from ``segment_length`` to ``reward_epochs``, with
         ``query_window``, ``state_entropy_k``, ``reset_critic_updates``, ``skip_absorbing_pairs``,
         ``learned_reward_offset`` (by default 1.0 where episodes end when the body falls,
-        so that falling never pays; else 0.0) and ``normalize_learned_reward`` (off). They resolve once into ``model.config``, a
+        so that falling never pays; else 0.0), ``normalize_learned_reward`` (off) and
+        ``state_only_reward`` (off: ``r_hat(s, a_joint)``). They resolve once into ``model.config``, a
         :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig` that documents each (the
         ``surf_*`` arguments set its ``surf`` field), and read as ``model.<name>``.
     :param human_policies: only when ``env`` is a team env id, as the next three: the human
@@ -135,6 +136,7 @@ class TeamPbrlSAC(FastSAC):
         skip_absorbing_pairs: bool = False,
         learned_reward_offset: float | None = None,
         normalize_learned_reward: bool = False,
+        state_only_reward: bool = False,
         preferences_path: str | None = None,
         learning_starts: int = 1000,
         fast_update: bool = True,
@@ -209,7 +211,9 @@ class TeamPbrlSAC(FastSAC):
             "learning_rate": self.reward_learning_rate,
             "batch_size": self.reward_batch_size,
         }
-        self.reward_model = RewardEnsemble(obs_dim, joint_dim, device=self.device, **reward)
+        self.reward_model = RewardEnsemble(
+            obs_dim, joint_dim, device=self.device, reads_actions=not self.config.state_only_reward, **reward
+        )
         if self.preferences is None:
             self.preferences = PreferenceDataset(self.stored_segment_length, obs_dim, joint_dim, self.margin)
         if self.semi_supervised and self.unlabeled is None:

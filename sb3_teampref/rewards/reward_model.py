@@ -48,6 +48,9 @@ class EnsembleLinear(nn.Module):
 class RewardEnsemble(nn.Module):
     """Ensemble reward model ``r_hat(s, a_joint)`` trained from segment preferences.
 
+    Every method takes the joint actions; with ``reads_actions=False`` the members read the
+    observation only (``r_hat(s)``) and the actions are checked but not used.
+
     :param obs_dim: size of the (flat) observation.
     :param action_dim: size of the joint action (human + AI).
     :param ensemble_size: number of members (PEBBLE: 3).
@@ -56,6 +59,8 @@ class RewardEnsemble(nn.Module):
     :param learning_rate: Adam learning rate (PEBBLE: 3e-4).
     :param batch_size: labelled pairs per gradient step (PEBBLE: 128).
     :param device: torch device.
+    :param reads_actions: the members read ``(s, a_joint)`` (PEBBLE, B-Pref) or, if ``False``,
+        ``s`` alone (a reward that is a function of the state, as MA Highway's Table 5 is).
     """
 
     def __init__(
@@ -68,6 +73,7 @@ class RewardEnsemble(nn.Module):
         learning_rate: float = 3e-4,
         batch_size: int = 128,
         device: th.device | str = "cpu",
+        reads_actions: bool = True,
     ):
         super().__init__()
         if ensemble_size < 1:
@@ -76,7 +82,10 @@ class RewardEnsemble(nn.Module):
         self.ensemble_size = int(ensemble_size)
         self.batch_size = int(batch_size)
         self.learning_rate = float(learning_rate)
-        sizes = [self.obs_dim + self.action_dim] + [hidden_dim] * n_hidden_layers
+        self.reads_actions = bool(reads_actions)
+        #: The width of a member's input row (:meth:`input_rows`).
+        self.input_dim = self.obs_dim + (self.action_dim if self.reads_actions else 0)
+        sizes = [self.input_dim] + [hidden_dim] * n_hidden_layers
         layers: list[nn.Module] = []
         for n_in, n_out in itertools.pairwise(sizes):
             layers += [EnsembleLinear(ensemble_size, n_in, n_out), nn.LeakyReLU()]
@@ -90,6 +99,19 @@ class RewardEnsemble(nn.Module):
     def forward(self, inputs: th.Tensor) -> th.Tensor:
         """Per-member rewards: ``(ensemble, batch, obs+act) -> (ensemble, batch)``."""
         return self.net(inputs).squeeze(-1)
+
+    def input_rows(self, obs: Any, joint_actions: Any) -> Any:
+        """The members' input, ``(..., input_dim)``: ``concat(obs, joint_action)``, or the
+        observations alone when the model does not read actions (numpy arrays or tensors).
+
+        :param obs: observations, ``(..., obs_dim)``.
+        :param joint_actions: joint actions, ``(..., action_dim)``.
+        """
+        if not self.reads_actions:
+            return obs
+        if isinstance(obs, th.Tensor):
+            return th.cat([obs, joint_actions], dim=-1)
+        return np.concatenate([obs, joint_actions], axis=-1)
 
     def check_inputs(self, obs: np.ndarray, joint_actions: np.ndarray) -> None:
         """Raise a ``ValueError`` naming the expected widths unless the shapes fit the model.
@@ -164,7 +186,7 @@ class RewardEnsemble(nn.Module):
         self.check_inputs(obs, joint_actions)
         obs, joint_actions = np.asarray(obs, dtype=np.float32), np.asarray(joint_actions, dtype=np.float32)
         lead = obs.shape[:-1]
-        x = np.concatenate([obs, joint_actions], axis=-1).reshape(-1, self.obs_dim + self.action_dim)
+        x = self.input_rows(obs, joint_actions).reshape(-1, self.input_dim)
         n = x.shape[0]
         members = self._numpy_forward(x) if n <= self.numpy_max_rows and self.device.type == "cpu" else None
         if members is not None:
@@ -222,7 +244,7 @@ class RewardEnsemble(nn.Module):
     def step_rewards(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
         """``(E, B, 2, T, d)`` segment pairs -> ``(E, B, 2, T)`` per-step rewards of each member."""
         E, B, two, T, _ = obs.shape
-        x = th.cat([obs, acts], dim=-1).reshape(E, B * two * T, -1)
+        x = self.input_rows(obs, acts).reshape(E, B * two * T, -1)
         return self(x).reshape(E, B, two, T)
 
     def train_on(

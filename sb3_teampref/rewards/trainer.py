@@ -170,16 +170,20 @@ class _AutogradPasses:
         return batch_loss
 
 
-def distinct_rows(*segments: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
-    """The distinct rows ``concat(obs, joint_action)`` among stored segments, and where each step's is.
+def distinct_rows(
+    *segments: tuple[np.ndarray, np.ndarray], model: RewardEnsemble | None = None
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The distinct input rows among stored segments, and where each step's is.
 
     Rows are the same when their bits are (a hash of the bits, checked bit for bit).
 
     :param segments: ``(observations, joint_actions)`` of sets of pairs, each ``(n, 2, T, dim)``.
-    :return: ``(table, ids)``: the ``(rows, obs_dim + action_dim)`` distinct rows and, for each
-        set, the ``(n, 2, T)`` index in ``table`` of each step's row.
+    :param model: the reward model whose rows these are (:meth:`RewardEnsemble.input_rows`);
+        ``None``: ``concat(obs, joint_action)``.
+    :return: ``(table, ids)``: the ``(rows, input width)`` distinct rows and, for each set, the
+        ``(n, 2, T)`` index in ``table`` of each step's row.
     """
-    rows = [np.concatenate([obs, acts], axis=-1) for obs, acts in segments]
+    rows = [np.concatenate([obs, acts], axis=-1) if model is None else model.input_rows(obs, acts) for obs, acts in segments]
     x = np.concatenate([r.reshape(-1, r.shape[-1]) for r in rows])
     bits = x.view(f"u{x.dtype.itemsize}")
     multipliers = np.random.default_rng(0).integers(1, 2**63, size=bits.shape[1], dtype=np.uint64) | np.uint64(1)
@@ -219,7 +223,7 @@ class _DistinctRowPasses:
         chunk_rows: int,
     ):
         self.model = model
-        table, ids = distinct_rows(labelled, *([unlabeled] if unlabeled is not None else []))
+        table, ids = distinct_rows(labelled, *([unlabeled] if unlabeled is not None else []), model=model)
         self.table = th.as_tensor(table, device=model.device)
         self.ids = [th.as_tensor(i, device=model.device) for i in ids]
         self.member_pass = MemberPass(model, chunk_rows)
