@@ -161,10 +161,16 @@ def plot(result: dict[str, Any], out: Path, compare: list[Path]) -> None:
     import matplotlib.pyplot as plt
 
     fig, (ax_return, ax_success) = plt.subplots(1, 2, figsize=(10, 3.6))
-    name = "its class means" if result["class_means"] else "the frozen learned reward"
+    name = "its class means" if result.get("class_means") else "the frozen learned reward"
     curves = [(f"SAC on {name}", result["evaluations"])]
     for path in compare:
-        curves.append((f"{path.parent.parent.name}/{path.parent.name} ({path.parts[-6]})", json.loads(path.read_text())))
+        other = json.loads(path.read_text())
+        if isinstance(other, dict):  # another run of this script
+            curves.append(
+                (f"SAC on {'its class means' if other.get('class_means') else 'the frozen learned reward'}", other["evaluations"])
+            )
+        else:  # a grid cell's evaluations.json
+            curves.append((f"{path.parent.parent.name}/{path.parent.name} ({path.parts[-6]})", other))
     for label, evaluations in curves:
         steps = [e["timestep"] for e in evaluations]
         ax_return.plot(steps, [e["return_mean"] for e in evaluations], label=label)
@@ -183,7 +189,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--eval-freq", type=int, default=5_000)
     parser.add_argument("--eval-episodes", type=int, default=20)
-    parser.add_argument("--compare", type=Path, nargs="*", default=[], help="grid cells' evaluations.json to draw beside")
+    parser.add_argument(
+        "--compare", type=Path, nargs="*", default=[], help="grid cells' evaluations.json, or this script's JSONs, to draw beside"
+    )
     parser.add_argument("--class-means", type=Path, default=None, help="the probe's --models JSON: pay r_hat's class means")
     parser.add_argument("--name", default=None)
     args = parser.parse_args()
