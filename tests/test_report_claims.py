@@ -77,36 +77,46 @@ def test_a_wrong_key_or_name_in_the_claims_file_is_named(tmp_path, old, new, mes
     assert message in str(error.value) and str(path) in str(error.value)
 
 
+# ---------------------------------------------------------------------- a spec's claims key
+_OURS = {
+    "paper_methods": ["pebble"],
+    "claims": [
+        {"number": 7, "text": "Specified reaches 0.95.", "compare": [{"at_least": 0.95, "condition": "specified"}]},
+        {"number": 8, "text": "No access beats specified.", "compare": [{"conditions": ["no_access", "specified"]}]},
+    ],
+}
+
+
+def _two_condition_grid(tmp_path, finals=(5000, 2000), **overrides):
+    """A spec of two conditions (written beside ``claims``, if given) and its finished fake cells,
+    whose final returns are ``finals`` (specified, no_access) plus the seed."""
+    path = tiny_spec(
+        tmp_path,
+        envs=["MAHalfCheetah-v0"],
+        conditions=["specified", "no_access"],
+        seeds=[0, 1, 2],
+        n_timesteps=100_000,
+        eval_freq=25_000,
+        references=[],
+        **overrides,
+    )
+    out = tmp_path / "out"
+    for seed in range(3):
+        for condition, final in zip(("specified", "no_access"), finals, strict=True):
+            returns = [final / 2, final - 10 + seed, final + seed, final + 10 + seed]
+            _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", returns, [25_000, 50_000, 75_000, 100_000])
+    return path, out
+
+
 def test_the_claims_file_decides_what_the_report_measures(tmp_path):
     """Two claims of a file of one's own, on fake cells: the report measures those, with their
     text and threshold, and the paper's file still gives claim 5 its threshold of 0.9."""
-    spec = load_spec(
-        tiny_spec(
-            tmp_path,
-            envs=["MAHalfCheetah-v0"],
-            conditions=["specified", "no_access"],
-            seeds=[0, 1, 2],
-            n_timesteps=100_000,
-            eval_freq=25_000,
-            references=[],
-        )
-    )
-    out = tmp_path / "out"
+    spec_path, out = _two_condition_grid(tmp_path, finals=(900, 100))
+    spec = load_spec(spec_path)
     band = {"MAHalfCheetah-v0": {"random_ai": {"mean": 0.0, "std": 1.0}, "expert_ai": {"mean": 1000.0, "std": 1.0}}}
-    for seed in range(3):
-        for condition, final in (("specified", 900), ("no_access", 100)):
-            returns = [final / 2, final - 10 + seed, final + seed, final + 10 + seed]
-            _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", returns, [25_000, 50_000, 75_000, 100_000])
     df = collect_results(spec, out)
-    ours = {
-        "paper_methods": ["pebble"],
-        "claims": [
-            {"number": 7, "text": "Specified reaches 0.95.", "compare": [{"at_least": 0.95, "condition": "specified"}]},
-            {"number": 8, "text": "No access beats specified.", "compare": [{"conditions": ["no_access", "specified"]}]},
-        ],
-    }
     path = tmp_path / "claims.yml"
-    path.write_text(yaml.safe_dump(ours))
+    path.write_text(yaml.safe_dump(_OURS))
     seven, eight = evaluate_claims(spec, df, band, path)
     assert (seven.number, seven.text, eight.number) == (7, "Specified reaches 0.95.", 8)
     assert {r.comparison for r in seven.rows} == {"pebble on MAHalfCheetah-v0: normalised score >= 0.95"}
@@ -122,36 +132,6 @@ def test_the_claims_file_decides_what_the_report_measures(tmp_path):
     assert [c.number for c in paper] == [1, 2, 3, 4, 5]
     assert {r.comparison for r in paper[4].rows} == {"pebble on MAHalfCheetah-v0: normalised score >= 0.9"}
     assert paper[1].verdict == "holds"  # claim 2: specified - no_access
-
-
-# ---------------------------------------------------------------------- a spec's claims key
-_OURS = {
-    "paper_methods": ["pebble"],
-    "claims": [
-        {"number": 7, "text": "Specified reaches 0.95.", "compare": [{"at_least": 0.95, "condition": "specified"}]},
-        {"number": 8, "text": "No access beats specified.", "compare": [{"conditions": ["no_access", "specified"]}]},
-    ],
-}
-
-
-def _two_condition_grid(tmp_path, **overrides):
-    """A spec of two conditions (written beside ``claims``, if given) and its finished fake cells."""
-    path = tiny_spec(
-        tmp_path,
-        envs=["MAHalfCheetah-v0"],
-        conditions=["specified", "no_access"],
-        seeds=[0, 1, 2],
-        n_timesteps=100_000,
-        eval_freq=25_000,
-        references=[],
-        **overrides,
-    )
-    out = tmp_path / "out"
-    for seed in range(3):
-        for condition, final in (("specified", 5000), ("no_access", 2000)):
-            returns = [final / 2, final - 10 + seed, final + seed, final + 10 + seed]
-            _fake_cell(out, f"MAHalfCheetah-v0/{condition}/pebble/seed_{seed}", returns, [25_000, 50_000, 75_000, 100_000])
-    return path, out
 
 
 def test_a_specs_claims_key_decides_what_experiment_report_measures(tmp_path):
