@@ -210,10 +210,9 @@ class TeamPbrlSAC(FastSAC):
             "ensemble_size": self.ensemble_size,
             "learning_rate": self.reward_learning_rate,
             "batch_size": self.reward_batch_size,
+            "reads_actions": not self.config.state_only_reward,
         }
-        self.reward_model = RewardEnsemble(
-            obs_dim, joint_dim, device=self.device, reads_actions=not self.config.state_only_reward, **reward
-        )
+        self.reward_model = RewardEnsemble(obs_dim, joint_dim, device=self.device, **reward)
         if self.preferences is None:
             self.preferences = PreferenceDataset(self.stored_segment_length, obs_dim, joint_dim, self.margin)
         if self.semi_supervised and self.unlabeled is None:
