@@ -82,6 +82,10 @@ class Candidate:
     :param queries_per_session: labels per session (100, not Table 6's 25: a quarter of the
         refits keeps the probe to minutes; each refit trains up to 50 epochs on every label).
     :param state_only: the reward model reads the observation only (``state_only_reward``).
+    :param ensemble_size: reward-model members (PEBBLE: 3).
+    :param early_stop_accuracy: a refit stops once its training accuracy exceeds this (B-Pref:
+        0.97; above 1, every refit runs all 50 epochs).
+    :param weight_decay: Adam's L2 weight decay on the reward model (PEBBLE: 0).
     """
 
     data: str = "early"
@@ -92,6 +96,9 @@ class Candidate:
     labels: int = 800
     queries_per_session: int = 100
     state_only: bool = False
+    ensemble_size: int = 3
+    early_stop_accuracy: float = 0.97
+    weight_decay: float = 0.0
 
 
 CANDIDATES: dict[str, Candidate] = {
@@ -105,6 +112,12 @@ CANDIDATES: dict[str, Candidate] = {
     "spread_equal_segment15": Candidate(data="spread", ties="equal", segment_length=15),
     "spread_equal_uniform": Candidate(data="spread", ties="equal", query_sampler="uniform"),
     "spread_equal_state_only": Candidate(data="spread", ties="equal", state_only=True),
+    # Against the error within a reward class (the frozen-reward check's finding):
+    "spread_equal_labels1600": Candidate(data="spread", ties="equal", labels=1600),
+    "spread_equal_labels3200": Candidate(data="spread", ties="equal", labels=3200),
+    "spread_equal_ensemble7": Candidate(data="spread", ties="equal", ensemble_size=7),
+    "spread_equal_full_epochs": Candidate(data="spread", ties="equal", early_stop_accuracy=1.01),
+    "spread_equal_weight_decay": Candidate(data="spread", ties="equal", weight_decay=1e-4),
 }
 
 
@@ -221,7 +234,11 @@ def fit(candidate: Candidate, data: dict, seed: int) -> tuple[object, dict]:
     sampler = make_query_sampler(candidate.query_sampler)
     first = data["train"][str(LEVELS[0])]
     obs_dim, act_dim = first["observations"].shape[-1], first["joint_actions"].shape[-1]
-    model = RewardEnsemble(obs_dim, act_dim, reads_actions=not candidate.state_only)
+    model = RewardEnsemble(
+        obs_dim, act_dim, ensemble_size=candidate.ensemble_size, reads_actions=not candidate.state_only
+    )
+    if candidate.weight_decay:
+        model.optimizer = th.optim.Adam(model.parameters(), lr=model.learning_rate, weight_decay=candidate.weight_decay)
     dataset = PreferenceDataset(L, obs_dim, act_dim)
     sessions = -(-candidate.labels // candidate.queries_per_session)
     ties = crashed_ties = asked = 0
@@ -238,7 +255,7 @@ def fit(candidate: Candidate, data: dict, seed: int) -> tuple[object, dict]:
         ties += int(tied.sum())
         crashed_ties += int((tied & steps["crashed"][window[keep]].all(axis=-1).all(axis=-1)).sum())
         dataset.add(queries, labels, session)
-        model.train_on(dataset, max_epochs=50)
+        model.train_on(dataset, max_epochs=50, early_stop_accuracy=candidate.early_stop_accuracy)
         asked += n
     return model, {"labels": asked, "sessions": sessions, "tie_share": ties / asked, "crashed_tie_share": crashed_ties / asked}
 
@@ -255,13 +272,14 @@ def score(model, data: dict, segment_length: int, seed: int) -> dict:
     profile = reward_profile(learned, true)
     means = {row["true_reward"]: row["learned_mean"] for row in profile["by_true_reward"] if row["count"] > 5}
     goal = means.get("1")
+    crashed = np.concatenate([h["crashed"] for h in held.values()])
     # Held-out preference accuracy: 2 000 pairs of segments whose true returns differ.
     rng = np.random.default_rng(seed + 1)
     steps = {
         "observations": obs,
         "joint_actions": actions,
         "rewards": true,
-        "crashed": np.concatenate([h["crashed"] for h in held.values()]),
+        "crashed": crashed,
         "episode": np.concatenate([h["episode"] + 1000 * k for k, h in enumerate(held.values())]),
     }
     pairs, _ = cut_pairs(steps, segment_starts(steps, segment_length), 6000, segment_length, rng, drop_crashed=False)
@@ -272,12 +290,26 @@ def score(model, data: dict, segment_length: int, seed: int) -> dict:
     return {
         **profile,
         "action_spread": action_spread(model, data),
+        **within_class(learned[~crashed], true[~crashed]),
         "scale_ratio": float(np.std(learned) / np.std(true)),
         "class_means": means,
         "goal_ranks_first": goal is not None and all(goal > v for k, v in means.items() if k != "1"),
         "preference_accuracy": float(correct[:2000].mean()),
         "preference_pairs": int(min(2000, differ.sum())),
     }
+
+
+def within_class(learned: np.ndarray, true: np.ndarray) -> dict[str, float]:
+    """The learned reward's error within Table 5's reward classes, over held-out steps outside
+    the crash state: the pooled std of ``r_hat`` within a class (``driving_within_std``) and the
+    share of ``r_hat``'s variance that the class explains (``driving_class_r2``, the correlation
+    ratio: 1 for a reward that is a function of the class, as the true one is, whatever its
+    scale; 0 for one that ignores it)."""
+    classes, index = np.unique(true, return_inverse=True)
+    means = np.bincount(index, learned) / np.bincount(index)
+    within = float(np.mean((learned - means[index]) ** 2))
+    total = float(np.var(learned))
+    return {"driving_within_std": within**0.5, "driving_class_r2": 1.0 - within / total if total > 0 else 0.0}
 
 
 def action_spread(model, data: dict, steps: int = 400, actions: int = 64) -> float:
@@ -349,7 +381,7 @@ def score_models(paths: list[Path], data: dict) -> dict[str, dict]:
         print(
             f"{name}: Spearman {scored[name]['spearman']:.2f}, Pearson {scored[name]['pearson']:.2f}, "
             f"pref acc {scored[name]['preference_accuracy']:.2f}, scale ratio {scored[name]['scale_ratio']:.3f}, "
-            f"action spread {scored[name]['action_spread']:.3f}; "
+            f"action spread {scored[name]['action_spread']:.3f}, driving class R2 {scored[name]['driving_class_r2']:.2f}; "
             f"order low->high {sorted(means, key=means.get)}; crash state {scored[name]['crash_state']}",
             flush=True,
         )
@@ -430,6 +462,8 @@ def main(argv: list[str] | None = None) -> None:
                 "crashed_tie_share",
                 "scale_ratio",
                 "action_spread",
+                "driving_within_std",
+                "driving_class_r2",
             )
         }
         classes = {
@@ -446,7 +480,7 @@ def main(argv: list[str] | None = None) -> None:
         print(
             f"{name}: ties {mean['tie_share']:.2f} (crashed {mean['crashed_tie_share']:.2f}); Spearman {mean['spearman']:.2f}, "
             f"Pearson {mean['pearson']:.2f}, pref acc {mean['preference_accuracy']:.2f}, action spread "
-            f"{mean['action_spread']:.3f}; order low->high {order}",
+            f"{mean['action_spread']:.3f}, driving class R2 {mean['driving_class_r2']:.2f}; order low->high {order}",
             flush=True,
         )
     args.out.parent.mkdir(parents=True, exist_ok=True)
