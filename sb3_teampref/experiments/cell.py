@@ -10,7 +10,8 @@
   success rate where the env reports ``is_success``), over the same ``eval_episodes`` start
   states at every evaluation of a cell: the evaluation env is reseeded with
   ``EVAL_SEED_OFFSET + seed`` before each one, so evaluations are reproducible, survive a
-  resume, and differ between a cell's training seeds;
+  resume, and differ between a cell's training seeds
+  (:func:`~sb3_teampref.experiments.team_evaluation.evaluate_team`);
 * with each evaluation, the mean true team return of the training episodes that ended since the
   previous one (``training_return_mean``, ``training_episodes``): the team as it trains, with
   the human who acted (random actions once a partial access budget is spent), which is what a
@@ -294,8 +295,9 @@ def _make_callback(
     fork: dict[str, Any] | None = None,
 ):
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_teampref.experiments.team_evaluation import evaluate_team
 
     class CellCallback(BaseCallback):
         """Evaluations, checkpoints and progress of one cell."""
@@ -339,23 +341,15 @@ def _make_callback(
 
         def evaluate(self) -> None:
             t0 = time.perf_counter()
-            ends: list[bool] = []
-
-            def record_success(local_vars: dict[str, Any], _globals: dict[str, Any]) -> None:
-                if local_vars["done"] and "is_success" in local_vars["info"]:
-                    ends.append(bool(local_vars["info"]["is_success"]))
-
-            self.eval_env.seed(EVAL_SEED_OFFSET + cell.seed)
-            mean, std = evaluate_policy(
-                self.model, self.eval_env, n_eval_episodes=eval_episodes, deterministic=True, warn=False, callback=record_success
-            )
+            scores = evaluate_team(self.model, self.eval_env, eval_episodes, EVAL_SEED_OFFSET + cell.seed)
+            mean, std = scores["return_mean"], scores["return_std"]
             preferences = getattr(self.model, "preferences", None)
             self.evaluations.append(
                 {
                     "timestep": int(self.num_timesteps),
-                    "return_mean": float(mean),
-                    "return_std": float(std),
-                    "success_rate": float(np.mean(ends)) if ends else None,
+                    "return_mean": mean,
+                    "return_std": std,
+                    "success_rate": scores["success_rate"],
                     "labels": preferences.n_labelled if preferences is not None else None,
                     "training_return_mean": float(np.mean(self.training_returns)) if self.training_returns else None,
                     "training_episodes": len(self.training_returns),

@@ -10,7 +10,8 @@ the cell evaluates itself (:mod:`sb3_teampref.experiments.cell`):
   ``gym.make(env_id)``;
 * a ``DummyVecEnv`` reseeded once with ``seed``, SB3's ``evaluate_policy`` with
   ``deterministic=True``, one torch thread, on the CPU; the success rate from
-  ``info["is_success"]`` where the env reports it.
+  ``info["is_success"]`` where the env reports it
+  (:func:`~sb3_teampref.experiments.team_evaluation.evaluate_team`, the cell's own evaluation).
 
 So ``episodes`` equal to the spec's ``eval_episodes`` and ``seed`` equal to
 ``EVAL_SEED_OFFSET + <the cell's seed>`` give the cell's own final evaluation again, to the
@@ -43,7 +44,6 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC, eval_env_kwargs
@@ -51,6 +51,7 @@ from sb3_teampref.data.atomic import atomic_write_text
 from sb3_teampref.envs.registry import make_env
 from sb3_teampref.experiments.cell import CELL_FILES, _entry, _reference_class, provenance, read_json, settings_mismatch
 from sb3_teampref.experiments.spec import Cell, ExperimentSpec
+from sb3_teampref.experiments.team_evaluation import evaluate_team
 
 __all__ = [
     "REEVALUATION_COLUMNS",
@@ -171,37 +172,18 @@ def reevaluate_cell(
     path = Path(out) / cell.key / CELL_FILES["policy"]
     env_kwargs = reevaluation_env_kwargs(spec, cell)
     policy = _policy_class(spec, cell).load(str(path), device=device)
-    ends: list[bool] = []
-
-    def record_success(local_vars: dict[str, Any], _globals: dict[str, Any]) -> None:
-        if local_vars["done"] and "is_success" in local_vars["info"]:
-            ends.append(bool(local_vars["info"]["is_success"]))
-
     threads = th.get_num_threads()
     th.set_num_threads(1)  # as the cell evaluated
     env = DummyVecEnv([lambda: make_env(cell.env_id, **env_kwargs)])
     try:
-        env.seed(int(seed))
-        returns, lengths = evaluate_policy(
-            policy,
-            env,
-            n_eval_episodes=int(episodes),
-            deterministic=True,
-            return_episode_rewards=True,
-            warn=False,
-            callback=record_success,
-        )
+        scores = evaluate_team(policy, env, int(episodes), int(seed))
     finally:
         env.close()
         th.set_num_threads(threads)
     return {
         "episodes": int(episodes),
         "seed": int(seed),
-        "return_mean": float(np.mean(returns)),
-        "return_std": float(np.std(returns)),
-        "success_rate": float(np.mean(ends)) if ends else None,
-        "returns": [float(r) for r in returns],
-        "lengths": [int(n) for n in lengths],
+        **scores,
         "policy_sha256": _sha256(path),
         "env_kwargs": env_kwargs,
     }
