@@ -18,12 +18,20 @@ held-out steps of that step's true reward class (``class_means`` of
 ``benchmarks/highway_reward_probe.py --models``' JSON), i.e. the true reward passed through
 ``r_hat``'s class means. If SAC learns on that and not on ``r_hat`` itself, the error within a
 class (``r_hat``'s spread over states of one class, which a policy can seek out) is what stops it.
+That mode needs no reward model: ``--cell DIR`` in place of ``--model`` names the run by a cell
+folder's ``config.json``, so the committed copy of the folder
+(``benchmarks/results/experiments/<spec>/cells/<cell>/``) serves where the run's ``model.zip``
+is not; the probe's candidate is then the one it scored at ``<spec>/<cell>/model.zip`` (the
+cell being ``<env>/<condition>/<method>/seed_<k>``), wherever that was, and the JSON records
+that path and no ``learned_reward_offset``.
 
 Usage::
 
     python benchmarks/frozen_reward_sac.py \
         --model runs/highway_rune_cpu/MAHighwayRight-v0/specified/rune/seed_0/model.zip --seed 0
     python benchmarks/frozen_reward_sac.py --model ... --class-means benchmarks/results/highway_reward_probe_rl_rune_seed0.json
+    python benchmarks/frozen_reward_sac.py --seed 0 --class-means benchmarks/results/highway_reward_probe_rl_rune_seed0.json \
+        --cell benchmarks/results/experiments/highway_rune_cpu/cells/MAHighwayRight-v0/specified/rune/seed_0
 
 Writes ``benchmarks/results/frozen_reward_sac_<name>.json`` and ``.png`` (``--name``; default
 the run's spec and seed), the JSON after every evaluation, so a killed run keeps its curve, and
@@ -43,14 +51,32 @@ import numpy as np
 RESULTS = Path(__file__).parent / "results"
 
 
-def class_means_of(probe_json: Path, model_path: Path) -> dict[float, float]:
-    """The learned reward's mean per true reward class for the run of ``model_path``, from the
-    probe's ``--models`` JSON (its candidate whose ``model`` is that run)."""
-    candidates = json.loads(probe_json.read_text())["candidates"]
+def class_means_of(probe_json: Path, cell: dict[str, Any], model_path: Path | None = None) -> tuple[dict[float, float], str]:
+    """The learned reward's mean per true reward class for one run, from the probe's ``--models``
+    JSON, and the run's ``model.zip`` as the probe recorded it.
+
+    :param probe_json: ``benchmarks/highway_reward_probe.py --models``' JSON.
+    :param cell: the run's cell (:func:`cell_of`).
+    :param model_path: the run's ``model.zip``, where it is here: the candidate whose ``model`` is
+        that file; without it, the candidate whose ``model`` was at
+        ``<spec>/<env>/<condition>/<method>/seed_<k>/model.zip``, wherever that was.
+    :raises ValueError: naming ``probe_json`` and the run where the probe scores no such run.
+    """
+    try:
+        candidates = json.loads(probe_json.read_text())["candidates"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{str(probe_json)!r} is no probe JSON with 'candidates': {error}") from None
+    tail = (cell["spec"], cell["env_id"], cell["condition"], cell["method"], f"seed_{cell['seed']}", "model.zip")
     for scored in candidates.values():
-        if Path(scored.get("model", "")).resolve() == model_path.resolve():
-            return {float(k): float(v) for k, v in scored["class_means"].items()}
-    raise ValueError(f"{str(probe_json)!r} scores no run at {str(model_path)!r}; it scores {sorted(candidates)}")
+        recorded = Path(scored.get("model", ""))
+        if model_path is not None:
+            found = recorded.resolve() == model_path.resolve()
+        else:
+            found = recorded.parts[-len(tail) :] == tail
+        if found:
+            return {float(k): float(v) for k, v in scored["class_means"].items()}, scored["model"]
+    run = str(model_path) if model_path is not None else "/".join(tail)
+    raise ValueError(f"{str(probe_json)!r} scores no run at {run!r}; it scores {sorted(candidates)}")
 
 
 def class_mean_reward(env: Any, means: dict[float, float]) -> Any:
@@ -69,45 +95,59 @@ def class_mean_reward(env: Any, means: dict[float, float]) -> Any:
     return gym.wrappers.TransformReward(env, to_class_mean)
 
 
-def cell_of(model_path: Path) -> dict[str, Any]:
-    """The run's cell (spec, env, condition, method, seed) read from its grid ``config.json``."""
-    config_path = model_path.with_name("config.json")
+def cell_of(config_path: Path) -> dict[str, Any]:
+    """The run's cell (spec, env, condition, method, seed, env kwargs) read from its grid
+    ``config.json``.
+
+    :param config_path: the ``config.json`` of a grid cell's folder (beside its ``model.zip``, or
+        a committed copy of the folder).
+    :raises ValueError: naming ``config_path`` where it is no file or no cell's config.
+    """
     if not config_path.is_file():
-        raise FileNotFoundError(f"no config.json beside {str(model_path)!r}: pass a grid cell's model.zip")
-    config = json.loads(config_path.read_text())
-    return {"spec": config["spec"], **config["cell"], "env_kwargs": config.get("env_kwargs", {})}
+        raise ValueError(f"no config.json at {str(config_path)!r}: pass a grid cell's model.zip or folder")
+    try:
+        config = json.loads(config_path.read_text())
+        cell = {"spec": config["spec"], **config["cell"], "env_kwargs": config.get("env_kwargs", {})}
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{str(config_path)!r} is no grid cell's config.json: {error!r}") from None
+    missing = [key for key in ("env_id", "condition", "method", "seed") if key not in cell]
+    if missing:
+        raise ValueError(f"{str(config_path)!r} is no grid cell's config.json: its cell has no {missing}")
+    return cell
 
 
-def train(args: argparse.Namespace, out: Path) -> dict[str, Any]:
+def train(args: argparse.Namespace, cell: dict[str, Any], means: dict[float, float] | None, out: Path) -> dict[str, Any]:
+    """Train SAC on the frozen reward (or on its class means, ``means``) and evaluate it as a grid
+    cell does; the result, also written to ``out``'s JSON after every evaluation."""
     import torch as th
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from sb3_teampref.algorithms.checkpoint import load_learned_reward
     from sb3_teampref.envs.registry import make_env
     from sb3_teampref.experiments.cell import EVAL_SEED_OFFSET
+    from sb3_teampref.experiments.team_evaluation import evaluate_team
     from sb3_teampref.rewards.learned_reward_env import LearnedRewardWrapper
     from sb3_teampref.zoo.run_builder import evaluate_zoo_strings, make_model, run_hyperparams
 
     th.set_num_threads(1)
-    cell = cell_of(args.model)
     env_id = cell["env_id"]
-    reward_model, offset = load_learned_reward(args.model)
-    if args.class_means is not None:
-        means = class_means_of(args.class_means, args.model)
+    # the reward model only where there is one: the class means need none
+    reward_model, offset = load_learned_reward(args.model) if args.model is not None else (None, None)
+    if means is not None:
         env = Monitor(class_mean_reward(make_env(env_id, **cell["env_kwargs"]), means))
     else:
         env = Monitor(LearnedRewardWrapper(make_env(env_id, **cell["env_kwargs"]), reward_model, offset=offset))
     hyperparams = evaluate_zoo_strings(run_hyperparams(env_id, "sac", "cpu", n_timesteps=args.steps))
     model = make_model("sac", env, "MlpPolicy", args.seed, **hyperparams)
     eval_env = DummyVecEnv([lambda: make_env(env_id)])
+    run = {"model": str(args.model)} if args.model is not None else {"model": args.probed_model, "cell": str(args.cell)}
     result: dict[str, Any] = {
-        "reward_model_of": {**cell, "model": str(args.model), "learned_reward_offset": offset},
+        "reward_model_of": {**cell, **run, "learned_reward_offset": offset},
         "learner": "sac (the grid's reference learner and profile), on the frozen learned reward",
-        "reward": "class means of r_hat" if args.class_means is not None else "r_hat + offset",
-        "class_means": None if args.class_means is None else {str(k): v for k, v in means.items()},
+        "reward": "class means of r_hat" if means is not None else "r_hat + offset",
+        "class_means": None if means is None else {str(k): v for k, v in means.items()},
         "seed": args.seed,
         "steps": args.steps,
         "eval_freq": args.eval_freq,
@@ -120,28 +160,20 @@ def train(args: argparse.Namespace, out: Path) -> dict[str, Any]:
     class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
             if self.num_timesteps % args.eval_freq == 0:
-                ends: list[bool] = []
-
-                def record(local_vars: dict[str, Any], _globals: dict[str, Any]) -> None:
-                    if local_vars["done"] and "is_success" in local_vars["info"]:
-                        ends.append(bool(local_vars["info"]["is_success"]))
-
-                eval_env.seed(EVAL_SEED_OFFSET + args.seed)
-                mean, std = evaluate_policy(
-                    self.model, eval_env, n_eval_episodes=args.eval_episodes, deterministic=True, warn=False, callback=record
-                )
+                scores = evaluate_team(self.model, eval_env, args.eval_episodes, EVAL_SEED_OFFSET + args.seed)
+                mean, std, success = scores["return_mean"], scores["return_std"], scores["success_rate"]
                 result["evaluations"].append(
                     {
                         "timestep": int(self.num_timesteps),
-                        "return_mean": float(mean),
-                        "return_std": float(std),
-                        "success_rate": float(np.mean(ends)) if ends else None,
+                        "return_mean": mean,
+                        "return_std": std,
+                        "success_rate": success,
                         "wall_seconds": time.perf_counter() - started,
                     }
                 )
                 out.with_suffix(".json").write_text(json.dumps(result, indent=1))
-                success = np.mean(ends) if ends else "n/a"
-                print(f"step {self.num_timesteps}: team return {mean:.1f} +/- {std:.1f}, success {success}", flush=True)
+                success_text = "n/a" if success is None else success
+                print(f"step {self.num_timesteps}: team return {mean:.1f} +/- {std:.1f}, success {success_text}", flush=True)
             return True
 
     model.learn(args.steps, callback=Evaluate(), progress_bar=False)
@@ -182,9 +214,34 @@ def plot(result: dict[str, Any], out: Path, compare: list[Path]) -> None:
     fig.savefig(out.with_suffix(".png"), dpi=110)
 
 
-def main() -> None:
+def committed_cell(model_path: Path) -> Path | None:
+    """The committed copy (``benchmarks/results/experiments/<spec>/cells/<cell>/``) of the folder
+    of a run at ``<out>/<spec>/<cell>/model.zip``, where there is one; ``None`` elsewhere.
+
+    :param model_path: the run's ``model.zip`` (not necessarily here).
+    """
+    parts = model_path.parts
+    if len(parts) < 6 or model_path.name != "model.zip":
+        return None
+    folder = RESULTS / "experiments" / parts[-6] / "cells" / Path(*parts[-5:-1])
+    return folder if (folder / "config.json").is_file() else None
+
+
+def setup(argv: list[str] | None = None) -> tuple[argparse.Namespace, dict[str, Any], dict[float, float] | None, Path]:
+    """The command line read and checked, before anything trains: the arguments, the run's cell,
+    the class means (``None`` without ``--class-means``) and the output path without suffix.
+
+    Bad input (a missing file, a cell folder without ``config.json``, a probe JSON that scores no
+    such run) stops here, through ``parser.error``, naming the value.
+    """
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--model", type=Path, required=True, help="a finished grid cell's TeamPbrlSAC model.zip")
+    run = parser.add_mutually_exclusive_group(required=True)
+    run.add_argument("--model", type=Path, help="a finished grid cell's TeamPbrlSAC model.zip")
+    run.add_argument(
+        "--cell",
+        type=Path,
+        help="with --class-means, in place of --model: a grid cell's folder with its config.json (a committed copy serves)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--eval-freq", type=int, default=5_000)
@@ -194,22 +251,42 @@ def main() -> None:
     )
     parser.add_argument("--class-means", type=Path, default=None, help="the probe's --models JSON: pay r_hat's class means")
     parser.add_argument("--name", default=None)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     for name, value in (("--steps", args.steps), ("--eval-freq", args.eval_freq), ("--eval-episodes", args.eval_episodes)):
         if value <= 0:
             parser.error(f"{name} must be positive, got {value}")
-    if not args.model.is_file():
-        parser.error(f"--model {str(args.model)!r} is no file")
+    if args.cell is not None and args.class_means is None:
+        parser.error(f"--cell {str(args.cell)!r} goes with --class-means: SAC on r_hat itself needs the run's --model")
+    if args.model is not None and not args.model.is_file():
+        hint = ""
+        if args.class_means is not None and committed_cell(args.model) is not None:
+            hint = f"; its class means need no model: --cell {str(committed_cell(args.model))!r}"
+        parser.error(f"--model {str(args.model)!r} is no file{hint}")
     if args.class_means is not None and not args.class_means.is_file():
         parser.error(f"--class-means {str(args.class_means)!r} is no file")
     for path in args.compare:
         if not path.is_file():
             parser.error(f"--compare {str(path)!r} is no file")
-    cell = cell_of(args.model)
-    means = "_class_means" if args.class_means is not None else ""
-    name = args.name or f"{cell['spec']}_{cell['method']}_seed{cell['seed']}{means}_sac_seed{args.seed}"
-    out = RESULTS / f"frozen_reward_sac_{name}"
-    result = train(args, out)
+    try:
+        if args.model is not None:
+            cell = cell_of(args.model.with_name("config.json"))
+        else:
+            if not args.cell.is_dir():
+                parser.error(f"--cell {str(args.cell)!r} is no folder")
+            cell = cell_of(args.cell / "config.json")
+        means, args.probed_model = (
+            (None, None) if args.class_means is None else class_means_of(args.class_means, cell, args.model)
+        )
+    except ValueError as error:
+        parser.error(str(error))
+    suffix = "_class_means" if means is not None else ""
+    name = args.name or f"{cell['spec']}_{cell['method']}_seed{cell['seed']}{suffix}_sac_seed{args.seed}"
+    return args, cell, means, RESULTS / f"frozen_reward_sac_{name}"
+
+
+def main(argv: list[str] | None = None) -> None:
+    args, cell, means, out = setup(argv)
+    result = train(args, cell, means, out)
     plot(result, out, args.compare)
     print(f"wrote {out.with_suffix('.json')} and .png")
 

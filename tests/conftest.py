@@ -61,6 +61,19 @@ def pytest_xdist_make_scheduler(config, log):
     return HeaviestFilesFirst(config, log)
 
 
+def load_benchmark(name: str):
+    """The script ``benchmarks/<name>.py`` imported as a module, its ``main`` not run.
+
+    :param name: the script's file name without ``.py``.
+    """
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.fixture
 def tiny_schedule():
     """A PEBBLE schedule small enough for a test: sessions every 300 steps, on SAC networks of

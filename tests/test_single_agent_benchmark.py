@@ -1,22 +1,19 @@
 """benchmarks/single_agent_vs_imitation.py (issue 41, item 2): imitation's schedule matches PEBBLE's
 sessions, and bad input is refused by name before any run starts or any file is written."""
 
-import importlib.util
 import math
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import load_benchmark
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "single_agent_vs_imitation.py"
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("single_agent_vs_imitation", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("single_agent_vs_imitation")
 
 
 def test_imitation_gets_pebbles_labels_rounds_and_steps(bench):
