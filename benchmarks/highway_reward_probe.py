@@ -234,9 +234,7 @@ def fit(candidate: Candidate, data: dict, seed: int) -> tuple[object, dict]:
     sampler = make_query_sampler(candidate.query_sampler)
     first = data["train"][str(LEVELS[0])]
     obs_dim, act_dim = first["observations"].shape[-1], first["joint_actions"].shape[-1]
-    model = RewardEnsemble(
-        obs_dim, act_dim, ensemble_size=candidate.ensemble_size, reads_actions=not candidate.state_only
-    )
+    model = RewardEnsemble(obs_dim, act_dim, ensemble_size=candidate.ensemble_size, reads_actions=not candidate.state_only)
     if candidate.weight_decay:
         model.optimizer = th.optim.Adam(model.parameters(), lr=model.learning_rate, weight_decay=candidate.weight_decay)
     dataset = PreferenceDataset(L, obs_dim, act_dim)
@@ -305,7 +303,7 @@ def within_class(learned: np.ndarray, true: np.ndarray) -> dict[str, float]:
     share of ``r_hat``'s variance that the class explains (``driving_class_r2``, the correlation
     ratio: 1 for a reward that is a function of the class, as the true one is, whatever its
     scale; 0 for one that ignores it)."""
-    classes, index = np.unique(true, return_inverse=True)
+    _, index = np.unique(true, return_inverse=True)
     means = np.bincount(index, learned) / np.bincount(index)
     within = float(np.mean((learned - means[index]) ** 2))
     total = float(np.var(learned))
