@@ -1,9 +1,10 @@
 """Benchmark: what each shipped experiment grid costs, in core-hours, from the shipped cells.
 
 Fits :mod:`sb3_teampref.experiments.cost`'s per-unit costs (a training step per env and
-learner, a feedback session's seconds per labelled pair per family and method, an evaluation
-episode) to every finished cell under ``benchmarks/results/experiments/*/cells/`` (medians over
-the distinct cells, cells with a pause found in their evaluations left out of the fit), then
+learner, a feedback session's seconds per labelled pair per family, method and schedule, an
+evaluation episode) to every finished cell under ``benchmarks/results/experiments/*/cells/``
+(means over the distinct cells, cells with a pause found in their evaluations left out of the
+fit; the JSON's ``fitted_cells`` lists them, ``units.fitted_on`` which cells gave each unit), then
 checks the model against every shipped cell's ``train_seconds``, in sample and leave one out
 (the cell refitted away, all specs' copies of it), per cell, per env and method, and per spec.
 ``benchmarks/results/runs/*/*.json`` (the runs of the retired ``pbrl_vs_sac.py``, last commit
@@ -34,7 +35,6 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     from sb3_teampref.experiments.cost import (
-        FITTED_REPORTS,
         SHIPPED_COSTS,
         cell_work,
         fit_cost_model,
@@ -44,8 +44,7 @@ def main() -> None:
     from sb3_teampref.experiments.spec import Cell, load_spec, shipped_specs
 
     cells = load_measured_cells(RESULTS / "experiments")
-    fitted_on = {c.cell_id for c in load_measured_cells(RESULTS / "experiments", FITTED_REPORTS)}
-    model = fit_cost_model([c for c in cells if c.cell_id in fitted_on])
+    model = fit_cost_model(cells)
     fitted, shipped = model.to_dict(), SHIPPED_COSTS.to_dict()
     drift = [
         (part, key)
@@ -56,10 +55,18 @@ def main() -> None:
     if drift:
         print(f"SHIPPED_COSTS in cost.py differs from this fit at {drift}; the fit:")
         print(json.dumps(fitted, indent=1))
+    spec_out = {}  # leave one spec out: the spec's cells (all copies) refitted away
+    for name in sorted({c.spec for c in cells}):
+        held = {c.cell_id for c in cells if c.spec == name}
+        spec_out[name] = fit_cost_model([o for o in cells if o.cell_id not in held])
     rows = []
     for c in cells:
         loo_model = fit_cost_model([o for o in cells if o.cell_id != c.cell_id])
         inside, loo = model.predict(c.work), loo_model.predict(c.work)
+        try:
+            lso = spec_out[c.spec].predict(c.work)
+        except KeyError:  # no other spec's cell prices this unit
+            lso = {"train_seconds": None, "sources": {"step": "none"}}
         rows.append(
             {
                 "spec": c.spec,
@@ -75,6 +82,9 @@ def main() -> None:
                 "error": _error(inside["train_seconds"], c.train_seconds),
                 "loo_error": _error(loo["train_seconds"], c.train_seconds),
                 "loo_step_source": loo["sources"]["step"],
+                "lso_predicted_train_seconds": lso["train_seconds"],
+                "lso_error": None if lso["train_seconds"] is None else _error(lso["train_seconds"], c.train_seconds),
+                "lso_step_source": lso["sources"]["step"],
                 "measured_wall_seconds": c.wall_seconds,
                 "predicted_wall_seconds": inside["wall_seconds"],
             }
@@ -82,18 +92,28 @@ def main() -> None:
 
     def summary(selected: list[dict]) -> dict:
         out = {"cells": len(selected), "paused_cells": sum(r["paused_seconds"] > 0 for r in selected)}
-        for mode, key in (("in_sample", "predicted_train_seconds"), ("leave_one_out", "loo_predicted_train_seconds")):
-            measured = sum(r["measured_train_seconds"] for r in selected)
-            predicted = sum(r[key] for r in selected)
-            clean = [r for r in selected if r["paused_seconds"] == 0]
+        modes = (
+            ("in_sample", "predicted_train_seconds", "error"),
+            ("leave_one_out", "loo_predicted_train_seconds", "loo_error"),
+            ("leave_one_spec_out", "lso_predicted_train_seconds", "lso_error"),
+        )
+        for mode, key, error in modes:
+            priced = [r for r in selected if r[key] is not None]
+            if not priced:
+                out[mode] = None
+                continue
+            measured = sum(r["measured_train_seconds"] for r in priced)
+            predicted = sum(r[key] for r in priced)
+            clean = [r for r in priced if r["paused_seconds"] == 0]
             out[mode] = {
+                "cells_priced": len(priced),
                 "measured_train_core_hours": measured / 3600,
                 "predicted_train_core_hours": predicted / 3600,
                 "error": _error(predicted, measured),
                 "error_without_paused_cells": _error(sum(r[key] for r in clean), sum(r["measured_train_seconds"] for r in clean))
                 if clean
                 else None,
-                "max_abs_cell_error": max(abs(r["error" if mode == "in_sample" else "loo_error"]) for r in selected),
+                "max_abs_cell_error": max(abs(r[error]) for r in priced),
             }
         return out
 
@@ -141,9 +161,17 @@ def main() -> None:
             }
         )
     table = {
-        "method": "per-unit costs fitted to the shipped cells (medians over distinct cells without pauses); "
-        "errors are predicted / measured train_seconds - 1, in sample and leave one out",
+        "method": "per-unit costs fitted to the shipped cells (means over distinct cells without pauses); "
+        "errors are predicted / measured train_seconds - 1, in sample, leave one out (the cell refitted away; "
+        "a spec's total is then exact wherever its cells are all of a unit's cells, as the mean's leave-one-out "
+        "predictions sum to the total) and leave one spec out (all the spec's cells refitted away)",
         "target_abs_error_per_spec": TARGET,
+        "fitted_cells": sorted({c.name for c in cells}),
+        "misses": {
+            name: {mode: s[mode]["error"] for mode in ("in_sample", "leave_one_out", "leave_one_spec_out") if s[mode]}
+            for name, s in by_spec.items()
+            if max(abs(s[mode]["error"]) for mode in ("in_sample", "leave_one_out", "leave_one_spec_out") if s[mode]) > TARGET
+        },
         "units": model.to_dict(),
         "specs": specs,
         "checked_per_spec": by_spec,
@@ -157,6 +185,11 @@ def main() -> None:
         print(
             f"{name:22s} {s['cells']:3d} cells  measured {i['measured_train_core_hours']:6.2f} h  in-sample {i['error']:+.1%}"
             f"  LOO {o['error']:+.1%}  (no paused: {o['error_without_paused_cells']:+.1%})"
+            + (f"  spec out {s['leave_one_spec_out']['error']:+.1%}" if s["leave_one_spec_out"] else "  spec out: unpriced")
+        )
+    for name, s in by_env_method.items():
+        print(
+            f"{name:36s} {s['cells']:3d} cells  in-sample {s['in_sample']['error']:+.1%}  LOO {s['leave_one_out']['error']:+.1%}"
         )
 
     fig, ax = plt.subplots(figsize=(6, 5))

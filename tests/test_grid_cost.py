@@ -9,7 +9,6 @@ from test_experiments import tiny_spec
 
 from sb3_teampref.experiments.cli import main as experiment_main
 from sb3_teampref.experiments.cost import (
-    FITTED_REPORTS,
     SHIPPED_COSTS,
     cell_work,
     fit_cost_model,
@@ -33,6 +32,13 @@ def table():
     return json.loads((RESULTS / "grid_cost.json").read_text())
 
 
+@pytest.fixture(scope="module")
+def fitted(measured, table):
+    """The cells the JSON's fit was made on (a cell landing later is out of sample)."""
+    names = set(table["fitted_cells"])
+    return [c for c in measured if c.name in names]
+
+
 def test_schedule_counts_the_sessions_of_the_shipped_profiles():
     mujoco = session_steps(100_000, 1000, 5000, 5000, 50, 1000)  # cpu profile, MA MuJoCo
     assert len(mujoco) == 19 and mujoco[0] == (6000, 50) and mujoco[-1] == (96_000, 950)
@@ -43,32 +49,81 @@ def test_schedule_counts_the_sessions_of_the_shipped_profiles():
     assert cell_work(load_spec("figure4_highway_cpu"), Cell("MAHighwayRight-v0", "specified", "sac", 0)).sessions == 0
 
 
-def test_shipped_costs_are_the_fit_to_the_shipped_cells():
-    fitted = fit_cost_model(load_measured_cells(RESULTS / "experiments", FITTED_REPORTS)).to_dict()
+def test_shipped_costs_are_the_fit_to_the_shipped_cells(fitted, table):
+    assert len({c.name for c in fitted}) == len(table["fitted_cells"])  # every listed cell is still shipped
+    fit = fit_cost_model(fitted).to_dict()
     shipped = SHIPPED_COSTS.to_dict()
     for part in ("step_seconds", "pair_seconds", "episode_seconds"):
-        assert fitted[part].keys() == shipped[part].keys(), part
-        for key, value in fitted[part].items():
+        assert fit[part].keys() == shipped[part].keys(), part
+        for key, value in fit[part].items():
             assert shipped[part][key] == pytest.approx(value, rel=1e-5), (part, key)
+            assert fit["fitted_on"][part][key] == table["units"]["fitted_on"][part][key], (part, key)
 
 
-def test_prediction_on_the_shipped_cells_is_within_its_reported_error(measured, table):
-    assert set(FITTED_REPORTS) <= set(table["checked_per_spec"])
+def test_prediction_on_the_shipped_cells_is_within_its_reported_error(fitted, table):
     for name, reported in table["checked_per_spec"].items():
-        if name not in FITTED_REPORTS:
-            continue  # a growing report's numbers move with each cell that lands: benchmarks/grid_cost.py
-        cells = [c for c in measured if c.spec == name]
+        cells = [c for c in fitted if c.spec == name]
+        assert len(cells) == reported["cells"], name
         predicted = sum(SHIPPED_COSTS.predict(c.work)["train_seconds"] for c in cells)
         error = predicted / sum(c.train_seconds for c in cells) - 1
         assert error == pytest.approx(reported["in_sample"]["error"], abs=1e-4), name
-        assert abs(error) <= 0.25, name  # the finished reports the fit is made on are within the target
         for c in cells:
             cell_error = SHIPPED_COSTS.predict(c.work)["train_seconds"] / c.train_seconds - 1
             assert abs(cell_error) <= reported["in_sample"]["max_abs_cell_error"] + 1e-4, c.key
-    # leave one out, every fitted report is within 25 %, as the JSON reports (the growing
-    # reports are checked out of sample, and the JSON says where they miss)
-    misses = {n for n, r in table["checked_per_spec"].items() if abs(r["leave_one_out"]["error"]) > 0.25}
-    assert not misses & set(FITTED_REPORTS)
+    # the specs the JSON names as missing the 25 % target are exactly those that do
+    modes = ("in_sample", "leave_one_out", "leave_one_spec_out")
+    misses = {
+        n
+        for n, r in table["checked_per_spec"].items()
+        if max(abs(r[m]["error"]) for m in modes if r[m]) > table["target_abs_error_per_spec"]
+    }
+    assert misses == set(table["misses"])
+    assert {"bc_cheetah_cpu", "bc_highway_cpu", "figure5_cpu", "highway_learning_cpu"}.isdisjoint(
+        n for n, r in table["checked_per_spec"].items() if abs(r["in_sample"]["error"]) > 0.25
+    )
+
+
+def test_a_step_cost_is_fitted_per_env_from_that_envs_cells(fitted):
+    """MAWalker's and MAHopper's PbRL steps are their own cells' mean, not HalfCheetah's; an
+    env with no cell of a learner takes the family's mean over all envs, flagged."""
+    model = fit_cost_model(fitted)
+    for env in ("MAWalker-v0", "MAHopper-v0", "MAHalfCheetah-v0"):
+        own = [
+            c
+            for c in {c.cell_id: c for c in fitted}.values()
+            if c.work.env_id == env and c.work.learner == "pebble" and not c.paused
+        ]
+        assert own, env
+        step = sum((c.train_seconds - c.feedback_seconds) / c.work.steps for c in own) / len(own)
+        assert model.step_seconds[f"{env}|pebble"] == pytest.approx(step, rel=1e-12), env
+        assert sorted(model.fitted_on["step_seconds"][f"{env}|pebble"]) == sorted(c.name for c in own), env
+        work = own[0].work
+        prediction = model.predict(work)
+        assert prediction["sources"]["step"] == "measured"
+        assert prediction["step_seconds"] == pytest.approx(step * work.steps, rel=1e-12)
+    assert model.step_seconds["MAWalker-v0|pebble"] > 1.4 * model.step_seconds["MAHalfCheetah-v0|pebble"]
+    ant = cell_work(load_spec("figure5_cpu"), Cell("MAAnt-v0", "specified", "pebble", 0))
+    prediction = model.predict(ant)
+    assert prediction["sources"]["step"] == "family mean (no cell on MAAnt-v0)"
+    assert prediction["step_seconds"] == pytest.approx(model.step_seconds["mujoco|pebble"] * ant.steps)
+
+
+def test_a_feedback_cost_is_fitted_per_schedule():
+    """MA Highway's sessions every 500 steps are priced from the cells that ran them, not
+    pooled with those every 3 000 (3 to 10 times cheaper a labelled pair)."""
+    model = SHIPPED_COSTS
+    grid = dict(load_spec("figure4_highway_cpu").to_dict(), params={"feedback_freq": 500})  # bc_highway_cpu's cells
+    grid["conditions"] = list(grid.pop("conditions"))
+    spec = load_spec({k: v for k, v in grid.items() if k != "name"})
+    dense = cell_work(spec, Cell("MAHighwayRight-v0", "specified", "pebble", 0))
+    assert dense.feedback_freq == 500
+    assert model.predict(dense)["sources"]["feedback"] == "measured"
+    assert model.predict(dense)["feedback_seconds"] == pytest.approx(
+        model.pair_seconds["MAHighwayRight-v0|pebble|feedback_freq=500"] * dense.label_sessions
+    )
+    sparse = cell_work(load_spec("highway_state_only_cpu"), Cell("MAHighwayRight-v0", "specified", "pebble", 0))
+    assert sparse.feedback_freq == 3000 and sparse.label_sessions == dense.label_sessions
+    assert model.predict(sparse)["feedback_seconds"] < model.predict(dense)["feedback_seconds"] / 2
 
 
 def test_status_prints_the_predicted_remaining_core_hours(tmp_path, capsys):

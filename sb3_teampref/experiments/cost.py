@@ -8,12 +8,20 @@ the profile), and evaluations (``eval_freq``, ``eval_episodes``). A :class:`Cost
 that work with seconds measured per unit (:func:`fit_cost_model`):
 
 * a training step (env step and its update, one torch thread, beside one other training on a
-  2-core machine as the shipped grids ran), per env where an env has cells, else per domain
-  family, per learner (``sac``, ``fastsac``, a PbRL method);
+  2-core machine as the shipped grids ran), per env and learner (``sac``, ``fastsac``, a PbRL
+  method) from that env's cells; an env with no cell of that learner takes its family's mean
+  over all envs' cells, flagged ``family mean (no cell on <env>)``;
 * a feedback session's seconds per labelled pair it trains on (a session at ``L`` labels
-  costs ``L`` times that: the reward model's epochs grow with the labelled set), per family
-  and method;
+  costs ``L`` times that: the reward model's epochs grow with the labelled set), per env,
+  method and ``feedback_freq`` (sessions close together train more epochs: MA Highway's
+  sessions every 500 steps cost 3 to 10 times those every 3 000); an env with no cell at that
+  schedule takes its family's mean at it, then its own over all schedules, then its family's
+  (each flagged);
 * an evaluation episode's seconds (evaluation and checkpoint, not in ``train_seconds``).
+
+Each unit is the *mean* over the distinct cells without pauses: the target is a grid's
+total, and the load beside a cell (the other training, or more) is part of what it costs;
+the mean carries it as often as the shipped cells met it.
 
 Env steps and updates are not priced apart: every shipped cell has ``updates = steps -
 learning_starts`` (1 000), so no fit can tell them apart. A unit with no cell of its own is
@@ -21,8 +29,10 @@ learning_starts`` (1 000), so no fit can tell them apart. A unit with no cell of
 step from the ratio measured in turns in one process (:data:`PAPER_STEP_RATIO`).
 
 :data:`SHIPPED_COSTS` is the fit to the shipped cells (``benchmarks/grid_cost.py`` refits it,
-checks each cell's ``train_seconds`` and writes ``benchmarks/results/grid_cost.json``);
-``sb3-teampref experiment status SPEC`` prints :func:`remaining_core_hours` with it.
+checks each cell's ``train_seconds`` and writes ``benchmarks/results/grid_cost.json``, whose
+``fitted_cells`` lists the cells it was fitted on and ``units.fitted_on`` which cells gave each
+unit: a cell landing later is checked out of sample); ``sb3-teampref experiment status SPEC``
+prints :func:`remaining_core_hours` with it.
 """
 
 from __future__ import annotations
@@ -41,7 +51,6 @@ from sb3_teampref.experiments.spec import Cell, ExperimentSpec
 
 __all__ = [
     "FEEDBACK_SHARE_LIMIT",
-    "FITTED_REPORTS",
     "PAPER_STEP_RATIO",
     "PAUSE_FACTOR",
     "SB3_UPDATE_COMMITS",
@@ -88,6 +97,7 @@ class CellWork:
     :param label_sessions: the labelled pairs each session trains on, summed over sessions.
     :param evaluations: evaluations.
     :param eval_episodes: evaluation episodes, all evaluations together.
+    :param feedback_freq: env steps between feedback sessions (0: a reference, no sessions).
     """
 
     env_id: str
@@ -101,6 +111,7 @@ class CellWork:
     label_sessions: int = 0
     evaluations: int = 0
     eval_episodes: int = 0
+    feedback_freq: int = 0
 
 
 def session_steps(
@@ -167,6 +178,7 @@ def cell_work(spec: ExperimentSpec, cell: Cell, start: int = 0) -> CellWork:
         label_sessions=sum(labels for _, labels in sessions),
         evaluations=evaluations,
         eval_episodes=evaluations * spec.eval_episodes,
+        feedback_freq=0 if cell.is_reference else schedule["feedback_freq"],
     )
 
 
@@ -201,6 +213,11 @@ class MeasuredCell:
         return (self.key, self.git_commit)
 
     @property
+    def name(self) -> str:
+        """:attr:`cell_id` as one string, ``key@commit`` (12 hex digits), as the JSON lists it."""
+        return f"{self.key}@{self.git_commit[:12]}"
+
+    @property
     def paused(self) -> bool:
         return self.paused_seconds > 0
 
@@ -226,18 +243,6 @@ def _pauses(
     median = statistics.median(s for _, s, _ in rows)
     paused = [(t, s - median) for t, s, share in rows if s > PAUSE_FACTOR * median and share < FEEDBACK_SHARE_LIMIT * (s + share)]
     return sum(s for _, s in paused), [t for t, _ in paused]
-
-
-#: The finished reports whose cells :data:`SHIPPED_COSTS` is fitted on. Reports still growing
-#: (``figure5_cpu``, ``highway_learning_cpu``) are predicted, not fitted: a new cell there
-#: checks the model out of sample and leaves the shipped fit as it is.
-FITTED_REPORTS: tuple[str, ...] = (
-    "bc_cheetah_cpu",
-    "bc_highway_cpu",
-    "fastsac_cheetah_cpu",
-    "figure4_cheetah_cpu",
-    "methods_cheetah_cpu",
-)
 
 
 def load_measured_cells(root: str | Path, reports: Iterable[str] | None = None) -> list[MeasuredCell]:
@@ -306,20 +311,27 @@ class CostModel:
 
     :param step_seconds: ``"scope|learner"`` -> seconds per training step (scope: an env id
         or a family).
-    :param pair_seconds: ``"family|method"`` -> feedback seconds per labelled pair per session.
+    :param pair_seconds: ``"scope|method"`` -> feedback seconds per labelled pair per session
+        (scope: an env id or a family), over all schedules, and
+        ``"scope|method|feedback_freq=N"`` -> the same for sessions every ``N`` env steps.
     :param episode_seconds: ``"scope"`` -> seconds per evaluation episode (with checkpoints).
-    :param cells: ``"scope|learner"`` -> the cells each step cost was fitted on.
+    :param cells: ``"scope|learner"`` -> how many cells each step cost was fitted on.
+    :param fitted_on: ``"step_seconds"``, ``"pair_seconds"``, ``"episode_seconds"`` -> each
+        unit's key -> the cells (:attr:`MeasuredCell.name`) it is the mean of (empty for a
+        model written out by hand, as :data:`SHIPPED_COSTS`: ``grid_cost.json`` holds them).
     """
 
     step_seconds: dict[str, float]
     pair_seconds: dict[str, float]
     episode_seconds: dict[str, float]
     cells: dict[str, int] = field(default_factory=dict)
+    fitted_on: dict[str, dict[str, list[str]]] = field(default_factory=dict)
 
     def _step(self, work: CellWork) -> tuple[float, str]:
-        for scope in (work.env_id, work.family):
-            if f"{scope}|{work.learner}" in self.step_seconds:
-                return self.step_seconds[f"{scope}|{work.learner}"], "measured"
+        if f"{work.env_id}|{work.learner}" in self.step_seconds:
+            return self.step_seconds[f"{work.env_id}|{work.learner}"], "measured"
+        if f"{work.family}|{work.learner}" in self.step_seconds:
+            return self.step_seconds[f"{work.family}|{work.learner}"], f"family mean (no cell on {work.env_id})"
         base = work.learner.split("@")[0]
         pebble = self.step_seconds.get(f"{work.env_id}|pebble", self.step_seconds.get(f"{work.family}|pebble"))
         for family in sorted({d.family for d in DOMAINS.values()} - {work.family}):  # another family's ratio
@@ -330,11 +342,17 @@ class CostModel:
 
     def _pair(self, work: CellWork) -> tuple[float, str]:
         method = work.learner.split("@")[0]
-        key = f"{work.family}|{work.learner}"
-        if key in self.pair_seconds:
-            return self.pair_seconds[key], "measured"
-        if f"{work.family}|{method}" in self.pair_seconds:
-            return self.pair_seconds[f"{work.family}|{method}"], "measured"
+        schedule = f"feedback_freq={work.feedback_freq}"
+        candidates = (
+            (f"{work.env_id}|{work.learner}|{schedule}", "measured"),
+            (f"{work.family}|{work.learner}|{schedule}", f"family mean (no cell on {work.env_id} at {schedule})"),
+            (f"{work.env_id}|{work.learner}", f"measured (all schedules; none at {schedule})"),
+            (f"{work.family}|{work.learner}", f"family mean, all schedules (no cell at {schedule})"),
+            (f"{work.family}|{method}", f"family mean of {method}, all schedules"),
+        )
+        for key, source in candidates:
+            if key in self.pair_seconds:
+                return self.pair_seconds[key], source
         pebble = self.pair_seconds.get(f"{work.family}|pebble")
         for family in sorted({d.family for d in DOMAINS.values()} - {work.family}):
             other, other_pebble = self.pair_seconds.get(f"{family}|{method}"), self.pair_seconds.get(f"{family}|pebble")
@@ -343,9 +361,10 @@ class CostModel:
         raise KeyError(f"no feedback cost for {method} on {work.family}")
 
     def _episode(self, work: CellWork) -> tuple[float, str]:
-        for scope in (work.env_id, work.family):
-            if scope in self.episode_seconds:
-                return self.episode_seconds[scope], "measured"
+        if work.env_id in self.episode_seconds:
+            return self.episode_seconds[work.env_id], "measured"
+        if work.family in self.episode_seconds:
+            return self.episode_seconds[work.family], f"family mean (no cell on {work.env_id})"
         raise KeyError(f"no evaluation cost on {work.env_id}")
 
     def predict(self, work: CellWork) -> dict[str, Any]:
@@ -370,40 +389,55 @@ class CostModel:
         }
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "step_seconds": self.step_seconds,
             "pair_seconds": self.pair_seconds,
             "episode_seconds": self.episode_seconds,
             "cells": self.cells,
         }
+        if self.fitted_on:
+            out["fitted_on"] = self.fitted_on
+        return out
 
 
 def fit_cost_model(cells: Iterable[MeasuredCell]) -> CostModel:
-    """Per-unit costs from measured cells: medians over the distinct cells without pauses.
+    """Per-unit costs from measured cells: means over the distinct cells without pauses.
 
     Step: ``(train_seconds - feedback_seconds) / steps``, per env and per family. Feedback:
-    ``feedback_seconds / label_sessions``, per family and method (learner with its update).
-    Evaluation: ``(wall_seconds - train_seconds) / eval_episodes``, per env and per family.
+    ``feedback_seconds / label_sessions``, per env and per family, per method (learner with its
+    update), over all schedules and per ``feedback_freq``. Evaluation: ``(wall_seconds - train_seconds) /
+    eval_episodes``, per env and per family. Each unit records the cells it is the mean of.
 
     :param cells: :func:`load_measured_cells`'s cells (a cell two specs share counts once).
     """
     unique = {c.cell_id: c for c in cells if not c.paused}.values()
-    steps: dict[str, list[float]] = {}
-    pairs: dict[str, list[float]] = {}
-    episodes: dict[str, list[float]] = {}
-    for c in unique:
+    parts: dict[str, dict[str, list[tuple[str, float]]]] = {"step_seconds": {}, "pair_seconds": {}, "episode_seconds": {}}
+    for c in sorted(unique, key=lambda c: c.name):
         w = c.work
         for scope in (w.env_id, w.family):
-            steps.setdefault(f"{scope}|{w.learner}", []).append((c.train_seconds - c.feedback_seconds) / w.steps)
+            parts["step_seconds"].setdefault(f"{scope}|{w.learner}", []).append(
+                (c.name, (c.train_seconds - c.feedback_seconds) / w.steps)
+            )
             if w.eval_episodes:
-                episodes.setdefault(scope, []).append((c.wall_seconds - c.train_seconds) / w.eval_episodes)
+                parts["episode_seconds"].setdefault(scope, []).append(
+                    (c.name, (c.wall_seconds - c.train_seconds) / w.eval_episodes)
+                )
         if w.label_sessions:
-            pairs.setdefault(f"{w.family}|{w.learner}", []).append(c.feedback_seconds / w.label_sessions)
+            for key in (
+                f"{scope}|{w.learner}{tail}"
+                for scope in (w.env_id, w.family)
+                for tail in ("", f"|feedback_freq={w.feedback_freq}")
+            ):
+                parts["pair_seconds"].setdefault(key, []).append((c.name, c.feedback_seconds / w.label_sessions))
+    means = {
+        part: {k: statistics.fmean(v for _, v in rows) for k, rows in sorted(units.items())} for part, units in parts.items()
+    }
     return CostModel(
-        step_seconds={k: statistics.median(v) for k, v in sorted(steps.items())},
-        pair_seconds={k: statistics.median(v) for k, v in sorted(pairs.items())},
-        episode_seconds={k: statistics.median(v) for k, v in sorted(episodes.items())},
-        cells={k: len(v) for k, v in sorted(steps.items())},
+        step_seconds=means["step_seconds"],
+        pair_seconds=means["pair_seconds"],
+        episode_seconds=means["episode_seconds"],
+        cells={k: len(v) for k, v in sorted(parts["step_seconds"].items())},
+        fitted_on={part: {k: [name for name, _ in rows] for k, rows in sorted(units.items())} for part, units in parts.items()},
     )
 
 
@@ -443,52 +477,112 @@ def remaining_core_hours(spec: ExperimentSpec, statuses: Sequence[Any], model: C
     return seconds / 3600 if math.isfinite(seconds) else float("nan")
 
 
-#: The fit to the shipped cells (``benchmarks/results/experiments/*/cells``), as
-#: ``python benchmarks/grid_cost.py`` prints it; ``tests/test_grid_cost.py`` checks it is.
+#: The fit to the shipped cells (``benchmarks/results/experiments/*/cells``, those listed in
+#: ``grid_cost.json``'s ``fitted_cells``), as ``python benchmarks/grid_cost.py`` prints it;
+#: ``tests/test_grid_cost.py`` checks it is. ``grid_cost.json``'s ``units.fitted_on`` says
+#: which cells gave each unit.
 SHIPPED_COSTS = CostModel(
     step_seconds={
+        "MAAnt-v0|sac": 0.0290933,
         "MAHalfCheetah-v0|fastsac": 0.0147908,
-        "MAHalfCheetah-v0|pebble": 0.0122026,
-        "MAHalfCheetah-v0|pebble@sb3_update": 0.0285508,
-        "MAHalfCheetah-v0|rune": 0.0128301,
+        "MAHalfCheetah-v0|pebble": 0.0122262,
+        "MAHalfCheetah-v0|pebble@sb3_update": 0.0282787,
+        "MAHalfCheetah-v0|rune": 0.0128696,
         "MAHalfCheetah-v0|sac": 0.0258115,
         "MAHalfCheetah-v0|surf": 0.0179079,
-        "MAHighwayRight-v0|pebble": 0.021312,
-        "highway|pebble": 0.021312,
+        "MAHighwayLeft-v0|pebble": 0.0203761,
+        "MAHighwayRight-v0|pebble": 0.0248152,
+        "MAHighwayRight-v0|rune": 0.0370642,
+        "MAHopper-v0|pebble": 0.0240883,
+        "MAHopper-v0|rune": 0.032525,
+        "MAHopper-v0|sac": 0.0225684,
+        "MASwimmer-v0|sac": 0.0263115,
+        "MAWalker-v0|pebble": 0.0220964,
+        "MAWalker-v0|rune": 0.0234533,
+        "MAWalker-v0|sac": 0.0260271,
+        "highway|pebble": 0.0245541,
+        "highway|rune": 0.0370642,
         "mujoco|fastsac": 0.0147908,
-        "mujoco|pebble": 0.0122026,
-        "mujoco|pebble@sb3_update": 0.0285508,
-        "mujoco|rune": 0.0128301,
-        "mujoco|sac": 0.0258115,
+        "mujoco|pebble": 0.0180215,
+        "mujoco|pebble@sb3_update": 0.0282787,
+        "mujoco|rune": 0.0238657,
+        "mujoco|sac": 0.0252814,
         "mujoco|surf": 0.0179079,
     },
     pair_seconds={
-        "highway|pebble": 0.0734473,
-        "mujoco|pebble": 0.0132716,
-        "mujoco|pebble@sb3_update": 0.0373821,
-        "mujoco|rune": 0.0139639,
+        "MAHalfCheetah-v0|pebble": 0.0146302,
+        "MAHalfCheetah-v0|pebble@sb3_update": 0.0380473,
+        "MAHalfCheetah-v0|pebble@sb3_update|feedback_freq=5000": 0.0380473,
+        "MAHalfCheetah-v0|pebble|feedback_freq=5000": 0.0146302,
+        "MAHalfCheetah-v0|rune": 0.0140011,
+        "MAHalfCheetah-v0|rune|feedback_freq=5000": 0.0140011,
+        "MAHalfCheetah-v0|surf": 0.494621,
+        "MAHalfCheetah-v0|surf|feedback_freq=5000": 0.494621,
+        "MAHighwayLeft-v0|pebble": 0.00658282,
+        "MAHighwayLeft-v0|pebble|feedback_freq=3000": 0.00658282,
+        "MAHighwayRight-v0|pebble": 0.0528435,
+        "MAHighwayRight-v0|pebble|feedback_freq=3000": 0.021732,
+        "MAHighwayRight-v0|pebble|feedback_freq=500": 0.0770413,
+        "MAHighwayRight-v0|rune": 0.0198514,
+        "MAHighwayRight-v0|rune|feedback_freq=3000": 0.0198514,
+        "MAHopper-v0|pebble": 0.0742757,
+        "MAHopper-v0|pebble|feedback_freq=5000": 0.0742757,
+        "MAHopper-v0|rune": 0.0869075,
+        "MAHopper-v0|rune|feedback_freq=5000": 0.0869075,
+        "MAWalker-v0|pebble": 0.0438756,
+        "MAWalker-v0|pebble|feedback_freq=5000": 0.0438756,
+        "MAWalker-v0|rune": 0.045754,
+        "MAWalker-v0|rune|feedback_freq=5000": 0.045754,
+        "highway|pebble": 0.0501223,
+        "highway|pebble|feedback_freq=3000": 0.0198383,
+        "highway|pebble|feedback_freq=500": 0.0770413,
+        "highway|rune": 0.0198514,
+        "highway|rune|feedback_freq=3000": 0.0198514,
+        "mujoco|pebble": 0.0383344,
+        "mujoco|pebble@sb3_update": 0.0380473,
+        "mujoco|pebble@sb3_update|feedback_freq=5000": 0.0380473,
+        "mujoco|pebble|feedback_freq=5000": 0.0383344,
+        "mujoco|rune": 0.052059,
+        "mujoco|rune|feedback_freq=5000": 0.052059,
         "mujoco|surf": 0.494621,
+        "mujoco|surf|feedback_freq=5000": 0.494621,
     },
     episode_seconds={
-        "MAHalfCheetah-v0": 0.668126,
-        "MAHighwayRight-v0": 0.551364,
-        "highway": 0.551364,
-        "mujoco": 0.668126,
+        "MAAnt-v0": 0.636971,
+        "MAHalfCheetah-v0": 0.837587,
+        "MAHighwayLeft-v0": 0.438091,
+        "MAHighwayRight-v0": 0.627691,
+        "MAHopper-v0": 0.359078,
+        "MASwimmer-v0": 0.831996,
+        "MAWalker-v0": 0.336501,
+        "highway": 0.618211,
+        "mujoco": 0.61347,
     },
     cells={
+        "MAAnt-v0|sac": 1,
         "MAHalfCheetah-v0|fastsac": 2,
         "MAHalfCheetah-v0|pebble": 7,
         "MAHalfCheetah-v0|pebble@sb3_update": 9,
         "MAHalfCheetah-v0|rune": 3,
         "MAHalfCheetah-v0|sac": 2,
         "MAHalfCheetah-v0|surf": 2,
-        "MAHighwayRight-v0|pebble": 9,
-        "highway|pebble": 9,
+        "MAHighwayLeft-v0|pebble": 1,
+        "MAHighwayRight-v0|pebble": 16,
+        "MAHighwayRight-v0|rune": 3,
+        "MAHopper-v0|pebble": 4,
+        "MAHopper-v0|rune": 4,
+        "MAHopper-v0|sac": 3,
+        "MASwimmer-v0|sac": 1,
+        "MAWalker-v0|pebble": 4,
+        "MAWalker-v0|rune": 4,
+        "MAWalker-v0|sac": 3,
+        "highway|pebble": 17,
+        "highway|rune": 3,
         "mujoco|fastsac": 2,
-        "mujoco|pebble": 7,
+        "mujoco|pebble": 15,
         "mujoco|pebble@sb3_update": 9,
-        "mujoco|rune": 3,
-        "mujoco|sac": 2,
+        "mujoco|rune": 11,
+        "mujoco|sac": 10,
         "mujoco|surf": 2,
     },
 )
