@@ -67,9 +67,11 @@ def load_benchmark(name: str):
     :param name: the script's file name without ``.py``.
     """
     import importlib.util
+    import sys
 
     spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # as importlib's recipe: dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
