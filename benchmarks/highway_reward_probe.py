@@ -30,6 +30,9 @@ segments wholly in the crash state are kept, the segment length, and the query s
 * how much the learned reward moves with the AI's action at a fixed state outside the crash
   (``action_spread``: max minus min over 64 random AI actions, mean over 400 held-out steps;
   Table 5's reward is a function of the state, so its own spread is 0).
+* the learned reward's error within a reward class, over the steps outside the crash state:
+  the share of its variance that Table 5's class explains (``driving_class_r2``; 1 for a
+  function of the class, at any scale) and the pooled std within a class (``driving_within_std``).
 
 **RL-trained reward models** (``--models``): the same scores for the reward ensembles of
 finished runs (a grid cell's ``model.zip``, ``TeamPbrlSAC.load``), on the same held-out steps,
