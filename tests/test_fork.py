@@ -134,14 +134,13 @@ def test_a_partial_cell_without_a_snapshot_trains_from_step_0(tmp_path, monkeypa
 def test_a_forked_cell_resumes_from_its_own_checkpoint(tmp_path, monkeypatch):
     """Killed after the fork, a forked cell resumes from its own (normal) checkpoint, with its own
     condition's env and human model, and keeps the record of its fork."""
-    import stable_baselines3.common.evaluation as sb3_evaluation
-
+    import sb3_teampref.experiments.team_evaluation as team_evaluation
     from sb3_teampref import TeamPbrlSAC
 
     spec, out = _grid(tmp_path, "MAHalfCheetah-v0", ["specified", HALF_BC], True, params={**TINY_GRID_PARAMS, **SHORT_BC})
     source, cell = spec.cells()
     assert run_cell(spec, source, out) == "done"
-    evaluate, calls = sb3_evaluation.evaluate_policy, []
+    evaluate, calls = team_evaluation.evaluate_policy, []  # the cells evaluate through evaluate_team
 
     def dies_at_the_last_evaluation(model, *args, **kwargs):
         calls.append(model.num_timesteps)
@@ -149,10 +148,10 @@ def test_a_forked_cell_resumes_from_its_own_checkpoint(tmp_path, monkeypatch):
             raise RuntimeError("killed")
         return evaluate(model, *args, **kwargs)
 
-    monkeypatch.setattr(sb3_evaluation, "evaluate_policy", dies_at_the_last_evaluation)
+    monkeypatch.setattr(team_evaluation, "evaluate_policy", dies_at_the_last_evaluation)
     assert run_cell(spec, cell, out) == "failed"
     assert calls == [400, 600]  # forked at 300: the evaluations at 200 came with the snapshot
-    monkeypatch.setattr(sb3_evaluation, "evaluate_policy", evaluate)
+    monkeypatch.setattr(team_evaluation, "evaluate_policy", evaluate)
     checkpoint = json.loads((out / cell.key / CELL_FILES["checkpoint"] / "state.json").read_text())
     assert checkpoint["timestep"] >= 400 and checkpoint["fork"]["step"] == 300
     assert run_cell(spec, cell, out) == "done"
