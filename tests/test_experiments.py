@@ -125,6 +125,17 @@ def test_a_condition_can_be_a_mapping_of_env_kwargs_and_only_filters_cells(tmp_p
         filter_cells(spec.cells(), ["colour=red"])
 
 
+def test_repeated_only_flags_all_filter_the_cells(tmp_path, capsys):
+    # `--only env=... --only method=...` (the reproducing guide's slice) once kept the last flag alone.
+    from sb3_teampref.experiments.cli import main
+
+    spec_path = tiny_spec(tmp_path, seeds=[0, 1])
+    main(["status", str(spec_path), "--out", str(tmp_path / "out"), "--only", "method=sac", "--only", "seed=1"])
+    listed = capsys.readouterr().out
+    assert "MAHopper-v0/specified/sac/seed_1" in listed
+    assert "seed_0" not in listed and "/pebble/" not in listed
+
+
 def test_cell_hyperparams_merge_profile_params_and_method():
     spec = load_spec("figure4")
     surf_highway = next(c for c in spec.cells() if c.method == "surf" and c.env_id == "MAHighwayRight-v0")

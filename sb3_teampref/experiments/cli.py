@@ -55,7 +55,12 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("spec", help="a spec file or a shipped spec's name (figure4, figure5, ...)")
         p.add_argument("--out", default=None, help="output folder (default: runs/experiments/<spec name>)")
         p.add_argument(
-            "--only", nargs="+", default=[], metavar="KEY=VALUE", help="only cells with env, condition, method or seed"
+            "--only",
+            nargs="+",
+            action="extend",
+            default=[],
+            metavar="KEY=VALUE",
+            help="only cells with env, condition, method or seed; repeated, every filter holds",
         )
         if name == "run":
             p.add_argument(
