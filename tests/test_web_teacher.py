@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import http.client
 import json
 import os
@@ -23,9 +24,9 @@ from sb3_teampref.envs.replay import HighwayReplay, make_render_env, make_scene_
 from sb3_teampref.envs.team_colors import AI_COLOR, BODY_COLOR, HUMAN_COLOR, paint_highway_team, team_legend
 from sb3_teampref.feedback import WebTeacher, make_teacher, read_journal
 from sb3_teampref.feedback.web import MAX_BODY_BYTES
+from sb3_teampref.study.browsers import Browser, BrowserNotFoundError, headless_chromium
 from sb3_teampref.zoo.config import ZooConfigError, check_entry
 
-CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
 #: A quiet test profile for Firefox: Marionette on a free port (Firefox writes it to the
 #: profile's ``MarionetteActivePort``), no first-run page, nothing sent over the network.
@@ -457,69 +458,9 @@ def test_a_first_session_with_every_query_skipped_keeps_pre_training_and_asks_ag
 
 
 # ---------------------------------------------------------------------- a person in a browser
-class Browser:
-    """The labelling page in a real headless browser, as a person uses it.
-
-    selenium (Chromium) and Marionette (Firefox) share WebDriver's element commands
-    (``find_element("id", ...)``, ``.text``, ``.click()``, ``.send_keys()``, ``execute_script``,
-    ``refresh``); the subclasses differ in opening a page and a tab.
-    """
-
-    name = ""
-
-    def __init__(self, driver, errors: tuple[type[BaseException], ...]):
-        self.driver, self.errors = driver, errors
-
-    def open(self, url: str) -> None:
-        raise NotImplementedError
-
-    def new_tab(self) -> None:
-        """Open a new tab, make it current, close the old one."""
-        raise NotImplementedError
-
-    def element(self, element_id: str):
-        return self.driver.find_element("id", element_id)
-
-    def text(self, element_id: str) -> str:
-        return self.element(element_id).text
-
-    def body(self):
-        return self.driver.find_element("tag name", "body")
-
-    def script(self, source: str):
-        return self.driver.execute_script(source)
-
-    def reload(self) -> None:
-        self.driver.refresh()
-
-    def until(self, predicate, what: str) -> None:
-        """Wait up to 60 s for ``predicate()``; the page may be between two loads meanwhile."""
-
-        def holds():
-            try:
-                return predicate()
-            except self.errors:
-                return False
-
-        wait_for(holds, 60.0, what)
-
-
-class Chromium(Browser):
-    name = "chromium"
-
-    def open(self, url: str) -> None:
-        self.driver.get(url)
-
-    def new_tab(self) -> None:
-        old = self.driver.current_window_handle
-        self.driver.switch_to.new_window("tab")
-        new = self.driver.current_window_handle
-        self.driver.switch_to.window(old)
-        self.driver.close()
-        self.driver.switch_to.window(new)
-
-
 class Firefox(Browser):
+    """Firefox through Mozilla's Marionette client (made by :func:`_firefox`)."""
+
     name = "firefox"
 
     def open(self, url: str) -> None:
@@ -540,21 +481,13 @@ def _missing(what: str) -> None:
 
 
 def _chromium():
-    if not (CHROMIUM and CHROMEDRIVER):
-        _missing("Debian's chromium and chromium-driver")
-    from selenium import webdriver
-    from selenium.common.exceptions import WebDriverException
-    from selenium.webdriver.chrome.service import Service
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1000,700"):
-        options.add_argument(argument)
-    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
-    try:
-        yield Chromium(driver, (WebDriverException,))
-    finally:
-        driver.quit()
+    """The package's headless Chromium; skipped (failed on CI) without Debian's chromium and chromium-driver."""
+    with contextlib.ExitStack() as stack:
+        try:
+            browser = stack.enter_context(headless_chromium())
+        except BrowserNotFoundError:
+            _missing("Debian's chromium and chromium-driver")
+        yield browser
 
 
 def _firefox(profile):

@@ -16,9 +16,11 @@ A labelling study (``kind: labelling``) runs on the same core: its protocol
 (:mod:`~sb3_teampref.study.labelling_session`), each participant's training run on their
 labels (:mod:`~sb3_teampref.study.labelling_run`), the report of their labelling
 (:mod:`~sb3_teampref.study.labelling_metrics`, :mod:`~sb3_teampref.study.labelling_report`), and
-simulated participants who label in a browser (:mod:`~sb3_teampref.study.labelling_simulate`).
+simulated participants who label in a browser (:mod:`~sb3_teampref.study.labelling_simulate`,
+in headless Chromium: :mod:`~sb3_teampref.study.browsers`).
 """
 
+from sb3_teampref.study.browsers import Browser, BrowserNotFoundError, Chromium, headless_chromium
 from sb3_teampref.study.labelling_metrics import LabellingMetrics, labelling_metrics
 from sb3_teampref.study.labelling_protocol import LabellingProtocol
 from sb3_teampref.study.labelling_report import labelling_report
@@ -37,6 +39,9 @@ from sb3_teampref.study.simulate import SimulatedParticipant, simulate_study
 __all__ = [
     "PAGES",
     "TIME_METRICS",
+    "Browser",
+    "BrowserNotFoundError",
+    "Chromium",
     "GameMetrics",
     "LabellingBrowser",
     "LabellingMetrics",
@@ -53,6 +58,7 @@ __all__ = [
     "enroll",
     "enrolled",
     "free_port",
+    "headless_chromium",
     "labelling_metrics",
     "labelling_report",
     "load_protocol",

@@ -10,8 +10,9 @@ by the true reward, a coin for one who answers at random. The journals it leaves
 participant's in form, not in timing (it answers as soon as a pair is shown); it is not a person:
 the example's numbers say nothing about people.
 
-The browser is any :class:`LabellingBrowser`: the test suite's headless Chromium and Firefox
-(``tests/test_web_teacher.py``) are ones, a thin layer over selenium or Marionette.
+The browser is any :class:`LabellingBrowser`: a thin layer over selenium or Marionette, such as
+the headless Chromium of :func:`~sb3_teampref.study.browsers.headless_chromium` or the test
+suite's Firefox (``tests/test_web_teacher.py``).
 """
 
 from __future__ import annotations
