@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from test_web_teacher import _chromium
 
 from sb3_teampref import PreferenceDataset, TeamPbrlSAC
@@ -19,28 +18,9 @@ from sb3_teampref.feedback import OracleTeacher, read_journal
 from sb3_teampref.study import ParticipantError, enroll, load_protocol
 from sb3_teampref.study.labelling_session import LabellingSession
 from sb3_teampref.study.labelling_simulate import free_port, simulate_labelling
-from sb3_teampref.study.protocol import protocol_path
+from sb3_teampref.study.protocol import write_protocol
 from sb3_teampref.study.session import SessionError
 from sb3_teampref.zoo.cli import main as cli_main
-
-SHIPPED = protocol_path("labelling_example")
-
-
-def write_protocol(folder: Path, **changes) -> Path:
-    """The shipped example with ``changes`` (``a.b`` for a nested key, ``None`` deletes one)."""
-    data = yaml.safe_load(SHIPPED.read_text())
-    for key, value in changes.items():
-        *parents, last = key.split(".")
-        holder = data
-        for part in parents:
-            holder = holder[part]
-        if value is None:
-            del holder[last]
-        else:
-            holder[last] = value
-    path = folder / "labelling_ci.yml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 def folder_bytes(folder: Path) -> dict[str, str]:
@@ -80,7 +60,7 @@ def test_the_shipped_example_assigns_the_conditions_in_turn_and_the_team_study_i
     ],
 )
 def test_bad_labelling_protocols_are_refused_naming_them_before_any_server(tmp_path, changes, message, refused_before_any_server):
-    refused_before_any_server(write_protocol(tmp_path, **changes), message)
+    refused_before_any_server(write_protocol("labelling_example", tmp_path, changes, name="labelling_ci"), message)
 
 
 @pytest.mark.parametrize(
@@ -251,7 +231,8 @@ def test_the_report_tells_a_truthful_participant_from_a_random_one_labelling_in_
     from scipy.stats import binom
 
     n_labels = 20
-    path = write_protocol(tmp_path, **{"hyperparams.max_labels": n_labels, "hyperparams.queries_per_session": n_labels // 2})
+    changes = {"hyperparams.max_labels": n_labels, "hyperparams.queries_per_session": n_labels // 2}
+    path = write_protocol("labelling_example", tmp_path, changes, name="labelling_ci")
     root = tmp_path / "studies"
     oracle, coin = OracleTeacher(), np.random.default_rng(7)
     answers = {"P01": lambda pair: oracle.label(pair)[0], "P02": lambda pair: float(coin.integers(2))}

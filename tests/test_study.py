@@ -14,7 +14,6 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-import yaml
 from test_web_teacher import _chromium, _firefox
 
 from sb3_teampref.envs.kitchen import ACTIONS, PERSON_PLANS, ReactivePerson, TeamKitchenEnv, suggested_action
@@ -29,30 +28,8 @@ from sb3_teampref.study import (
     participant_metrics,
 )
 from sb3_teampref.study.cli import main as study_main
-from sb3_teampref.study.protocol import protocol_path
+from sb3_teampref.study.protocol import write_protocol
 from sb3_teampref.zoo.cli import main as cli_main
-
-SHIPPED = protocol_path("team_cooperation")
-
-
-def write_protocol(folder: Path, name: str = "team_ci", **changes) -> Path:
-    """The shipped protocol with ``changes`` (``None`` deletes a key), as ``folder/name.yml``."""
-    data = yaml.safe_load(SHIPPED.read_text())
-    for key, value in changes.items():
-        target, *path = key.split(".")
-        holder = data
-        for part in [target, *path][:-1]:
-            holder = holder[int(part)] if isinstance(holder, list) else holder[part]
-        last = [target, *path][-1]
-        if isinstance(holder, list):
-            holder[int(last)] = value
-        elif value is None:
-            del holder[last]
-        else:
-            holder[last] = value
-    path = folder / f"{name}.yml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 # ---------------------------------------------------------------------- protocol and participants
@@ -92,7 +69,7 @@ def test_the_shipped_protocol_is_the_papers_study():
     ],
 )
 def test_bad_protocol_values_are_refused_naming_them_before_any_server(tmp_path, changes, message, refused_before_any_server):
-    refused_before_any_server(write_protocol(tmp_path, **changes), message)
+    refused_before_any_server(write_protocol("team_cooperation", tmp_path, changes, name="team_ci"), message)
 
 
 def test_a_participants_folder_is_never_overwritten_and_orders_alternate(tmp_path):
@@ -356,7 +333,9 @@ def _free_port() -> int:
 
 
 def test_two_simulated_participants_run_the_study_in_chromium_and_firefox_and_the_report_holds_every_metric(tmp_path, capsys):
-    path = write_protocol(tmp_path, time_limit=60, practice={"helper": "idle", "time_limit": 1.5})
+    path = write_protocol(
+        "team_cooperation", tmp_path, {"time_limit": 60, "practice": {"helper": "idle", "time_limit": 1.5}}, name="team_ci"
+    )
     protocol = load_protocol(path)
     root = tmp_path / "studies"
     study = root / protocol.name

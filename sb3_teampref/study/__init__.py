@@ -29,7 +29,7 @@ from sb3_teampref.study.labelling_session import LabellingSession
 from sb3_teampref.study.labelling_simulate import LabellingBrowser, free_port, shown_pair, simulate_labelling
 from sb3_teampref.study.metrics import TIME_METRICS, GameMetrics, participant_metrics, questionnaire_answers
 from sb3_teampref.study.participants import Participant, ParticipantError, enroll, enrolled
-from sb3_teampref.study.protocol import ProtocolError, StudyProtocol, load_protocol, shipped_protocols
+from sb3_teampref.study.protocol import ProtocolError, StudyProtocol, load_protocol, shipped_protocols, write_protocol
 from sb3_teampref.study.questionnaire import Question, paper_questionnaire
 from sb3_teampref.study.report import paired_tests, study_report
 from sb3_teampref.study.server import StudyServer
@@ -72,4 +72,5 @@ __all__ = [
     "simulate_labelling",
     "simulate_study",
     "study_report",
+    "write_protocol",
 ]

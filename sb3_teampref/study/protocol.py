@@ -27,12 +27,15 @@
 value with a :class:`ProtocolError` that names it, before a server starts (the close-match
 hints and the shipped-file lookup are :mod:`sb3_teampref.common.validation`'s, as the grid
 specs').
+
+:func:`write_protocol` writes a variant of one, some keys changed, for a trial run or a test.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
+import os
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -60,6 +63,7 @@ __all__ = [
     "load_protocol",
     "protocol_path",
     "shipped_protocols",
+    "write_protocol",
 ]
 
 #: The protocol kinds (the key ``kind``): ``team``, the default, the team cooperation study;
@@ -210,6 +214,42 @@ def protocol_path(study: str | Path) -> Path:
     :raises ProtocolError: when there is no such file, naming it.
     """
     return shipped_yaml(study, _studies_dir(), "study protocol", ProtocolError)
+
+
+def write_protocol(
+    study: str | Path, folder: str | os.PathLike, changes: Mapping[str, Any] | None = None, name: str | None = None
+) -> Path:
+    """A protocol with some keys changed, written to ``folder``: a variant of a shipped one for a
+    trial run, a test or an example. It is not checked here; :func:`load_protocol` checks it.
+
+    :param study: the protocol it starts from: a shipped protocol's name or a ``.yml`` path.
+    :param folder: the folder it is written into (it must exist).
+    :param changes: the new value of each key, named by its path: ``"a.b"`` for the key ``b``
+        of the mapping ``a``, a number for an item of a list (``"treatments.1.helper"``); the
+        value ``None`` deletes a mapping's key.
+    :param name: the written protocol's name, the file's stem (:func:`load_protocol` takes the
+        stem as the study's name); default ``study``'s.
+    :return: the file written, ``folder/<name>.yml``.
+    :raises ProtocolError: when ``study`` names no protocol.
+    :raises KeyError: when a key's path goes through a key the protocol does not have (an
+        ``IndexError`` for a list's item it does not have).
+    """
+    source = protocol_path(study)
+    data = yaml.safe_load(source.read_text())
+    for key, value in (changes or {}).items():
+        *parents, last = key.split(".")
+        holder = data
+        for part in parents:
+            holder = holder[int(part)] if isinstance(holder, list) else holder[part]
+        if isinstance(holder, list):
+            holder[int(last)] = value
+        elif value is None:
+            del holder[last]
+        else:
+            holder[last] = value
+    path = Path(folder) / f"{name or source.stem}.yml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
 
 
 class _Checker:
