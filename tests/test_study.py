@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 import json
 import re
-import socket
 import threading
 import time
 import urllib.error
@@ -23,6 +22,7 @@ from sb3_teampref.study import (
     ParticipantError,
     StudyServer,
     enroll,
+    free_port,
     load_protocol,
     paired_tests,
     participant_metrics,
@@ -326,12 +326,6 @@ class Participant:
         self.on_page("done", 7)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_two_simulated_participants_run_the_study_in_chromium_and_firefox_and_the_report_holds_every_metric(tmp_path, capsys):
     path = write_protocol(
         "team_cooperation", tmp_path, {"time_limit": 60, "practice": {"helper": "idle", "time_limit": 1.5}}, name="team_ci"
@@ -369,7 +363,7 @@ def test_two_simulated_participants_run_the_study_in_chromium_and_firefox_and_th
 
     servers, drivers = [], []
     for pid in people:  # P01 enrolled first (Case 1 first), then P02 (Case 2 first)
-        port = _free_port()
+        port = free_port()
         argv = ["study", "run", str(path), "--participant", pid, "--root", str(root), "--port", str(port)]
         servers.append(threading.Thread(target=cli_main, args=(argv,), daemon=True))
         servers[-1].start()

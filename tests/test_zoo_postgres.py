@@ -12,7 +12,6 @@ import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -25,6 +24,7 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
+from sb3_teampref.study import free_port
 from sb3_teampref.zoo.distributed import (
     CappedStudy,
     Heartbeat,
@@ -42,12 +42,6 @@ SEARCH = (
     "--no-optim-plots --num-threads 1 -params learning_starts:100 unsupervised_steps:10 max_labels:100"
 ).split()
 PASSWORD = "s3cret-pw"
-
-
-def free_port():
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 class Cluster:
