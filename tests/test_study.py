@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 import json
 import re
-import socket
 import threading
 import time
 import urllib.error
@@ -14,7 +13,6 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-import yaml
 from test_web_teacher import _chromium, _firefox
 
 from sb3_teampref.envs.kitchen import ACTIONS, PERSON_PLANS, ReactivePerson, TeamKitchenEnv, suggested_action
@@ -24,35 +22,14 @@ from sb3_teampref.study import (
     ParticipantError,
     StudyServer,
     enroll,
+    free_port,
     load_protocol,
     paired_tests,
     participant_metrics,
 )
 from sb3_teampref.study.cli import main as study_main
-from sb3_teampref.study.protocol import protocol_path
+from sb3_teampref.study.protocol import write_protocol
 from sb3_teampref.zoo.cli import main as cli_main
-
-SHIPPED = protocol_path("team_cooperation")
-
-
-def write_protocol(folder: Path, name: str = "team_ci", **changes) -> Path:
-    """The shipped protocol with ``changes`` (``None`` deletes a key), as ``folder/name.yml``."""
-    data = yaml.safe_load(SHIPPED.read_text())
-    for key, value in changes.items():
-        target, *path = key.split(".")
-        holder = data
-        for part in [target, *path][:-1]:
-            holder = holder[int(part)] if isinstance(holder, list) else holder[part]
-        last = [target, *path][-1]
-        if isinstance(holder, list):
-            holder[int(last)] = value
-        elif value is None:
-            del holder[last]
-        else:
-            holder[last] = value
-    path = folder / f"{name}.yml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 # ---------------------------------------------------------------------- protocol and participants
@@ -92,7 +69,7 @@ def test_the_shipped_protocol_is_the_papers_study():
     ],
 )
 def test_bad_protocol_values_are_refused_naming_them_before_any_server(tmp_path, changes, message, refused_before_any_server):
-    refused_before_any_server(write_protocol(tmp_path, **changes), message)
+    refused_before_any_server(write_protocol("team_cooperation", tmp_path, changes, name="team_ci"), message)
 
 
 def test_a_participants_folder_is_never_overwritten_and_orders_alternate(tmp_path):
@@ -349,14 +326,10 @@ class Participant:
         self.on_page("done", 7)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_two_simulated_participants_run_the_study_in_chromium_and_firefox_and_the_report_holds_every_metric(tmp_path, capsys):
-    path = write_protocol(tmp_path, time_limit=60, practice={"helper": "idle", "time_limit": 1.5})
+    path = write_protocol(
+        "team_cooperation", tmp_path, {"time_limit": 60, "practice": {"helper": "idle", "time_limit": 1.5}}, name="team_ci"
+    )
     protocol = load_protocol(path)
     root = tmp_path / "studies"
     study = root / protocol.name
@@ -390,7 +363,7 @@ def test_two_simulated_participants_run_the_study_in_chromium_and_firefox_and_th
 
     servers, drivers = [], []
     for pid in people:  # P01 enrolled first (Case 1 first), then P02 (Case 2 first)
-        port = _free_port()
+        port = free_port()
         argv = ["study", "run", str(path), "--participant", pid, "--root", str(root), "--port", str(port)]
         servers.append(threading.Thread(target=cli_main, args=(argv,), daemon=True))
         servers[-1].start()
