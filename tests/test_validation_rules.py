@@ -39,6 +39,9 @@ BAD_SETTINGS = [
     {"rune_decay": 1.5},
     {"method": "surf", "surf_tau": 1.5},
     {"method": "surf", "segment_length": 5},
+    {"recent_batch_share": 1.0},
+    {"recent_batch_share": -0.1},
+    {"recent_batch_window": 0},
 ]
 
 

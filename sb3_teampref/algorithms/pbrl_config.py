@@ -24,6 +24,7 @@ __all__ = [
     "INTEGER_FIELDS",
     "METHODS",
     "METHOD_SEGMENT_LENGTH",
+    "OPTIONAL_INTEGER_FIELDS",
     "PBRL_DEFAULTS",
     "SURF_ARGUMENTS",
     "TABLE6_SCHEDULE",
@@ -100,6 +101,11 @@ def check_positive_int(name: str, value: Any, allow_zero: bool = False) -> None:
         raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} integer, got {value!r}")
 
 
+def _is_number(value: Any) -> bool:
+    """Whether ``value`` is a real number (a Python or numpy int or float, not a bool)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
 def check_method(method: Any) -> str:
     """Return ``method`` if it is one of :data:`METHODS`; else raise a ``ValueError`` naming it
     and the closest method (the message every entry point gives)."""
@@ -107,8 +113,8 @@ def check_method(method: Any) -> str:
 
 
 #: The config's integer fields and the lowest value each may take (1: a positive integer, 0: a
-#: non-negative one), in the order :class:`PbrlConfig` checks them. ``query_window`` may also be
-#: ``None``.
+#: non-negative one), in the order :class:`PbrlConfig` checks them. ``query_window`` and
+#: ``recent_batch_window`` may also be ``None``.
 INTEGER_FIELDS: dict[str, int] = {
     "segment_length": 1,
     "feedback_freq": 1,
@@ -121,7 +127,10 @@ INTEGER_FIELDS: dict[str, int] = {
     "state_entropy_k": 1,
     "reset_critic_updates": 0,
     "query_window": 1,
+    "recent_batch_window": 1,
 }
+#: The integer fields that may be ``None`` (resolved later: by the callback, with the env).
+OPTIONAL_INTEGER_FIELDS: tuple[str, ...] = ("query_window", "recent_batch_window")
 #: TeamPbrlSAC's keyword arguments for SURF's settings, and the :class:`SurfConfig` field each sets.
 SURF_ARGUMENTS: dict[str, str] = {
     "surf_mu": "mu",
@@ -196,6 +205,19 @@ class PbrlConfig:
         ``r_hat(s, a_joint)`` (PEBBLE, B-Pref). Off by default. For a reward that is a function
         of the state (MA Highway's Table 5), an action input lets ``r_hat`` vary with the action
         at a fixed state, which SAC's actor can chase; issue 33 measured that spread.
+    :param recent_batch_share: the share of each SAC gradient batch drawn uniformly from the most
+        recent ``recent_batch_window`` transitions, the rest uniformly from the whole replay
+        buffer: QPA's hybrid experience replay (Hu et al., ICLR 2024, "Query-Policy Misalignment
+        in Preference-Based Reinforcement Learning": ``her_ratio=0.5``), which with its
+        policy-aligned queries (``query_window``) keeps SAC's updates on the data the queries
+        are about. ``round(share * batch_size)`` samples come from the recent part
+        (:meth:`~sb3_teampref.data.buffers.TeamReplayBuffer.sample`). In [0, 1); 0.0, the
+        default, is PEBBLE's (SB3's) uniform sampling, with the same random draws as before the
+        option existed. It applies to every gradient step from ``learning_starts`` on, where
+        QPA's uses it only after the first session while labels are left.
+    :param recent_batch_window: how many of the most recent transitions (over all envs) form
+        the recent part of a batch; ``None``, the default: the resolved ``query_window`` (QPA
+        keeps one buffer of its last 10 trajectories for both).
     """
 
     method: str
@@ -220,6 +242,8 @@ class PbrlConfig:
     learned_reward_offset: float | None = None
     normalize_learned_reward: bool = False
     state_only_reward: bool = False
+    recent_batch_share: float = 0.0
+    recent_batch_window: int | None = None
 
     def __post_init__(self) -> None:
         check_method(self.method)
@@ -228,15 +252,17 @@ class PbrlConfig:
         if not (isinstance(self.rune_decay, (int, float)) and 0 <= self.rune_decay < 1):
             raise ValueError(f"rune_decay must be in [0, 1), got {self.rune_decay!r}")
         for name, low in INTEGER_FIELDS.items():
-            if name != "query_window" or self.query_window is not None:
+            if name not in OPTIONAL_INTEGER_FIELDS or getattr(self, name) is not None:
                 check_positive_int(name, getattr(self, name), allow_zero=low == 0)
         for flag in ("skip_absorbing_pairs", "normalize_learned_reward", "state_only_reward"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ValueError(f"{flag} must be True or False, got {getattr(self, flag)!r}")
         offset = self.learned_reward_offset
-        number = isinstance(offset, (int, float, np.integer, np.floating)) and not isinstance(offset, (bool, np.bool_))
-        if offset is not None and not (number and np.isfinite(offset)):
+        if offset is not None and not (_is_number(offset) and np.isfinite(offset)):
             raise ValueError(f"learned_reward_offset must be a finite number or None (auto), got {offset!r}")
+        share = self.recent_batch_share
+        if not (_is_number(share) and 0 <= share < 1):
+            raise ValueError(f"recent_batch_share must be a number in [0, 1), got {share!r}")
         if self.semi_supervised and self.segment_length <= self.surf.crop:
             raise ValueError(f"segment_length={self.segment_length} must exceed surf_crop={self.surf.crop} for SURF's crops")
         if self.queries_per_session > self.max_labels:

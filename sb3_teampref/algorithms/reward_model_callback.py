@@ -211,6 +211,9 @@ class RewardModelCallback(BaseCallback):
         self._episode_length = spec.max_episode_steps if spec is not None and spec.max_episode_steps else 1000
         # Queries come from the most recent transitions: B-Pref keeps the last 100 episodes.
         self.query_window = model.config.query_window or QUERY_WINDOW_EPISODES * self._episode_length * n_envs
+        # QPA's hybrid experience replay: a share of SAC's batches from the recent transitions
+        # (by default the query window's); a config saved before the setting existed reads 0.0.
+        buffer.set_recent_batches(model.config.recent_batch_share, model.config.recent_batch_window or self.query_window)
         self._n_envs = n_envs
         self._human_model_pending = False  # a final behaviour-cloning fit is still to come
         if model.human_model is not None:

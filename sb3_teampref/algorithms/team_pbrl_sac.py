@@ -59,8 +59,10 @@ class TeamPbrlSAC(FastSAC):
         ``surf_unlabeled_per_query`` and from ``segment_length`` to ``reward_epochs``, with
         ``query_window``, ``state_entropy_k``, ``reset_critic_updates``, ``skip_absorbing_pairs``,
         ``learned_reward_offset`` (by default 1.0 where episodes end when the body falls,
-        so that falling never pays; else 0.0), ``normalize_learned_reward`` (off) and
-        ``state_only_reward`` (off: ``r_hat(s, a_joint)``). They resolve once into ``model.config``, a
+        so that falling never pays; else 0.0), ``normalize_learned_reward`` (off),
+        ``state_only_reward`` (off: ``r_hat(s, a_joint)``), ``recent_batch_share`` (0.0: SAC's
+        batches uniform over the buffer; QPA's hybrid experience replay: 0.5) and
+        ``recent_batch_window`` (``None``: the query window). They resolve once into ``model.config``, a
         :class:`~sb3_teampref.algorithms.pbrl_config.PbrlConfig` that documents each (the
         ``surf_*`` arguments set its ``surf`` field), and read as ``model.<name>``.
     :param human_policies: only when ``env`` is a team env id, as the next three: the human
@@ -137,6 +139,8 @@ class TeamPbrlSAC(FastSAC):
         learned_reward_offset: float | None = None,
         normalize_learned_reward: bool = False,
         state_only_reward: bool = False,
+        recent_batch_share: float = 0.0,
+        recent_batch_window: int | None = None,
         preferences_path: str | None = None,
         learning_starts: int = 1000,
         fast_update: bool = True,

@@ -21,6 +21,9 @@ the reward column stays 0.
 :meth:`sample_segment_pairs` cuts query segments that lie fully inside one episode. It can leave
 out the pairs whose two segments both lie wholly in an absorbing state (``absorbing``, stored per
 transition from ``info["absorbing"]``: MA Highway's crash), whose true returns tie exactly.
+:meth:`sample` draws SAC's batches as SB3 does, uniformly over the buffer; with a
+``recent_batch_share`` (:meth:`set_recent_batches`) a share of each batch comes from the most
+recent transitions instead (QPA's hybrid experience replay).
 """
 
 from __future__ import annotations
@@ -86,6 +89,11 @@ class TeamReplayBuffer(ReplayBuffer):
         #: for it; :mod:`sb3_teampref.envs.replay`): float64 ``(buffer_size, n_envs, k)``, NaN
         #: where nothing was recorded; ``None`` until the first recorded step.
         self.render_states: np.ndarray | None = None
+        #: The share of each :meth:`sample` batch drawn from the most recent
+        #: ``recent_batch_window`` transitions (over all envs); 0.0: SB3's uniform sampling. Set
+        #: by :meth:`set_recent_batches` (the reward-model callback, from the model's config).
+        self.recent_batch_share: float = 0.0
+        self.recent_batch_window: int | None = None
 
     # ------------------------------------------------------------------ storage
     def add(
@@ -268,6 +276,48 @@ class TeamReplayBuffer(ReplayBuffer):
         return csum[start_k + length, env] - csum[start_k, env] == length
 
     # ------------------------------------------------------------------ sampling
+    def set_recent_batches(self, share: float, window: int | None) -> None:
+        """Have :meth:`sample` draw ``round(share * batch_size)`` of each batch uniformly from the
+        most recent ``window`` transitions and the rest uniformly from the whole buffer (QPA's
+        hybrid experience replay, ``her_ratio``).
+
+        :param share: in [0, 1); 0.0: SB3's uniform sampling, with SB3's random draws.
+        :param window: transitions over all envs (``window // n_envs`` buffer positions, at
+            least one; as :meth:`valid_segment_starts`); needed when ``share > 0``.
+        :raises ValueError: naming a share outside [0, 1) or a window below 1.
+        """
+        if not 0 <= share < 1:
+            raise ValueError(f"recent_batch_share must be in [0, 1), got {share!r}")
+        if (share > 0 or window is not None) and not (isinstance(window, (int, np.integer)) and window >= 1):
+            raise ValueError(f"recent_batch_window must be a positive integer, got {window!r}")
+        self.recent_batch_share, self.recent_batch_window = float(share), None if window is None else int(window)
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        """A batch of ``batch_size`` transitions: SB3's ``ReplayBuffer.sample`` (the same random
+        draws) while :attr:`recent_batch_share` is 0.
+
+        With a share, ``round(share * batch_size)`` buffer positions are drawn uniformly among
+        the most recent :attr:`recent_batch_window` transitions, the others as SB3 draws them,
+        uniformly over the valid positions (with ``optimize_memory_usage`` never ``pos`` once the
+        buffer is full); across the ring buffer's wrap, and never more recent positions than are
+        stored. Each position's env is drawn in :meth:`_get_samples`, as SB3 draws it.
+
+        :param batch_size: transitions per batch.
+        :param env: the VecNormalize whose statistics normalise the observations, if any.
+        """
+        if self.recent_batch_share == 0:
+            return super().sample(batch_size, env=env)
+        n_recent = round(self.recent_batch_share * batch_size)
+        n_uniform = batch_size - n_recent
+        if self.optimize_memory_usage and self.full:  # SB3's draws: never the invalid slot pos
+            uniform = (np.random.randint(1, self.buffer_size, size=n_uniform) + self.pos) % self.buffer_size
+        else:
+            uniform = np.random.randint(0, self.buffer_size if self.full else self.pos, size=n_uniform)
+        valid = self.buffer_size - int(self.optimize_memory_usage) if self.full else self.pos
+        n_positions = min(max(self.recent_batch_window // self.n_envs, 1), valid)
+        recent = (self.pos - 1 - np.random.randint(0, n_positions, size=n_recent)) % self.buffer_size
+        return self._get_samples(np.concatenate([uniform, recent]), env=env)
+
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
         """SB3's sampling, owned here: the same draws, then the reward SAC sees.
 
@@ -309,10 +359,13 @@ class TeamReplayBuffer(ReplayBuffer):
         return samples
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        # A buffer pickled before ``absorbing`` existed: nothing was marked absorbing.
+        # A buffer pickled before ``absorbing`` existed: nothing was marked absorbing ...
         self.__dict__.update(state)
         if "absorbing" not in state:
             self.absorbing = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        # ... or before ``recent_batch_share``: SB3's uniform batches.
+        if "recent_batch_share" not in state:
+            self.recent_batch_share, self.recent_batch_window = 0.0, None
 
     def __getstate__(self) -> dict[str, Any]:
         # The reward source belongs to the model, not to the pickled buffer.
