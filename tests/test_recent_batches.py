@@ -9,6 +9,9 @@ import pytest
 from stable_baselines3.common.buffers import ReplayBuffer
 
 from sb3_teampref import TeamPbrlSAC, TeamReplayBuffer
+from sb3_teampref.algorithms.pbrl_config import PbrlConfig
+from sb3_teampref.experiments.cell import cell_hyperparams
+from sb3_teampref.experiments.spec import load_spec
 
 BUFFER_SIZE, WINDOW, BATCH = 200, 50, 64
 
@@ -178,3 +181,13 @@ def test_a_buffer_pickled_before_the_setting_loads_with_uniform_batches():
         assert old.buffer_size == BUFFER_SIZE
     finally:
         model.env.close()
+
+
+def test_the_qpa_spec_resolves_qpas_query_window_and_share():
+    spec = load_spec("highway_qpa_cpu")
+    cells = list(spec.cells())
+    assert {c.env_id for c in cells} == {"MAHighwayRight-v0"} and len(cells) == 3
+    hp = cell_hyperparams(spec, cells[0])
+    assert (hp["query_window"], hp["recent_batch_share"]) == (1500, 0.5) and "recent_batch_window" not in hp
+    config = PbrlConfig.from_arguments(hp, "highway")
+    assert (config.query_window, config.recent_batch_share, config.recent_batch_window) == (1500, 0.5, None)
