@@ -11,7 +11,8 @@
 # of 25 every 3 000 steps, exact ties 0.5. Unlike QPA's code, the hybrid batches are used in every
 # SAC update from learning_starts on (the state-entropy pre-training, the updates after the
 # critic reset and those after the last label included), not only in the learned phase while
-# labels are left.
+# labels are left. Not run yet; part (1) alone (highway_query_window_cpu, seed 0) kept the car
+# crashing: -103.7, 0 % success at 100k, against the default's 57.9 (docs/guide/benchmarks.md).
 #   sb3-teampref experiment run highway_qpa_cpu --out runs/highway_qpa_cpu --only seed=0
 description: "MAHighwayRight (issue 33): highway_learning_cpu's PEBBLE cells with QPA's policy-aligned queries (last 10 episodes) and hybrid experience replay (half of each SAC batch from them)"
 envs: [MAHighwayRight-v0]
