@@ -191,3 +191,13 @@ def test_the_qpa_spec_resolves_qpas_query_window_and_share():
     assert (hp["query_window"], hp["recent_batch_share"]) == (1500, 0.5) and "recent_batch_window" not in hp
     config = PbrlConfig.from_arguments(hp, "highway")
     assert (config.query_window, config.recent_batch_share, config.recent_batch_window) == (1500, 0.5, None)
+
+
+def test_the_hybrid_replay_spec_keeps_the_default_query_window():
+    spec = load_spec("highway_hybrid_replay_cpu")
+    hp = cell_hyperparams(spec, next(iter(spec.cells())))
+    assert "query_window" not in hp
+    config = PbrlConfig.from_arguments(hp, "highway")
+    default = PbrlConfig.from_arguments({}, "highway")
+    assert (config.recent_batch_share, config.recent_batch_window) == (0.5, 1500)
+    assert config.query_window == default.query_window
