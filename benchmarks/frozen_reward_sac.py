@@ -25,6 +25,13 @@ is not; the probe's candidate is then the one it scored at ``<spec>/<cell>/model
 cell being ``<env>/<condition>/<method>/seed_<k>``), wherever that was, and the JSON records
 that path and no ``learned_reward_offset``.
 
+``--rescale scale|affine`` (with ``--class-means``) asks whether the class means' range is what
+slows SAC: the class means of RUNE seed 0's model span 0.83 (-0.31 to +0.52) where the true
+classes span 2 (-1 to +1). ``scale`` multiplies every class mean by the true span over their span
+(signs and ratios kept); ``affine`` maps their lowest and highest onto the true reward's -1 and
++1 (the order and the relative gaps between classes kept). The JSON records both the class means
+and the rewards paid.
+
 Usage::
 
     python benchmarks/frozen_reward_sac.py \
@@ -32,6 +39,7 @@ Usage::
     python benchmarks/frozen_reward_sac.py --model ... --class-means benchmarks/results/highway_reward_probe_rl_rune_seed0.json
     python benchmarks/frozen_reward_sac.py --seed 0 --class-means benchmarks/results/highway_reward_probe_rl_rune_seed0.json \
         --cell benchmarks/results/experiments/highway_rune_cpu/cells/MAHighwayRight-v0/specified/rune/seed_0
+    python benchmarks/frozen_reward_sac.py ... --class-means ... --rescale scale --steps 40000
 
 Writes ``benchmarks/results/frozen_reward_sac_<name>.json`` and ``.png`` (``--name``; default
 the run's spec and seed), the JSON after every evaluation, so a killed run keeps its curve, and
@@ -77,6 +85,33 @@ def class_means_of(probe_json: Path, cell: dict[str, Any], model_path: Path | No
             return {float(k): float(v) for k, v in scored["class_means"].items()}, scored["model"]
     run = str(model_path) if model_path is not None else "/".join(tail)
     raise ValueError(f"{str(probe_json)!r} scores no run at {run!r}; it scores {sorted(candidates)}")
+
+
+RESCALES = ("scale", "affine")
+RESCALE_TEXT = {"scale": "scaled to the true span", "affine": "mapped onto the true -1 to +1"}
+
+
+def rescaled_class_means(means: dict[float, float], rescale: str | None) -> dict[float, float]:
+    """The rewards paid for each true reward class: ``means`` itself, or rescaled to the true
+    classes' span (``"scale"``: multiplied; ``"affine"``: lowest and highest onto the true ones).
+
+    :param means: the learned reward's mean per true reward class (:func:`class_means_of`).
+    :param rescale: ``None``, ``"scale"`` or ``"affine"``.
+    :raises ValueError: naming ``rescale`` where it is none of those, or where the means are all
+        equal, so that there is no span to rescale.
+    """
+    if rescale is None:
+        return dict(means)
+    if rescale not in RESCALES:
+        raise ValueError(f"rescale {rescale!r} is none of {RESCALES}")
+    classes, values = sorted(means), [means[c] for c in sorted(means)]
+    spread = max(values) - min(values)
+    if spread <= 0:
+        raise ValueError(f"rescale {rescale!r}: the class means {values} are all equal, there is no span to rescale")
+    factor = (classes[-1] - classes[0]) / spread
+    if rescale == "scale":
+        return {c: means[c] * factor for c in classes}
+    return {c: classes[0] + (means[c] - min(values)) * factor for c in classes}
 
 
 def class_mean_reward(env: Any, means: dict[float, float]) -> Any:
@@ -135,8 +170,9 @@ def train(args: argparse.Namespace, cell: dict[str, Any], means: dict[float, flo
     env_id = cell["env_id"]
     # the reward model only where there is one: the class means need none
     reward_model, offset = load_learned_reward(args.model) if args.model is not None else (None, None)
-    if means is not None:
-        env = Monitor(class_mean_reward(make_env(env_id, **cell["env_kwargs"]), means))
+    paid = None if means is None else rescaled_class_means(means, args.rescale)
+    if paid is not None:
+        env = Monitor(class_mean_reward(make_env(env_id, **cell["env_kwargs"]), paid))
     else:
         env = Monitor(LearnedRewardWrapper(make_env(env_id, **cell["env_kwargs"]), reward_model, offset=offset))
     hyperparams = evaluate_zoo_strings(run_hyperparams(env_id, "sac", "cpu", n_timesteps=args.steps))
@@ -146,8 +182,12 @@ def train(args: argparse.Namespace, cell: dict[str, Any], means: dict[float, flo
     result: dict[str, Any] = {
         "reward_model_of": {**cell, **run, "learned_reward_offset": offset},
         "learner": "sac (the grid's reference learner and profile), on the frozen learned reward",
-        "reward": "class means of r_hat" if means is not None else "r_hat + offset",
+        "reward": ("class means of r_hat" + (f", {RESCALE_TEXT[args.rescale]}" if args.rescale else ""))
+        if means is not None
+        else "r_hat + offset",
         "class_means": None if means is None else {str(k): v for k, v in means.items()},
+        "rescale": args.rescale,
+        "paid": None if paid is None else {str(k): v for k, v in paid.items()},
         "seed": args.seed,
         "steps": args.steps,
         "eval_freq": args.eval_freq,
@@ -186,6 +226,13 @@ def train(args: argparse.Namespace, cell: dict[str, Any], means: dict[float, flo
     return result
 
 
+def reward_name(result: dict[str, Any]) -> str:
+    """What SAC was paid in one of this script's JSONs, for a legend."""
+    if not result.get("class_means"):
+        return "the frozen learned reward"
+    return f"its class means, {RESCALE_TEXT[result['rescale']]}" if result.get("rescale") else "its class means"
+
+
 def plot(result: dict[str, Any], out: Path, compare: list[Path]) -> None:
     import matplotlib
 
@@ -193,14 +240,11 @@ def plot(result: dict[str, Any], out: Path, compare: list[Path]) -> None:
     import matplotlib.pyplot as plt
 
     fig, (ax_return, ax_success) = plt.subplots(1, 2, figsize=(10, 3.6))
-    name = "its class means" if result.get("class_means") else "the frozen learned reward"
-    curves = [(f"SAC on {name}", result["evaluations"])]
+    curves = [(f"SAC on {reward_name(result)}", result["evaluations"])]
     for path in compare:
         other = json.loads(path.read_text())
         if isinstance(other, dict):  # another run of this script
-            curves.append(
-                (f"SAC on {'its class means' if other.get('class_means') else 'the frozen learned reward'}", other["evaluations"])
-            )
+            curves.append((f"SAC on {reward_name(other)}", other["evaluations"]))
         else:  # a grid cell's evaluations.json
             curves.append((f"{path.parent.parent.name}/{path.parent.name} ({path.parts[-6]})", other))
     for label, evaluations in curves:
@@ -250,11 +294,16 @@ def setup(argv: list[str] | None = None) -> tuple[argparse.Namespace, dict[str, 
         "--compare", type=Path, nargs="*", default=[], help="grid cells' evaluations.json, or this script's JSONs, to draw beside"
     )
     parser.add_argument("--class-means", type=Path, default=None, help="the probe's --models JSON: pay r_hat's class means")
+    parser.add_argument(
+        "--rescale", choices=RESCALES, default=None, help="with --class-means: pay the class means rescaled to the true span"
+    )
     parser.add_argument("--name", default=None)
     args = parser.parse_args(argv)
     for name, value in (("--steps", args.steps), ("--eval-freq", args.eval_freq), ("--eval-episodes", args.eval_episodes)):
         if value <= 0:
             parser.error(f"{name} must be positive, got {value}")
+    if args.rescale is not None and args.class_means is None:
+        parser.error(f"--rescale {args.rescale!r} goes with --class-means: it rescales the class means")
     if args.cell is not None and args.class_means is None:
         parser.error(f"--cell {str(args.cell)!r} goes with --class-means: SAC on r_hat itself needs the run's --model")
     if args.model is not None and not args.model.is_file():
@@ -279,7 +328,7 @@ def setup(argv: list[str] | None = None) -> tuple[argparse.Namespace, dict[str, 
         )
     except ValueError as error:
         parser.error(str(error))
-    suffix = "_class_means" if means is not None else ""
+    suffix = ("_class_means" if means is not None else "") + (f"_{args.rescale}" if args.rescale else "")
     name = args.name or f"{cell['spec']}_{cell['method']}_seed{cell['seed']}{suffix}_sac_seed{args.seed}"
     return args, cell, means, RESULTS / f"frozen_reward_sac_{name}"
 

@@ -119,3 +119,43 @@ def test_sac_on_the_class_means_trains_and_evaluates_as_a_cell_without_the_model
         evaluation["return_std"],
         evaluation["success_rate"],
     )
+
+
+def test_the_class_means_are_rescaled_to_the_true_span():
+    bench = load_benchmark("frozen_reward_sac")
+    (scored,) = json.loads(PROBE.read_text())["candidates"].values()
+    means = {float(k): v for k, v in scored["class_means"].items()}
+    assert bench.rescaled_class_means(means, None) == means
+    scaled = bench.rescaled_class_means(means, "scale")
+    ratio = 2.0 / (max(means.values()) - min(means.values()))
+    assert all(scaled[c] == pytest.approx(means[c] * ratio) for c in means) and ratio > 2
+    assert max(scaled.values()) - min(scaled.values()) == pytest.approx(2.0)
+    mapped = bench.rescaled_class_means(means, "affine")
+    assert (min(mapped.values()), max(mapped.values())) == (pytest.approx(-1.0), pytest.approx(1.0))
+    assert sorted(mapped, key=mapped.get) == sorted(means, key=means.get)  # the order is kept
+    with pytest.raises(ValueError, match="'shift' is none of"):
+        bench.rescaled_class_means(means, "shift")
+    with pytest.raises(ValueError, match="all equal"):
+        bench.rescaled_class_means({-1.0: 0.2, 1.0: 0.2}, "scale")
+
+
+def test_rescale_without_class_means_is_refused_by_name(bench, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "m.zip").write_bytes(b"")
+    with pytest.raises(SystemExit):
+        bench.main(["--model", "m.zip", "--rescale", "scale"])
+    assert "--rescale 'scale' goes with --class-means" in capsys.readouterr().err
+
+
+def test_the_rescaled_run_has_its_own_name_and_records_what_it_paid(bench, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(bench, "RESULTS", tmp_path / "results")
+    (tmp_path / "results").mkdir()
+    argv = ["--cell", str(CELL), "--class-means", str(PROBE), "--rescale", "scale"]
+    _, _, means, out = bench.setup(argv)
+    assert out.name == "frozen_reward_sac_highway_rune_cpu_rune_seed0_class_means_scale_sac_seed0"
+    bench.main([*argv, "--steps", "20", "--eval-freq", "20", "--eval-episodes", "1", "--name", "tiny"])
+    result = json.loads((tmp_path / "results" / "frozen_reward_sac_tiny.json").read_text())
+    assert result["rescale"] == "scale" and result["class_means"] == {str(k): v for k, v in means.items()}
+    assert result["paid"] == {str(k): v for k, v in bench.rescaled_class_means(means, "scale").items()}
+    assert result["reward"] == "class means of r_hat, scaled to the true span"
