@@ -46,6 +46,7 @@ __all__ = [
     "ModelParts",
     "build_parts",
     "check_keywords",
+    "constructor_arguments",
     "ends_on_fall",
     "env_attr",
     "eval_env_kwargs",
@@ -235,21 +236,41 @@ def team_action_split(env: gym.Env | VecEnv, segment_length: int) -> ActionSplit
     return splits[0]
 
 
-def check_keywords(name: str, own: Callable[..., Any], base: Callable[..., Any], kwargs: Mapping[str, Any]) -> None:
+def constructor_arguments(cls: type) -> list[str]:
+    """The named arguments of ``cls``'s constructor, its own first, then those of each base
+    class whose ``__init__`` its ``**kwargs`` reach (TeamPbrlSAC's, FastSAC's, SB3 ``SAC``'s).
+
+    A class whose ``__init__`` takes ``**kwargs`` passes them on to the next ``__init__`` of its
+    MRO; the chain ends at the first one without ``**kwargs``. ``self``, ``*args`` and
+    ``**kwargs`` are left out.
+
+    :param cls: the class.
+    """
+    named = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    names: list[str] = []
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass):
+            continue
+        parameters = inspect.signature(klass.__init__).parameters.values()
+        names += [p.name for p in parameters if p.kind in named and p.name != "self" and p.name not in names]
+        if not any(p.kind is p.VAR_KEYWORD for p in parameters):
+            break
+    return names
+
+
+def check_keywords(name: str, cls: type, kwargs: Mapping[str, Any]) -> None:
     """Raise a ``TypeError`` naming the class and the closest argument for an unknown keyword.
 
     :param name: the class's name, for the message.
-    :param own: its ``__init__`` (its own keywords are known ones too, for the hint).
-    :param base: its base class's ``__init__`` (SB3's ``SAC``), which takes ``kwargs``.
+    :param cls: the class whose ``__init__`` passes ``kwargs`` on to its base class's
+        (TeamPbrlSAC: to FastSAC's, and on to SB3 ``SAC``'s); its own arguments are known ones
+        too, for the hint.
     :param kwargs: the keywords passed on to the base class.
     """
-    base_parameters = inspect.signature(base).parameters
-    if any(p.kind is p.VAR_KEYWORD for p in base_parameters.values()):
-        return  # the base takes any keyword: nothing to check against
-    known = [n for n in (*inspect.signature(own).parameters, *base_parameters) if n not in ("self", "kwargs")]
+    base = constructor_arguments(cls.__mro__[1])
     for key in kwargs:
-        if key not in base_parameters:
-            close = difflib.get_close_matches(key, known, n=1)
+        if key not in base:
+            close = difflib.get_close_matches(key, constructor_arguments(cls), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise TypeError(f"{name}() got an unexpected keyword argument {key!r}{hint}")
 

@@ -149,7 +149,7 @@ class TeamPbrlSAC(FastSAC):
         _init_setup_model: bool = True,
         **kwargs: Any,
     ):
-        builders.check_keywords(type(self).__name__, TeamPbrlSAC.__init__, super().__init__, kwargs)
+        builders.check_keywords(type(self).__name__, TeamPbrlSAC, kwargs)
         if isinstance(env, str) and env in self.policy_aliases:
             raise TypeError(f"TeamPbrlSAC takes the env first: TeamPbrlSAC(env, policy={env!r}), got env={env!r}")
         settings = {name: value for name, value in locals().items() if name in ARGUMENTS}
