@@ -1,6 +1,9 @@
 """FastSAC: SB3's SAC update to float32 precision, SB3-loadable zips, and TeamPbrlSAC on top."""
 
 import copy
+import json
+import re
+import zipfile
 
 import gymnasium as gym
 import numpy as np
@@ -103,6 +106,83 @@ def test_manual_backward_rejects_an_unknown_value():
     assert model.manual_backward is False
 
 
+def _pendulum(**kwargs):
+    """A small FastSAC on Pendulum-v1 that updates from step 50."""
+    net = dict(net_arch=[32, 32])
+    return FastSAC(
+        "MlpPolicy", "Pendulum-v1", learning_starts=50, batch_size=32, buffer_size=500, policy_kwargs=net, seed=0, **kwargs
+    )
+
+
+def _saved_data(path):
+    """The attributes SB3 pickled into a model zip (its ``data`` entry)."""
+    with zipfile.ZipFile(path) as archive:
+        return json.loads(archive.read("data"))
+
+
+def test_manual_backward_as_an_argument_trains_as_set_on_the_model():
+    built = _pendulum(manual_backward=True)
+    built.learn(150)  # 100 updates; each model right after its construction: the same random streams
+    set_later = _pendulum()
+    set_later.manual_backward = True
+    set_later.learn(150)
+    assert built.manual_backward is True and built._manual_pass is not None  # the hand-written backward ran
+    assert built._n_updates == set_later._n_updates == 100
+    for (name, value), other in zip(built.policy.state_dict().items(), set_later.policy.state_dict().values(), strict=True):
+        assert th.equal(value, other), name
+    assert th.equal(built.log_ent_coef, set_later.log_ent_coef)
+    assert _pendulum().manual_backward is False  # the default: autograd
+
+
+@pytest.mark.parametrize("bad", ["fast", "true", 1, None])
+def test_a_bad_manual_backward_is_refused_by_name_before_anything_is_built(monkeypatch, bad):
+    from sb3_teampref.algorithms import builders
+
+    def built(*args, **kwargs):
+        raise AssertionError("built before manual_backward was checked")
+
+    monkeypatch.setattr(SAC, "__init__", built)  # FastSAC: before SB3 makes the env
+    monkeypatch.setattr(builders, "build_parts", built)  # TeamPbrlSAC: before its env and parts
+    expected = re.escape(f"manual_backward must be False, True or 'compile', got {bad!r}")
+    with pytest.raises(ValueError, match=expected):
+        FastSAC("MlpPolicy", ENV_ID, manual_backward=bad)
+    with pytest.raises(ValueError, match=expected):
+        TeamPbrlSAC("MAHalfCheetah-v0", manual_backward=bad)
+
+
+def test_manual_backward_is_saved_and_loaded_with_the_model(tmp_path):
+    _pendulum(manual_backward=True).save(tmp_path / "manual.zip")
+    assert _saved_data(tmp_path / "manual.zip")["_manual_backward"] is True
+    loaded = FastSAC.load(tmp_path / "manual.zip", env=gym.make("Pendulum-v1"))
+    assert loaded.manual_backward is True
+    loaded.learn(60)
+    assert loaded._manual_pass is not None  # the loaded model trains with it
+    # SB3's load keywords change a saved attribute: this one through its check
+    assert FastSAC.load(tmp_path / "manual.zip", manual_backward=False).manual_backward is False
+    with pytest.raises(ValueError, match="got 'fast'"):
+        FastSAC.load(tmp_path / "manual.zip", manual_backward="fast")
+    team = TeamPbrlSAC("MAHalfCheetah-v0", manual_backward="compile", buffer_size=100, seed=0)
+    team.save(tmp_path / "team.zip")
+    team.env.close()
+    loaded = TeamPbrlSAC.load(tmp_path / "team.zip")
+    assert loaded.manual_backward == "compile"
+    loaded.env.close()
+
+
+def test_a_zip_saved_before_the_argument_loads_as_it_was_saved(tmp_path):
+    # Before the argument, the value was a class attribute until set on the model: a zip of a
+    # model never set holds no _manual_backward, one set by attribute holds it.
+    never_set = _pendulum()
+    del never_set.__dict__["_manual_backward"]
+    never_set.save(tmp_path / "old.zip")
+    assert "_manual_backward" not in _saved_data(tmp_path / "old.zip")
+    assert FastSAC.load(tmp_path / "old.zip").manual_backward is False
+    set_by_attribute = _pendulum()
+    set_by_attribute.manual_backward = True
+    set_by_attribute.save(tmp_path / "set.zip")
+    assert FastSAC.load(tmp_path / "set.zip").manual_backward is True
+
+
 def test_unsupported_policy_falls_back_to_sb3_train():
     model = FastSAC("MlpPolicy", ENV_ID, use_sde=True, learning_starts=50, batch_size=32, buffer_size=500, seed=0)
     model.learn(80)
@@ -117,8 +197,8 @@ def test_unsupported_policy_falls_back_to_sb3_train():
 def test_team_pbrl_sac_trains_with_and_without_fast_update(tiny_schedule, method, fast_update, manual_backward):
     # Through PEBBLE's pre-training (state-entropy rewards), the first session's critic reset
     # and, for RUNE, the bonus on sampled rewards.
-    model = TeamPbrlSAC("MAHalfCheetah-v0", method=method, fast_update=fast_update, seed=0, **tiny_schedule)
-    model.manual_backward = manual_backward
+    kwargs = dict(method=method, fast_update=fast_update, manual_backward=manual_backward, seed=0)
+    model = TeamPbrlSAC("MAHalfCheetah-v0", **kwargs, **tiny_schedule)
     model.learn(400)
     assert model.feedback_sessions >= 1 and model._n_updates > 0
     if manual_backward:  # rebuilt on the reset critic, not the first one

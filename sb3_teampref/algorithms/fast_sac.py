@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -37,13 +37,14 @@ from stable_baselines3.common.distributions import SquashedDiagGaussianDistribut
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor
+from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor, SACPolicy
 from torch import nn
 from torch.nn import functional as F
 
 from sb3_teampref.algorithms.manual_backward import ManualBackward
 
-__all__ = ["FastSAC"]
+__all__ = ["MANUAL_BACKWARD", "FastSAC", "check_manual_backward"]
 
 #: ``log(sqrt(2 pi))``, as in ``torch.distributions.Normal.log_prob``.
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -51,7 +52,23 @@ _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 #: Devices with a fused Adam kernel in every torch this package supports.
 _FUSED_ADAM_DEVICES = ("cpu", "cuda")
 
+#: The values of :attr:`FastSAC.manual_backward`: autograd, the hand-written backward, and the
+#: hand-written backward through ``torch.compile``.
+MANUAL_BACKWARD: tuple[bool | str, ...] = (False, True, "compile")
+
 Activation = Callable[[th.Tensor], th.Tensor] | None
+
+
+def check_manual_backward(value: Any) -> bool | str:
+    """Return ``value`` when it is a value of ``manual_backward`` (:data:`MANUAL_BACKWARD`).
+
+    :param value: ``False``, ``True`` or ``"compile"``; a YAML ``true`` is ``True``, but ``1``,
+        ``None`` or ``"true"`` are refused.
+    :raises ValueError: naming ``value``.
+    """
+    if not isinstance(value, bool | str) or value not in MANUAL_BACKWARD:
+        raise ValueError(f"manual_backward must be False, True or 'compile', got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -199,9 +216,9 @@ class _FastNetworks:
 class FastSAC(SAC):
     """SB3's Soft Actor-Critic with a faster ``train()``: the same update, less work.
 
-    Takes exactly :class:`stable_baselines3.SAC`'s arguments and computes the same losses,
-    targets and entropy-coefficient update, in the same order and from the same replay
-    samples and random draws (see the module docstring for what it does differently). Replay
+    Takes :class:`stable_baselines3.SAC`'s arguments and ``manual_backward``, and computes the
+    same losses, targets and entropy-coefficient update, in the same order and from the same
+    replay samples and random draws (see the module docstring for what it does differently). Replay
     batches are drawn through ``replay_buffer.sample()``, so buffers that rewrite sampled
     rewards (RUNE's bonus, PEBBLE's state-entropy pre-training) work unchanged.
 
@@ -213,7 +230,15 @@ class FastSAC(SAC):
     dropout or normalisation layers) fall back to SB3's ``SAC.train()``, as does
     ``fast_update = False``.
 
-    :param kwargs: SB3 ``SAC``'s arguments (``policy``, ``env``, ``learning_rate``, ...).
+    :param policy: SB3 ``SAC``'s policy (``"MlpPolicy"``).
+    :param env: SB3 ``SAC``'s env (an id, an env or a VecEnv).
+    :param args: SB3 ``SAC``'s further positional arguments (``learning_rate``, ...).
+    :param manual_backward: ``True``: each gradient step computes its gradients by hand
+        (:class:`~sb3_teampref.algorithms.manual_backward.ManualBackward`, no autograd graph)
+        where the networks allow it; ``"compile"``: the same through ``torch.compile``;
+        ``False`` (the default): autograd. Checked before anything is built, saved with the
+        model, and settable later as ``model.manual_backward``.
+    :param kwargs: SB3 ``SAC``'s keyword arguments (``learning_rate``, ``buffer_size``, ...).
     """
 
     #: ``False``: ``train()`` is SB3's ``SAC.train()`` and Adam keeps SB3's default kernels.
@@ -224,7 +249,22 @@ class FastSAC(SAC):
     _fast_networks: _FastNetworks | None = None
     _manual_pass: ManualBackward | None = None
 
+    def __init__(
+        self,
+        policy: str | type[SACPolicy],
+        env: GymEnv | str | None,
+        *args: Any,
+        manual_backward: bool | str = False,
+        **kwargs: Any,
+    ) -> None:
+        self.manual_backward = manual_backward  # refused before SAC builds the env
+        super().__init__(policy, env, *args, **kwargs)
+
     def _setup_model(self) -> None:
+        if "manual_backward" in vars(self):
+            # SB3's load(..., manual_backward=...) writes its keywords into __dict__, where the
+            # property never reads them: through the setter instead.
+            self.manual_backward = vars(self).pop("manual_backward")
         fused = self.fast_update and self.device.type in _FUSED_ADAM_DEVICES
         if fused:
             self._default_to_fused_adam()
@@ -257,14 +297,13 @@ class FastSAC(SAC):
         """``True``: each gradient step runs :class:`~sb3_teampref.algorithms.manual_backward.ManualBackward`
         (hand-written gradients, no autograd graph) where the networks allow it; ``"compile"``: the
         same through ``torch.compile`` (compiled at the first step); ``False`` (the default):
-        autograd. Set it on the model; it is saved with it."""
+        autograd. A constructor argument (``FastSAC(..., manual_backward=True)``), settable on
+        the model too (checked by :func:`check_manual_backward` either way); it is saved with it."""
         return self._manual_backward
 
     @manual_backward.setter
     def manual_backward(self, value: bool | str) -> None:
-        if value not in (False, True, "compile") or not isinstance(value, bool | str):
-            raise ValueError(f"manual_backward must be False, True or 'compile', got {value!r}")
-        self._manual_backward = value
+        self._manual_backward = check_manual_backward(value)
 
     def _manual_view(self, nets: _FastNetworks) -> ManualBackward | None:
         """The hand-written pass on ``nets`` (rebuilt when they were rebuilt), or ``None`` when

@@ -29,7 +29,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_teampref.algorithms import builders, label_recovery, reward_model_callback
 from sb3_teampref.algorithms.builders import eval_env_kwargs, team_env_kwargs
-from sb3_teampref.algorithms.fast_sac import FastSAC
+from sb3_teampref.algorithms.fast_sac import FastSAC, check_manual_backward
 from sb3_teampref.algorithms.pbrl_config import ARGUMENTS, CONFIG_FIELDS, METHOD_SEGMENT_LENGTH, METHODS, PBRL_DEFAULTS
 from sb3_teampref.algorithms.reward_model_callback import SCHEDULE_VIEWS, FeedbackSchedule, RewardModelCallback
 from sb3_teampref.data.buffers import TeamReplayBuffer
@@ -94,6 +94,9 @@ class TeamPbrlSAC(FastSAC):
     :param learning_starts: random seed steps (B-Pref: 1 000).
     :param fast_update: SAC's gradient steps run as :class:`~sb3_teampref.FastSAC`'s (SB3's
         ``SAC.train()`` update, faster, with fused Adam); ``False``: SB3's own.
+    :param manual_backward: FastSAC's hand-written backward (``True``, or ``"compile"``:
+        through ``torch.compile``; see :class:`~sb3_teampref.FastSAC`); ``False`` (the default):
+        autograd. Only with ``fast_update``.
     :param kwargs: every other SB3 ``SAC`` argument.
     """
 
@@ -144,12 +147,14 @@ class TeamPbrlSAC(FastSAC):
         preferences_path: str | None = None,
         learning_starts: int = 1000,
         fast_update: bool = True,
+        manual_backward: bool | str = False,
         replay_buffer_class: type[TeamReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ):
         builders.check_keywords(type(self).__name__, TeamPbrlSAC, kwargs)
+        check_manual_backward(manual_backward)  # before the env is built
         if isinstance(env, str) and env in self.policy_aliases:
             raise TypeError(f"TeamPbrlSAC takes the env first: TeamPbrlSAC(env, policy={env!r}), got env={env!r}")
         settings = {name: value for name, value in locals().items() if name in ARGUMENTS}
@@ -188,6 +193,7 @@ class TeamPbrlSAC(FastSAC):
                 policy,
                 parts.env,
                 learning_starts=learning_starts,
+                manual_backward=manual_backward,
                 replay_buffer_class=replay_buffer_class or TeamReplayBuffer,
                 replay_buffer_kwargs=buffer_kwargs,
                 _init_setup_model=False,
