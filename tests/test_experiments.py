@@ -147,6 +147,24 @@ def test_cell_hyperparams_merge_profile_params_and_method():
     assert "max_labels" not in hp and "method" not in hp and hp["batch_size"] == 1024
 
 
+def test_the_committed_cells_still_have_the_settings_of_their_shipped_specs():
+    """Every committed cell's config.json records what its report's shipped spec resolves for it
+    now: a new argument left at its default (FastSAC's manual_backward) keeps them done, shared
+    and resumable (:func:`~sb3_teampref.experiments.cell.settings_mismatch`)."""
+    from sb3_teampref.experiments.cell import settings_mismatch
+    from sb3_teampref.experiments.spec import Cell
+
+    root = Path(__file__).parents[1] / "benchmarks" / "results" / "experiments"
+    mismatched, checked = [], 0
+    for folder in sorted(p for p in root.iterdir() if p.name in shipped_specs()):
+        spec = load_spec(folder.name)
+        for config in sorted((folder / "cells").glob("**/config.json")):
+            cell = Cell(**json.loads(config.read_text())["cell"])
+            mismatched += [m for m in [settings_mismatch(spec, cell, folder / "cells")] if m is not None]
+            checked += 1
+    assert checked >= 50 and mismatched == []
+
+
 # ---------------------------------------------------------------------- cells and backends
 def _check_finished_grid(spec, out):
     statuses = experiment_status(spec, out)
@@ -716,6 +734,26 @@ def test_a_references_only_grid_trains_fastsac_beside_sb3_sac(tmp_path):
         assert type(cls.load(folder / CELL_FILES["model"])) is cls
     with pytest.raises(ExperimentSpecError, match="conditions is empty"):
         load_spec(tiny_spec(tmp_path, conditions=[], references=[]))
+
+
+def test_a_specs_manual_backward_reaches_its_cells_config_and_models(tmp_path):
+    from stable_baselines3 import SAC
+
+    from sb3_teampref import FastSAC
+
+    spec = load_spec(tiny_spec(tmp_path, params={**TINY_PARAMS, "manual_backward": True}, references=["fastsac", "sac"]))
+    out = tmp_path / "out"
+    assert set(run_experiment(spec, out, workers=0, progress_bar=False).values()) == {"done"}
+    # FastSAC's argument: the PbRL cell's and the fastsac reference's; SB3's SAC has none
+    for method, cls, recorded in (("pebble", TeamPbrlSAC, True), ("fastsac", FastSAC, True), ("sac", SAC, None)):
+        folder = out / f"MAHopper-v0/specified/{method}/seed_0"
+        config = json.loads((folder / CELL_FILES["config"]).read_text())
+        assert config["hyperparams"].get("manual_backward") is recorded, method
+        model = cls.load(folder / CELL_FILES["model"])
+        assert getattr(model, "manual_backward", None) is recorded, method
+    # A spec without it records no such key: the cells made before the argument still match.
+    plain = load_spec(tiny_spec(tmp_path, references=["fastsac", "sac"]))
+    assert all("manual_backward" not in cell_settings(plain, cell)["hyperparams"] for cell in plain.cells())
 
 
 def test_a_cells_evaluations_are_reproducible(tmp_path):

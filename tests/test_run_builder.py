@@ -29,9 +29,11 @@ def test_profile_entry_then_method_preset_then_overrides():
     hp = run_hyperparams(HIGHWAY, "surf", "cpu", {"segment_length": 7, "method": "rune", "buffer_size": 9})
     assert (hp["segment_length"], hp["method"], hp["buffer_size"]) == (7, "surf", 9)
     assert method_overrides(HIGHWAY, "rune") == {"method": "rune", "segment_length": 20}
-    # a reference keeps SAC's arguments only
-    hp = run_hyperparams(HIGHWAY, "sac", "paper", {"max_labels": 5})
-    assert "method" not in hp and "max_labels" not in hp and hp["batch_size"] == 1024
+    # a reference keeps its learner's arguments only: SB3 SAC's, and FastSAC's manual_backward
+    hp = run_hyperparams(HIGHWAY, "sac", "paper", {"max_labels": 5, "manual_backward": True})
+    assert "method" not in hp and "max_labels" not in hp and "manual_backward" not in hp and hp["batch_size"] == 1024
+    fast = run_hyperparams(HIGHWAY, "fastsac", "paper", {"max_labels": 5, "manual_backward": True})
+    assert fast == {**hp, "manual_backward": True}
     # no profile: the overrides and the method alone (the learner's defaults for the rest)
     assert run_hyperparams(HIGHWAY, "pebble", None, {"max_labels": 5}) == {"max_labels": 5, "method": "pebble"}
 

@@ -4,7 +4,7 @@ PbrlConfig and TeamEnv refuse, with their messages; specs and study protocols sh
 import gymnasium as gym
 import pytest
 
-from sb3_teampref import TeamPbrlSAC
+from sb3_teampref import FastSAC, TeamPbrlSAC
 from sb3_teampref.algorithms.pbrl_config import ARGUMENTS, PbrlConfig
 from sb3_teampref.envs.conditions import CONDITION_KWARGS
 from sb3_teampref.envs.team_env import TeamEnv
@@ -54,6 +54,18 @@ def test_a_setting_pbrl_config_refuses_is_refused_by_the_model_the_zoo_and_the_g
     # The zoo's file check, then a grid spec's params (checked with the profile's entry).
     assert message(ZooConfigError, lambda: validate_zoo_config({ENV: bad})) == f"{ENV}: {expected}"
     assert message(ExperimentSpecError, lambda: load_spec(grid(params=bad))) == f"experiment params: {ENV}: {expected}"
+
+
+def test_a_bad_manual_backward_is_refused_by_the_models_the_zoo_and_the_grid_with_one_message():
+    bad = {"manual_backward": "fast"}  # FastSAC's argument, not PbrlConfig's: checked by its owner
+    expected = message(ValueError, lambda: FastSAC("MlpPolicy", "Pendulum-v1", **bad))
+    assert expected == "manual_backward must be False, True or 'compile', got 'fast'"
+    assert message(ValueError, lambda: TeamPbrlSAC(ENV, **bad)) == expected
+    assert message(ZooConfigError, lambda: validate_zoo_config({ENV: bad})) == f"{ENV}: {expected}"
+    assert message(ExperimentSpecError, lambda: load_spec(grid(params=bad))) == f"experiment params: {ENV}: {expected}"
+    for good in (False, True, "compile"):  # what they take
+        validate_zoo_config({ENV: {"manual_backward": good}})
+        assert load_spec(grid(params={"manual_backward": good})).params == {"manual_backward": good}
 
 
 def test_a_grid_refuses_an_unknown_method_with_pbrl_configs_message():

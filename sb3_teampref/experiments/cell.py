@@ -117,9 +117,10 @@ def cell_hyperparams(spec: ExperimentSpec, cell: Cell) -> dict[str, Any]:
 
     The run builder's order (:func:`~sb3_teampref.zoo.run_builder.run_hyperparams`): profile
     entry < the cell's method (and, on MA Highway, its segment length from Tables 7-8) < spec
-    ``params``, the cell's method always winning. A reference cell keeps only SAC's arguments.
-    ``buffer_size`` defaults to the cell's steps: the buffer never wraps, as with SB3's 1M
-    default, and a checkpoint holds no empty rows. ``human_model_kwargs`` (the cloned human's
+    ``params``, the cell's method always winning. A reference cell keeps only its learner's
+    arguments (SAC's; FastSAC's ``manual_backward`` too). ``buffer_size`` defaults to the cell's
+    steps: the buffer never wraps, as with SB3's 1M default, and a checkpoint holds no empty
+    rows. ``human_model_kwargs`` (the cloned human's
     :class:`~sb3_teampref.humans.human_model.HumanModel` arguments) apply only to the cells
     whose condition has ``human_after_budget: bc``; the other cells have no cloned human.
     """

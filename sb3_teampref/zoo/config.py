@@ -38,6 +38,7 @@ import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_teampref.algorithms.fast_sac import check_manual_backward
 from sb3_teampref.algorithms.pbrl_config import PBRL_DEFAULTS, PbrlConfig, check_positive_int
 from sb3_teampref.algorithms.team_pbrl_sac import TeamPbrlSAC
 from sb3_teampref.common.validation import did_you_mean, shipped_data, unknown
@@ -209,7 +210,8 @@ def check_entry(env_id: str, entry: Any, where: str = "") -> None:
 
 def check_settings(env_id: str, entry: dict[str, Any], where: str = "") -> None:
     """Check an entry's values as TeamPbrlSAC would: its config (:meth:`PbrlConfig.from_arguments`,
-    the schedule's ranges, the label budget, the method) and ``learning_starts``.
+    the schedule's ranges, the label budget, the method), ``learning_starts`` and FastSAC's
+    ``manual_backward`` (:func:`~sb3_teampref.algorithms.fast_sac.check_manual_backward`).
 
     The rules are PbrlConfig's, not listed again here: an entry is refused exactly when the
     model would refuse it, with the same message after ``where``.
@@ -226,6 +228,8 @@ def check_settings(env_id: str, entry: dict[str, Any], where: str = "") -> None:
             PbrlConfig.from_arguments(entry, family)
         if "learning_starts" in entry:
             check_positive_int("learning_starts", entry["learning_starts"], allow_zero=True)
+        if "manual_backward" in entry:
+            check_manual_backward(entry["manual_backward"])
     except (TypeError, ValueError) as error:
         raise ZooConfigError(f"{where}: {error}" if where else str(error)) from None
 

@@ -12,20 +12,21 @@ hyperparameters resolve in one order (:func:`run_hyperparams`):
     ``method``: the method asked for is the run's)
 
 A reference method (:data:`REFERENCE_LEARNERS`: SB3 SAC, the package's FastSAC) keeps only
-SAC's arguments. The RL Zoo keys a run applies itself (``n_timesteps``, ``env_kwargs``,
-``policy``) leave the constructor arguments; the other RL Zoo-only keys (``normalize``,
-wrappers, ...) are refused, since a run built here trains outside rl_zoo3.
+its learner's arguments (SAC's; FastSAC's ``manual_backward`` too). The RL Zoo keys a run
+applies itself (``n_timesteps``, ``env_kwargs``, ``policy``) leave the constructor arguments;
+the other RL Zoo-only keys (``normalize``, wrappers, ...) are refused, since a run built here
+trains outside rl_zoo3.
 """
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from sb3_teampref.algorithms.builders import constructor_arguments
 from sb3_teampref.algorithms.pbrl_config import method_preset
 from sb3_teampref.envs.registry import env_family, make_env
 from sb3_teampref.zoo.config import PROFILES, ZooConfigError, validate_zoo_config
@@ -70,10 +71,9 @@ def reference_class(method: str) -> type[BaseAlgorithm]:
     return learners[method]
 
 
-def _sac_arg_names() -> set[str]:
-    from stable_baselines3 import SAC
-
-    return set(inspect.signature(SAC.__init__).parameters) - {"self", "policy", "env", "_init_setup_model"}
+def _reference_arg_names(method: str) -> set[str]:
+    """The hyperparameters a reference method's learner takes: SAC's, and FastSAC's own."""
+    return set(constructor_arguments(reference_class(method))) - {"policy", "env", "_init_setup_model"}
 
 
 def profile_entry(env_id: str, profile: str | Path | None = "cpu", overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -129,7 +129,7 @@ def run_hyperparams(
 
     :param env_id: the env's id.
     :param method: a TeamPbrlSAC method, or a reference method (:data:`REFERENCE_LEARNERS`:
-        then only SAC's arguments are kept).
+        then only its learner's arguments are kept: SAC's, and FastSAC's ``manual_backward``).
     :param profile: as :func:`profile_entry`.
     :param overrides: as :func:`profile_entry`.
     :param n_timesteps: the run's steps, the default ``buffer_size`` (the buffer never wraps, as
@@ -146,7 +146,7 @@ def run_hyperparams(
     if n_timesteps is not None:
         hyperparams.setdefault("buffer_size", n_timesteps)
     if method in REFERENCE_LEARNERS:
-        keep = _sac_arg_names()
+        keep = _reference_arg_names(method)
         return {k: v for k, v in hyperparams.items() if k in keep}
     # The method's layer: the overrides (already in, so their order stays) and the preset.
     hyperparams.update({k: v for k, v in method_layer(env_id, method, overrides).items() if k not in ZOO_KEYS_USED})
