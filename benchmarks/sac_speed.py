@@ -123,9 +123,9 @@ def contender_model(env_id: str, algo: str, overrides: dict | None = None):
     SB3 SAC's 2 x 256 networks and batch 256) and seed 0. SB3 SAC and FastSAC are the reference
     methods ``sac`` and ``fastsac`` on the true team reward: on ``HalfCheetah-v5`` the
     single-agent team (``TeamEnv`` with no human, the base env's steps unchanged), as a grid's
-    reference cell gets it. ``manual`` and ``compiled`` are FastSAC with
-    :attr:`~sb3_teampref.algorithms.fast_sac.FastSAC.manual_backward` set on the model, as its docs
-    say; ``pbrl`` is TeamPbrlSAC (PEBBLE) with :data:`PBRL_SCHEDULES`' schedule for the env.
+    reference cell gets it. ``manual`` and ``compiled`` are FastSAC with its ``manual_backward``
+    argument (:data:`MANUAL`), one more override; ``pbrl`` is TeamPbrlSAC (PEBBLE) with
+    :data:`PBRL_SCHEDULES`' schedule for the env.
 
     :param env_id: the env's id (a key of :data:`RUNS`).
     :param algo: the contender (a key of :data:`LABELS`).
@@ -139,10 +139,10 @@ def contender_model(env_id: str, algo: str, overrides: dict | None = None):
         schedule = {"learning_starts": LEARNING_STARTS, **PBRL_SCHEDULES.get(env_id, PBRL_KWARGS), **(overrides or {})}
         return build_run(env_id, None, "pebble", 0, profile=None, overrides=schedule)
     method = "sac" if algo == "sac" else "fastsac"
-    model = build_run(env_id, None, method, 0, profile=None, overrides={"learning_starts": LEARNING_STARTS, **(overrides or {})})
-    if method == "fastsac":
-        model.manual_backward = MANUAL[algo]
-    return model
+    manual = {} if method == "sac" else {"manual_backward": MANUAL[algo]}
+    return build_run(
+        env_id, None, method, 0, profile=None, overrides={"learning_starts": LEARNING_STARTS, **manual, **(overrides or {})}
+    )
 
 
 def run_one(env_id: str, algo: str, steps: int, profile: bool = False) -> dict:
