@@ -314,6 +314,9 @@ def test_kill_9_mid_grid_then_the_same_command_finishes_it_without_rerun_or_lost
     assert (first / CELL_FILES["result"]).stat().st_mtime_ns == first_stamp
     result = json.loads((second / CELL_FILES["result"]).read_text())
     assert result["labels"] == 12 and result["timestep"] == 600
+    # the resumed cell says where it resumed; the finished one, never stopped, says nothing
+    assert "resumed_at" not in json.loads(first_result)
+    assert len(result["resumed_at"]) == 1 and 0 < result["resumed_at"][0] < 600
     labels_after = PreferenceDataset.load(second / CELL_FILES["labels"])
     # every label of the killed run is still there, in order, and the budget was kept
     assert len(labels_after) == 12 and len(labels_before) >= 8

@@ -37,7 +37,7 @@ failure; ``reevaluations.json`` once its policy is evaluated again
 (:mod:`sb3_teampref.experiments.evaluate`). A finished cell never runs again; an unfinished one resumes from its checkpoint
 (:func:`~sb3_teampref.algorithms.checkpoint.load_checkpoint`, a reference cell's too, then
 ``learn(..., reset_num_timesteps=False)``; the random streams restart, so a resumed cell is not
-bit-identical to an uninterrupted one).
+bit-identical to an uninterrupted one: its ``result.json`` lists the steps it resumed at, ``resumed_at``).
 """
 
 from __future__ import annotations
@@ -318,6 +318,7 @@ def _make_callback(
             # behaviour-cloned human's fits at them), and the fork this cell started from.
             self.fit_steps: list[int] = list(state.get("fit_steps", [])) if state else []
             self.fork = fork
+            self.resumed_at: list[int] = list(state.get("resumed_at", [])) if state else []
             # Fork snapshots are written only by a run that went uninterrupted from step 0.
             self.snapshot_steps = sorted(snapshot_steps) if state is None else []
 
@@ -375,6 +376,7 @@ def _make_callback(
                 "wall_seconds": self.wall_seconds(),
                 "fit_steps": self.fit_steps,
                 "fork": self.fork,
+                "resumed_at": self.resumed_at,
             }
             save_checkpoint(self.model, folder / CELL_FILES["checkpoint"], state)
             self.untimed += time.perf_counter() - t0
@@ -531,6 +533,9 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
         if state is not None:
             model = _load_model(cell, folder)
             fork = state.get("fork")
+            # The steps it resumed at, kept in its checkpoints and its result: a resumed cell is
+            # not bit-identical to one never stopped (its env restarts from its seed).
+            state["resumed_at"] = [*state.get("resumed_at", []), int(model.num_timesteps)]
             if verbose:
                 print(f"[{cell.key}] resumed at step {model.num_timesteps}", flush=True)
         else:
@@ -609,6 +614,8 @@ def run_cell(spec: ExperimentSpec, cell: Cell, out: str | Path, verbose: int = 0
         }
         if fork is not None:
             result["fork"] = fork
+        if callback.resumed_at:
+            result["resumed_at"] = callback.resumed_at
         if not cell.is_reference:
             result.update(
                 labels=model.preferences.n_labelled,
